@@ -1,0 +1,1 @@
+//! Predicate invention and operator/sampler learning. The invention issue fills this crate.

@@ -1,0 +1,1 @@
+//! Bilevel planning. The planner issue fills this crate.
