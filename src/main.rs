@@ -1,1 +1,152 @@
-fn main() {}
+//! `ivntr`: check, compile and generate tasks for `.ivn` domain specs.
+
+mod cmd;
+mod fail;
+mod load;
+
+use clap::{Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+/// Learn neural predicates from demonstrations and plan bilevel.
+///
+/// SPEC is a path to an `.ivn` file or the name of a bundled domain (see `ivntr domains`).
+/// Exit status: 0 success, 1 user error (with a diagnostic on stderr), 2 usage error.
+#[derive(Parser, Debug)]
+#[command(name = "ivntr", version, about, long_about)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Check a spec: every error and warning, with codes and labels.
+    Check {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// Print the result as one JSON object on stdout.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Compile a spec to PDDL: the oracle domain and, with --tasks, one problem per task.
+    Compile {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// What to emit.
+        #[arg(long, value_enum, default_value_t = Emit::Pddl)]
+        emit: Emit,
+        /// Output directory (created if missing); without it the domain goes to stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// A tasks file (from `ivntr tasks`) to write problems for.
+        #[arg(long)]
+        tasks: Option<PathBuf>,
+    },
+    /// Generate tasks of a distribution as JSON (schema `ivntr.tasks/1`).
+    Tasks {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// Which distribution.
+        #[arg(long, value_enum)]
+        dist: DistArg,
+        /// How many tasks.
+        #[arg(short, default_value_t = 50)]
+        n: u64,
+        /// Seed of the draws; task i uses stream i of this seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Write to this file instead of stdout.
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+    },
+    /// Show the flat feature layout of each object type (what the learner sees).
+    Layout {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+    },
+    /// List the bundled domains.
+    Domains,
+}
+
+/// Output formats of `compile`.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Emit {
+    /// PDDL domain (and problems with --tasks).
+    Pddl,
+}
+
+/// Task distributions.
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum DistArg {
+    /// The training distribution.
+    Train,
+    /// The larger held-out distribution.
+    Test,
+}
+
+impl From<DistArg> for ivntr_compiler::ir::Dist {
+    fn from(d: DistArg) -> Self {
+        match d {
+            DistArg::Train => ivntr_compiler::ir::Dist::Train,
+            DistArg::Test => ivntr_compiler::ir::Dist::Test,
+        }
+    }
+}
+
+/// Evaluation of hostile specs may recurse deeply; give it room.
+const MAIN_STACK_BYTES: usize = 256 << 20;
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let worker = std::thread::Builder::new()
+        .name("ivntr".into())
+        .stack_size(MAIN_STACK_BYTES)
+        .spawn(move || run(cli));
+    let result = match worker {
+        Ok(h) => h
+            .join()
+            .unwrap_or_else(|_| Err(fail::Failure::user("internal error; please report it"))),
+        Err(e) => Err(fail::Failure::user(format!("cannot start: {e}"))),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(f) => {
+            if f.rendered {
+                eprintln!("{}", f.message.trim_end());
+            } else {
+                eprintln!("error: {}", f.message);
+            }
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn run(cli: Cli) -> Result<(), fail::Failure> {
+    match cli.command {
+        Command::Check { spec, json } => cmd::check(&spec, json),
+        Command::Compile {
+            spec,
+            emit: Emit::Pddl,
+            output,
+            tasks,
+        } => cmd::compile_pddl(&spec, output.as_deref(), tasks.as_deref()),
+        Command::Tasks {
+            spec,
+            dist,
+            n,
+            seed,
+            output,
+        } => cmd::tasks(&spec, dist.into(), n, seed, output.as_deref()),
+        Command::Layout { spec, json } => cmd::layout(&spec, json),
+        Command::Domains => {
+            for b in ivntr_domains::BUNDLED {
+                println!("{:<12} {}", b.name, b.summary);
+            }
+            Ok(())
+        }
+    }
+}

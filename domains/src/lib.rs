@@ -1,1 +1,40 @@
+//! The domains that ship with ivntr, as `.ivn` specs embedded in the binary, and the native
+//! builtins those specs may call.
 
+mod natives;
+
+pub use natives::natives;
+
+/// A bundled domain.
+#[derive(Clone, Copy, Debug)]
+pub struct Bundled {
+    /// The name it is selected by (`ivntr check satellites`).
+    pub name: &'static str,
+    /// The file name shown in diagnostics.
+    pub file: &'static str,
+    /// The spec's source.
+    pub source: &'static str,
+    /// One line about it.
+    pub summary: &'static str,
+}
+
+/// Every bundled domain.
+pub const BUNDLED: &[Bundled] = &[
+    Bundled {
+        name: "satellites",
+        file: "satellites.ivn",
+        source: include_str!("../specs/satellites.ivn"),
+        summary: "satellites calibrate, spray and read objects with three instruments",
+    },
+    Bundled {
+        name: "blocks",
+        file: "blocks.ivn",
+        source: include_str!("../specs/blocks.ivn"),
+        summary: "a gripper packs pairs of cubes into two-level towers",
+    },
+];
+
+/// Looks a bundled domain up by name.
+pub fn find(name: &str) -> Option<&'static Bundled> {
+    BUNDLED.iter().find(|b| b.name == name)
+}

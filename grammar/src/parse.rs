@@ -146,7 +146,11 @@ fn from_pest(source: &str, e: pest::error::Error<Rule>) -> SyntaxError {
         }
         ErrorVariant::CustomError { message } => message.clone(),
     };
-    SyntaxError { span: Span::new(start, end), message, label: "unexpected here".into() }
+    SyntaxError {
+        span: Span::new(start, end),
+        message,
+        label: "unexpected here".into(),
+    }
 }
 
 /// Words for the rules a user can meet in "expected ..." messages.
@@ -225,7 +229,10 @@ fn span_of(p: &Pair<Rule>) -> Span {
 }
 
 fn ident(p: Pair<Rule>) -> Ident {
-    Ident { name: p.as_str().to_string(), span: span_of(&p) }
+    Ident {
+        name: p.as_str().to_string(),
+        span: span_of(&p),
+    }
 }
 
 /// Integers too large for `u64` saturate; the compiler then reports them as out of range.
@@ -243,7 +250,14 @@ type R<T> = Result<T, SyntaxError>;
 impl Builder {
     fn spec(&mut self, p: Pair<Rule>) -> R<Spec> {
         let mut inner = p.into_inner();
-        let domain = ident(inner.next().expect("domain").into_inner().next().expect("name"));
+        let domain = ident(
+            inner
+                .next()
+                .expect("domain")
+                .into_inner()
+                .next()
+                .expect("name"),
+        );
         let mut items = Vec::new();
         for p in inner {
             if p.as_rule() == Rule::EOI {
@@ -259,7 +273,10 @@ impl Builder {
             Rule::const_decl => {
                 let mut i = p.into_inner();
                 let name = ident(i.next().expect("name"));
-                Item::Const(ConstDecl { name, value: self.expr(i.next().expect("value"))? })
+                Item::Const(ConstDecl {
+                    name,
+                    value: self.expr(i.next().expect("value"))?,
+                })
             }
             Rule::type_decl => {
                 let mut i = p.into_inner();
@@ -272,13 +289,23 @@ impl Builder {
                 let mut rest = rest.into_iter();
                 let ret = self.ty(rest.next().expect("ret"))?;
                 let body = self.expr(rest.next().expect("body"))?;
-                Item::Fn(FnDecl { name, params, ret, body })
+                Item::Fn(FnDecl {
+                    name,
+                    params,
+                    ret,
+                    body,
+                })
             }
             Rule::native_decl => {
                 let span = span_of(&p);
                 let (name, params, rest) = self.signature(p)?;
                 let ret = self.ty(rest.into_iter().next().expect("ret"))?;
-                Item::Native(NativeDecl { name, params, ret, span })
+                Item::Native(NativeDecl {
+                    name,
+                    params,
+                    ret,
+                    span,
+                })
             }
             Rule::pred_decl => {
                 let mut i = p.into_inner();
@@ -316,7 +343,12 @@ impl Builder {
                 for s in i {
                     let mut si = s.into_inner();
                     let key = ident(si.next().expect("key"));
-                    let v = si.next().expect("value").into_inner().next().expect("value");
+                    let v = si
+                        .next()
+                        .expect("value")
+                        .into_inner()
+                        .next()
+                        .expect("value");
                     let value_span = span_of(&v);
                     let text = v.as_str();
                     let value = match v.as_rule() {
@@ -330,7 +362,11 @@ impl Builder {
                         Rule::number => SettingValue::Number(text.parse().unwrap_or(f64::NAN)),
                         _ => SettingValue::Name(text.to_string()),
                     };
-                    entries.push(Setting { key, value, value_span });
+                    entries.push(Setting {
+                        key,
+                        value,
+                        value_span,
+                    });
                 }
                 Item::Settings(Settings { kind, entries })
             }
@@ -361,18 +397,29 @@ impl Builder {
     fn param(&mut self, p: Pair<Rule>) -> R<Param> {
         let mut i = p.into_inner();
         let name = ident(i.next().expect("name"));
-        Ok(Param { name, ty: self.ty(i.next().expect("ty"))? })
+        Ok(Param {
+            name,
+            ty: self.ty(i.next().expect("ty"))?,
+        })
     }
 
     fn ty(&mut self, p: Pair<Rule>) -> R<TypeExpr> {
         let span = span_of(&p);
-        let inner = if p.as_rule() == Rule::ty { p.into_inner().next().expect("ty") } else { p };
+        let inner = if p.as_rule() == Rule::ty {
+            p.into_inner().next().expect("ty")
+        } else {
+            p
+        };
         let kind = match inner.as_rule() {
             Rule::ty_sized => {
                 let mut i = inner.into_inner();
                 let kw = i.next().expect("kw");
                 let n = integer(&i.next().expect("n")).min(usize::MAX as u64) as usize;
-                if kw.as_rule() == Rule::kw_vec { TypeExprKind::Vec(n) } else { TypeExprKind::Cloud(n) }
+                if kw.as_rule() == Rule::kw_vec {
+                    TypeExprKind::Vec(n)
+                } else {
+                    TypeExprKind::Cloud(n)
+                }
             }
             Rule::ty_list => {
                 let mut i = inner.into_inner();
@@ -412,9 +459,9 @@ impl Builder {
                         c.bounds.push(Bound { name, lo, hi, span });
                     }
                 }
-                Rule::constraint => {
-                    c.constraints.push(self.expr(q.into_inner().next().expect("e"))?)
-                }
+                Rule::constraint => c
+                    .constraints
+                    .push(self.expr(q.into_inner().next().expect("e"))?),
                 Rule::guard => {
                     // A second guard is kept as a conjunction so nothing the author wrote is lost.
                     let g = self.expr(q.into_inner().next().expect("e"))?;
@@ -422,7 +469,10 @@ impl Builder {
                         None => g,
                         Some(prev) => {
                             let span = Span::new(prev.span.start, g.span.end);
-                            Expr { kind: ExprKind::Binary(BinOp::And, Box::new(prev), Box::new(g)), span }
+                            Expr {
+                                kind: ExprKind::Binary(BinOp::And, Box::new(prev), Box::new(g)),
+                                span,
+                            }
                         }
                     });
                 }
@@ -445,7 +495,11 @@ impl Builder {
         let span = span_of(&p);
         let mut i = p.into_inner();
         let base = ident(i.next().expect("base"));
-        LValue { base, field: i.next().map(ident), span }
+        LValue {
+            base,
+            field: i.next().map(ident),
+            span,
+        }
     }
 
     fn oracle_op(&mut self, p: Pair<Rule>) -> R<OracleOp> {
@@ -476,7 +530,10 @@ impl Builder {
                             _ => body = Some(self.block(s)?),
                         }
                     }
-                    op.sample = Some(Sample { tries, body: body.expect("block") });
+                    op.sample = Some(Sample {
+                        tries,
+                        body: body.expect("block"),
+                    });
                 }
                 r => unreachable!("oracle part {r:?}"),
             }
@@ -486,13 +543,21 @@ impl Builder {
 
     fn tries(&mut self, p: Pair<Rule>) -> Tries {
         let span = span_of(&p);
-        Tries { n: integer(&p.into_inner().next().expect("n")), span }
+        Tries {
+            n: integer(&p.into_inner().next().expect("n")),
+            span,
+        }
     }
 
     fn tasks(&mut self, p: Pair<Rule>) -> R<Tasks> {
         let span = span_of(&p);
         let span = Span::new(span.start, span.start + "tasks".len());
-        let mut t = Tasks { dists: Vec::new(), init: None, goal: None, span };
+        let mut t = Tasks {
+            dists: Vec::new(),
+            init: None,
+            goal: None,
+            span,
+        };
         for q in p.into_inner() {
             match q.as_rule() {
                 Rule::distribution => {
@@ -520,8 +585,15 @@ impl Builder {
                             _ => body = Some(self.block(s)?),
                         }
                     }
-                    let g = GenBlock { tries, body: body.expect("block") };
-                    if is_init { t.init = Some(g) } else { t.goal = Some(g) }
+                    let g = GenBlock {
+                        tries,
+                        body: body.expect("block"),
+                    };
+                    if is_init {
+                        t.init = Some(g)
+                    } else {
+                        t.goal = Some(g)
+                    }
                 }
                 r => unreachable!("tasks part {r:?}"),
             }
@@ -531,7 +603,11 @@ impl Builder {
 
     fn enter(&mut self, span: Span) -> R<()> {
         self.depth += 1;
-        if self.depth > MAX_DEPTH { Err(too_deep(span)) } else { Ok(()) }
+        if self.depth > MAX_DEPTH {
+            Err(too_deep(span))
+        } else {
+            Ok(())
+        }
     }
 
     fn block(&mut self, p: Pair<Rule>) -> R<Block> {
@@ -571,7 +647,11 @@ impl Builder {
                         _ => body = Some(self.block(s)?),
                     }
                 }
-                StmtKind::For { binder, tries, body: body.expect("body") }
+                StmtKind::For {
+                    binder,
+                    tries,
+                    body: body.expect("body"),
+                }
             }
             Rule::if_stmt => {
                 let cond = self.expr(i.next().expect("cond"))?;
@@ -583,11 +663,18 @@ impl Builder {
                         self.enter(espan)?;
                         let nested = self.stmt(e)?;
                         self.depth -= 1;
-                        Some(Block { stmts: vec![nested], span: espan })
+                        Some(Block {
+                            stmts: vec![nested],
+                            span: espan,
+                        })
                     }
                     Some(b) => Some(self.block(b)?),
                 };
-                StmtKind::If { cond, then, otherwise }
+                StmtKind::If {
+                    cond,
+                    then,
+                    otherwise,
+                }
             }
             Rule::set_stmt => {
                 let lv = self.lvalue(i.next().expect("lv"));
@@ -599,7 +686,11 @@ impl Builder {
     }
 
     fn binder(&mut self, p: Pair<Rule>) -> R<Binder> {
-        let inner = if p.as_rule() == Rule::binder { p.into_inner().next().expect("b") } else { p };
+        let inner = if p.as_rule() == Rule::binder {
+            p.into_inner().next().expect("b")
+        } else {
+            p
+        };
         match inner.as_rule() {
             Rule::type_binder => {
                 let mut i = inner.into_inner();
@@ -610,14 +701,22 @@ impl Builder {
             _ => {
                 let parts: Vec<_> = inner.into_inner().collect();
                 let (index, var, list) = match parts.len() {
-                    3 => (Some(ident(parts[0].clone())), ident(parts[1].clone()), parts[2].clone()),
+                    3 => (
+                        Some(ident(parts[0].clone())),
+                        ident(parts[1].clone()),
+                        parts[2].clone(),
+                    ),
                     _ => (None, ident(parts[0].clone()), parts[1].clone()),
                 };
                 let list = match list.as_rule() {
                     Rule::list_source => self.postfixed(list)?,
                     _ => self.expr(list)?,
                 };
-                Ok(Binder::List { index, var, list: Box::new(list) })
+                Ok(Binder::List {
+                    index,
+                    var,
+                    list: Box::new(list),
+                })
             }
         }
     }
@@ -642,7 +741,9 @@ impl Builder {
         // Chains deepen the tree even without brackets: `a + b + c` is left-nested.
         let mut chain = 0;
         while let Some(op_pair) = t.get(*pos) {
-            let Some((op, prec, right_assoc)) = binop(op_pair.as_rule()) else { break };
+            let Some((op, prec, right_assoc)) = binop(op_pair.as_rule()) else {
+                break;
+            };
             if prec < min_prec {
                 break;
             }
@@ -654,7 +755,10 @@ impl Builder {
             chain += 1;
             self.enter(span_of(op_pair))?;
             let span = Span::new(lhs.span.start, rhs.span.end);
-            lhs = Expr { kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)), span };
+            lhs = Expr {
+                kind: ExprKind::Binary(op, Box::new(lhs), Box::new(rhs)),
+                span,
+            };
         }
         self.depth -= chain;
         Ok(lhs)
@@ -673,7 +777,10 @@ impl Builder {
         let operand = self.unary(t, pos)?;
         self.depth -= 1;
         let span = Span::new(start, operand.span.end);
-        Ok(Expr { kind: ExprKind::Unary(op, Box::new(operand)), span })
+        Ok(Expr {
+            kind: ExprKind::Unary(op, Box::new(operand)),
+            span,
+        })
     }
 
     fn postfixed(&mut self, p: Pair<Rule>) -> R<Expr> {
@@ -688,11 +795,17 @@ impl Builder {
             e = match post.as_rule() {
                 Rule::field => {
                     let name = ident(post.into_inner().next().expect("name"));
-                    Expr { kind: ExprKind::Field(Box::new(e), name), span }
+                    Expr {
+                        kind: ExprKind::Field(Box::new(e), name),
+                        span,
+                    }
                 }
                 _ => {
                     let idx = self.expr(post.into_inner().next().expect("index"))?;
-                    Expr { kind: ExprKind::Index(Box::new(e), Box::new(idx)), span }
+                    Expr {
+                        kind: ExprKind::Index(Box::new(e), Box::new(idx)),
+                        span,
+                    }
                 }
             };
         }
@@ -735,7 +848,11 @@ impl Builder {
                 };
                 let binder = self.binder(i.next().expect("binder"))?;
                 let body = self.expr(i.next().expect("body"))?;
-                ExprKind::Quant { kind, binder, body: Box::new(body) }
+                ExprKind::Quant {
+                    kind,
+                    binder,
+                    body: Box::new(body),
+                }
             }
             Rule::call => {
                 let mut i = p.into_inner();
@@ -767,7 +884,11 @@ fn atoms(p: Pair<Rule>) -> Vec<Atom> {
             let span = span_of(&a);
             let mut i = a.into_inner();
             let pred = ident(i.next().expect("pred"));
-            Atom { pred, args: i.map(ident).collect(), span }
+            Atom {
+                pred,
+                args: i.map(ident).collect(),
+                span,
+            }
         })
         .collect()
 }

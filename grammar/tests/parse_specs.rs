@@ -9,7 +9,10 @@ fn bundled_specs_parse() {
         include_str!("../../domains/specs/blocks.ivn"),
     ] {
         if let Err(e) = parse(src) {
-            panic!("{e:?} at {:?}", &src[e.span.start..(e.span.start + 30).min(src.len())]);
+            panic!(
+                "{e:?} at {:?}",
+                &src[e.span.start..(e.span.start + 30).min(src.len())]
+            );
         }
     }
 }
@@ -19,16 +22,27 @@ fn syntax_error_points_at_token() {
     let src = "domain d\nconst A = 1 +\ntype t { x: real }";
     let e = parse(src).unwrap_err();
     assert_eq!(&src[e.span.start..e.span.end], "type");
-    assert!(e.message.contains("expected an expression"), "{}", e.message);
+    assert!(
+        e.message.contains("expected an expression"),
+        "{}",
+        e.message
+    );
 }
 
 #[test]
 fn deep_nesting_is_an_error_not_a_crash() {
-    let deep = format!("domain d\nconst A = {}1{}", "(".repeat(100_000), ")".repeat(100_000));
+    let deep = format!(
+        "domain d\nconst A = {}1{}",
+        "(".repeat(100_000),
+        ")".repeat(100_000)
+    );
     assert!(parse(&deep).unwrap_err().message.contains("nesting"));
     let chain = format!("domain d\nconst A = 1{}", " + 1".repeat(MAX_DEPTH * 4));
     assert!(parse(&chain).unwrap_err().message.contains("nesting"));
-    let lets = format!("domain d\nconst A = {}1", "let a = 1 in ".repeat(MAX_DEPTH * 2));
+    let lets = format!(
+        "domain d\nconst A = {}1",
+        "let a = 1 in ".repeat(MAX_DEPTH * 2)
+    );
     assert!(parse(&lets).unwrap_err().message.contains("nesting"));
     let nots = format!("domain d\nconst A = {}true", "!".repeat(MAX_DEPTH * 2));
     assert!(parse(&nots).unwrap_err().message.contains("nesting"));

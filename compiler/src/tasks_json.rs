@@ -1,0 +1,249 @@
+//! The tasks file: a documented, versioned JSON schema (`ivntr.tasks/1`, see
+//! `docs/formats.md`). Writing is deterministic; reading validates every object, feature and
+//! goal atom against the spec, so a hand-written or robot-logged file fails with a clear
+//! message rather than a wrong state.
+
+use crate::ir::{Dist, Domain};
+use crate::state::{GroundAtom, Objects, State, Task};
+use crate::types::FeatureKind;
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value as Json};
+use std::sync::Arc;
+
+/// The schema tag written into and required from every tasks file.
+pub const SCHEMA: &str = "ivntr.tasks/1";
+
+/// A tasks file.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct TasksFile {
+    /// Always [`SCHEMA`].
+    pub schema: String,
+    /// The domain's name.
+    pub domain: String,
+    /// The distribution the tasks were drawn from, when generated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub dist: Option<Dist>,
+    /// The seed they were drawn with, when generated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
+    /// The tasks.
+    pub tasks: Vec<TaskJson>,
+}
+
+/// One task.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct TaskJson {
+    /// The objects with their initial features.
+    pub objects: Vec<ObjectJson>,
+    /// Goal atoms.
+    pub goal: Vec<AtomJson>,
+}
+
+/// An object and its features (`real` features are numbers, structured ones arrays).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct ObjectJson {
+    /// Its name.
+    pub name: String,
+    /// Its type.
+    #[serde(rename = "type")]
+    pub ty: String,
+    /// Feature name → value.
+    pub features: Map<String, Json>,
+}
+
+/// A ground atom.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct AtomJson {
+    /// The predicate.
+    pub predicate: String,
+    /// Object names.
+    pub args: Vec<String>,
+}
+
+/// Converts tasks to the file form.
+pub fn to_file(
+    domain: &Domain,
+    tasks: &[Task],
+    dist: Option<Dist>,
+    seed: Option<u64>,
+) -> TasksFile {
+    let tasks = tasks
+        .iter()
+        .map(|t| {
+            let objs = &t.init.objects;
+            let objects = (0..objs.len())
+                .map(|o| {
+                    let ty = &domain.types[objs.types[o]];
+                    let data = t.init.object(o as u32);
+                    let features = ty
+                        .features
+                        .iter()
+                        .map(|f| {
+                            let d = &data[f.offset..f.offset + f.kind.width()];
+                            let v = match f.kind {
+                                FeatureKind::Real => Json::from(d[0]),
+                                _ => Json::Array(d.iter().map(|x| Json::from(*x)).collect()),
+                            };
+                            (f.name.clone(), v)
+                        })
+                        .collect();
+                    ObjectJson {
+                        name: objs.names[o].clone(),
+                        ty: ty.name.clone(),
+                        features,
+                    }
+                })
+                .collect();
+            let goal = t
+                .goal
+                .iter()
+                .map(|g| AtomJson {
+                    predicate: domain.predicates[g.pred].name.clone(),
+                    args: g
+                        .args
+                        .iter()
+                        .map(|&o| objs.names[o as usize].clone())
+                        .collect(),
+                })
+                .collect();
+            TaskJson { objects, goal }
+        })
+        .collect();
+    TasksFile {
+        schema: SCHEMA.into(),
+        domain: domain.name.clone(),
+        dist,
+        seed,
+        tasks,
+    }
+}
+
+/// Why a tasks file does not fit the spec.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("task {task}: {message}")]
+pub struct TasksFileError {
+    /// Which task (0-based).
+    pub task: usize,
+    /// What is wrong.
+    pub message: String,
+}
+
+/// Parses and validates a tasks file's text.
+pub fn parse(domain: &Domain, text: &str) -> Result<Vec<Task>, String> {
+    let file: TasksFile =
+        serde_json::from_str(text).map_err(|e| format!("not a tasks file: {e}"))?;
+    if file.schema != SCHEMA {
+        return Err(format!("schema `{}` is not `{SCHEMA}`", file.schema));
+    }
+    if file.domain != domain.name {
+        return Err(format!(
+            "the tasks are for domain `{}`, the spec is `{}`",
+            file.domain, domain.name
+        ));
+    }
+    file.tasks
+        .iter()
+        .enumerate()
+        .map(|(i, t)| {
+            from_json(domain, t).map_err(|m| {
+                TasksFileError {
+                    task: i,
+                    message: m,
+                }
+                .to_string()
+            })
+        })
+        .collect()
+}
+
+fn from_json(domain: &Domain, t: &TaskJson) -> Result<Task, String> {
+    let mut named = Vec::with_capacity(t.objects.len());
+    for o in &t.objects {
+        let ty = domain
+            .type_id(&o.ty)
+            .ok_or_else(|| format!("object `{}` has unknown type `{}`", o.name, o.ty))?;
+        if named.iter().any(|(n, _)| n == &o.name) {
+            return Err(format!("object `{}` appears twice", o.name));
+        }
+        named.push((o.name.clone(), ty));
+    }
+    let objects = Arc::new(Objects::named(domain, named));
+    let mut state = State::zeroed(objects.clone());
+    for o in &t.objects {
+        let id = objects.by_name(&o.name).expect("just laid out");
+        let ty = &domain.types[objects.types[id as usize]];
+        for key in o.features.keys() {
+            if ty.feature(key).is_none() {
+                return Err(format!(
+                    "object `{}`: type `{}` has no feature `{key}`",
+                    o.name, ty.name
+                ));
+            }
+        }
+        let start = objects.offsets[id as usize];
+        for f in &ty.features {
+            let v = o
+                .features
+                .get(&f.name)
+                .ok_or_else(|| format!("object `{}` lacks feature `{}`", o.name, f.name))?;
+            let vals: Vec<f64> = match v {
+                Json::Number(n) => vec![n.as_f64().unwrap_or(f64::NAN)],
+                Json::Array(a) => a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect(),
+                _ => {
+                    return Err(format!(
+                        "object `{}`: feature `{}` is not a number or array",
+                        o.name, f.name
+                    ));
+                }
+            };
+            if vals.len() != f.kind.width()
+                || (f.kind != FeatureKind::Real && matches!(v, Json::Number(_)))
+            {
+                return Err(format!(
+                    "object `{}`: feature `{}` needs {} value(s), got {}",
+                    o.name,
+                    f.name,
+                    f.kind.width(),
+                    vals.len()
+                ));
+            }
+            if vals.iter().any(|x| !x.is_finite()) {
+                return Err(format!(
+                    "object `{}`: feature `{}` is not finite",
+                    o.name, f.name
+                ));
+            }
+            state.data[start + f.offset..start + f.offset + vals.len()].copy_from_slice(&vals);
+        }
+    }
+    let mut goal = Vec::new();
+    for a in &t.goal {
+        let pred = domain
+            .pred_id(&a.predicate)
+            .ok_or_else(|| format!("unknown goal predicate `{}`", a.predicate))?;
+        let p = &domain.predicates[pred];
+        if a.args.len() != p.params.len() {
+            return Err(format!(
+                "`{}` takes {} argument(s), got {}",
+                p.name,
+                p.params.len(),
+                a.args.len()
+            ));
+        }
+        let mut args = Vec::new();
+        for (name, (_, t)) in a.args.iter().zip(&p.params) {
+            let o = objects
+                .by_name(name)
+                .ok_or_else(|| format!("goal `{}` names unknown object `{name}`", p.name))?;
+            if objects.types[o as usize] != *t {
+                return Err(format!(
+                    "goal `{}`: `{name}` is not a `{}`",
+                    p.name, domain.types[*t].name
+                ));
+            }
+            args.push(o);
+        }
+        goal.push(GroundAtom { pred, args });
+    }
+    Ok(Task { init: state, goal })
+}

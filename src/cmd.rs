@@ -1,0 +1,208 @@
+//! The subcommands.
+
+use crate::fail::{Failure, write_atomic};
+use crate::load;
+use ivntr_compiler::ir::Dist;
+use ivntr_compiler::{Severity, Style, compile, pddl, render, taskgen, tasks_json};
+use std::path::Path;
+use std::time::Instant;
+
+/// `ivntr check`
+pub fn check(spec: &str, json: bool) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let start = Instant::now();
+    let out = compile(&src.text, &ivntr_domains::natives());
+    let elapsed = start.elapsed();
+    let errors = out.diagnostics.iter().filter(|d| d.is_error()).count();
+    let warnings = out.diagnostics.len() - errors;
+    if json {
+        let diags: Vec<serde_json::Value> = out
+            .diagnostics
+            .iter()
+            .map(|d| {
+                let s = d.primary_span();
+                let (line, col) = line_col(&src.text, s.start);
+                serde_json::json!({
+                    "severity": if d.severity == Severity::Error { "error" } else { "warning" },
+                    "code": d.code,
+                    "message": d.message,
+                    "line": line, "column": col, "start": s.start, "end": s.end,
+                    "help": d.help,
+                })
+            })
+            .collect();
+        let obj = serde_json::json!({
+            "file": src.file,
+            "ok": errors == 0,
+            "errors": errors,
+            "warnings": warnings,
+            "diagnostics": diags,
+            "seconds": elapsed.as_secs_f64(),
+        });
+        println!("{obj}");
+    } else if !out.diagnostics.is_empty() {
+        eprint!(
+            "{}",
+            render(&out.diagnostics, &src.file, &src.text, load::style())
+        );
+    }
+    match out.domain {
+        Some(d) => {
+            if !json {
+                println!(
+                    "ok: {} ({}) — {} types, {} predicates, {} controllers, {} oracle operators; {warnings} warning{} — {:.2} ms",
+                    d.name,
+                    src.file,
+                    d.types.len(),
+                    d.predicates.len(),
+                    d.controllers.len(),
+                    d.operators.len(),
+                    if warnings == 1 { "" } else { "s" },
+                    elapsed.as_secs_f64() * 1e3
+                );
+            }
+            Ok(())
+        }
+        None if json => Err(Failure::rendered(String::new())),
+        None => Err(Failure::rendered(format!(
+            "error: {errors} error{} in {}",
+            if errors == 1 { "" } else { "s" },
+            src.file
+        ))),
+    }
+}
+
+fn line_col(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let col = before
+        .rsplit('\n')
+        .next()
+        .map(|l| l.chars().count())
+        .unwrap_or(0)
+        + 1;
+    (line, col)
+}
+
+/// `ivntr compile --emit pddl`
+pub fn compile_pddl(
+    spec: &str,
+    output: Option<&Path>,
+    tasks: Option<&Path>,
+) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    let domain_text = pddl::domain_pddl(&domain);
+    let Some(dir) = output else {
+        if tasks.is_some() {
+            return Err(Failure::user(
+                "--tasks writes one problem file per task; give an output directory with -o DIR",
+            ));
+        }
+        print!("{domain_text}");
+        return Ok(());
+    };
+    let tasks = match tasks {
+        Some(path) => {
+            let text = std::fs::read_to_string(path)
+                .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", path.display())))?;
+            tasks_json::parse(&domain, &text)
+                .map_err(|e| Failure::user(format!("{}: {e}", path.display())))?
+        }
+        None => Vec::new(),
+    };
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", dir.display())))?;
+    write_atomic(&dir.join("domain.pddl"), domain_text.as_bytes())?;
+    for (i, t) in tasks.iter().enumerate() {
+        let name = format!("{}-{i:03}", domain.name);
+        let text = pddl::problem_pddl(&domain, t, &name).map_err(|e| runtime_failure(&src, &e))?;
+        write_atomic(&dir.join(format!("problem-{i:03}.pddl")), text.as_bytes())?;
+    }
+    eprintln!(
+        "wrote {} (domain.pddl{})",
+        dir.display(),
+        if tasks.is_empty() {
+            String::new()
+        } else {
+            format!(" and {} problems", tasks.len())
+        }
+    );
+    Ok(())
+}
+
+/// A runtime error of the spec's expressions, drawn against the spec.
+pub fn runtime_failure(src: &load::Source, e: &ivntr_compiler::eval::RuntimeError) -> Failure {
+    let d = ivntr_compiler::Diagnostic::error(
+        "runtime::error",
+        e.message.clone(),
+        e.span,
+        "while evaluating this",
+    );
+    Failure::rendered(render(&[d], &src.file, &src.text, load::style()))
+}
+
+/// `ivntr tasks`
+pub fn tasks(
+    spec: &str,
+    dist: Dist,
+    n: u64,
+    seed: u64,
+    output: Option<&Path>,
+) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    let tasks = taskgen::generate(&domain, dist, n, seed).map_err(|e| match &e {
+        taskgen::TaskGenError::Runtime { task, error } => {
+            let mut f = runtime_failure(&src, error);
+            f.message = format!("task {task}:\n{}", f.message);
+            f
+        }
+        other => Failure::user(other.to_string()),
+    })?;
+    let file = tasks_json::to_file(&domain, &tasks, Some(dist), Some(seed));
+    let mut text = serde_json::to_string_pretty(&file)
+        .map_err(|e| Failure::user(format!("cannot encode tasks: {e}")))?;
+    text.push('\n');
+    match output {
+        Some(path) => write_atomic(path, text.as_bytes()),
+        None => {
+            print!("{text}");
+            Ok(())
+        }
+    }
+}
+
+/// `ivntr layout`
+pub fn layout(spec: &str, json: bool) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    if json {
+        let types: Vec<serde_json::Value> = domain
+            .types
+            .iter()
+            .map(
+                |t| serde_json::json!({ "type": t.name, "width": t.width, "columns": t.columns() }),
+            )
+            .collect();
+        println!(
+            "{}",
+            serde_json::json!({ "domain": domain.name, "types": types })
+        );
+        return Ok(());
+    }
+    for t in &domain.types {
+        println!("{} ({} floats)", t.name, t.width);
+        for f in &t.features {
+            println!(
+                "  [{:>3}..{:>3})  {:<20} {:?}",
+                f.offset,
+                f.offset + f.kind.width(),
+                f.name,
+                f.kind
+            );
+        }
+    }
+    let _ = Style::Plain;
+    Ok(())
+}

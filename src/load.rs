@@ -1,0 +1,88 @@
+//! Finding, reading and compiling the spec a command names.
+
+use crate::fail::Failure;
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::{Diagnostic, Style, compile, render};
+use std::io::IsTerminal;
+use std::path::Path;
+
+/// A spec's text and where it came from.
+pub struct Source {
+    /// Name shown in diagnostics.
+    pub file: String,
+    /// The text.
+    pub text: String,
+}
+
+/// Resolves SPEC: a path to an `.ivn` file, or the name of a bundled domain.
+pub fn source(spec: &str) -> Result<Source, Failure> {
+    let path = Path::new(spec);
+    if path.exists() {
+        let bytes =
+            std::fs::read(path).map_err(|e| Failure::user(format!("cannot read `{spec}`: {e}")))?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            Failure::user(format!(
+                "`{spec}` is not UTF-8 text (invalid byte at offset {})",
+                e.utf8_error().valid_up_to()
+            ))
+        })?;
+        return Ok(Source {
+            file: spec.to_string(),
+            text,
+        });
+    }
+    if let Some(b) = ivntr_domains::find(spec) {
+        return Ok(Source {
+            file: b.file.to_string(),
+            text: b.source.to_string(),
+        });
+    }
+    let names: Vec<&str> = ivntr_domains::BUNDLED.iter().map(|b| b.name).collect();
+    let hint = ivntr_compiler::diagnostic::did_you_mean(spec, names.iter().copied())
+        .unwrap_or_else(|| format!("bundled domains: {}", names.join(", ")));
+    Err(Failure::user(format!(
+        "`{spec}` is neither a file nor a bundled domain; {hint}"
+    )))
+}
+
+/// How to draw diagnostics on stderr.
+pub fn style() -> Style {
+    if std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none() {
+        Style::Color
+    } else {
+        Style::Plain
+    }
+}
+
+/// Compiles a source; prints warnings; fails with the rendered errors.
+pub fn domain(src: &Source) -> Result<(Domain, Vec<Diagnostic>), Failure> {
+    let out = compile(&src.text, &ivntr_domains::natives());
+    let warnings: Vec<Diagnostic> = out
+        .diagnostics
+        .iter()
+        .filter(|d| !d.is_error())
+        .cloned()
+        .collect();
+    match out.domain {
+        Some(d) => Ok((d, warnings)),
+        None => {
+            let errors = out.diagnostics.iter().filter(|d| d.is_error()).count();
+            let text = render(&out.diagnostics, &src.file, &src.text, style());
+            Err(Failure::rendered(format!(
+                "{text}\n{}: {errors} error{} in {}",
+                "error",
+                if errors == 1 { "" } else { "s" },
+                src.file
+            )))
+        }
+    }
+}
+
+/// Compiles and prints any warnings to stderr.
+pub fn domain_quiet_warnings(src: &Source) -> Result<Domain, Failure> {
+    let (d, warnings) = domain(src)?;
+    if !warnings.is_empty() {
+        eprint!("{}", render(&warnings, &src.file, &src.text, style()));
+    }
+    Ok(d)
+}
