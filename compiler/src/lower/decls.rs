@@ -264,15 +264,14 @@ impl Lowerer<'_> {
         });
     }
 
-    /// Binds parameters as the first slots of a body.
-    fn bind_params(&mut self, params: &[ast::Param], body: &mut Body) {
+    /// Binds parameters, whose types `declare` resolved, as the first slots of a body.
+    fn bind_params(&mut self, params: &[ast::Param], types: Vec<Ty>, body: &mut Body) {
         let mut seen: HashMap<String, Span> = HashMap::new();
-        for p in params {
+        for (p, ty) in params.iter().zip(types) {
             if let Some(&first) = seen.get(&p.name.name) {
                 self.duplicate("parameter", &p.name, first);
             }
             seen.insert(p.name.name.clone(), p.name.span);
-            let ty = self.ty(&p.ty);
             body.bind(&p.name.name, ty, p.name.span, false);
         }
     }
@@ -286,7 +285,8 @@ impl Lowerer<'_> {
         }
         self.current = Some((0, id));
         let mut body = Body::new(BodyKind::Pure);
-        self.bind_params(&f.params, &mut body);
+        let types = self.domain.functions[id].params.clone();
+        self.bind_params(&f.params, types, &mut body);
         let (e, ty) = self.expr(&f.body, &mut body);
         let ret = self.domain.functions[id].ret.clone();
         if !ty.fits(&ret) {
@@ -315,7 +315,18 @@ impl Lowerer<'_> {
         }
         self.current = Some((1, id));
         let mut body = Body::new(BodyKind::Pure);
-        self.bind_params(&p.params, &mut body);
+        let types = self.domain.predicates[id]
+            .params
+            .iter()
+            .map(|(_, t)| {
+                if *t == usize::MAX {
+                    Ty::Error
+                } else {
+                    Ty::Obj(TypeSet::one(*t))
+                }
+            })
+            .collect();
+        self.bind_params(&p.params, types, &mut body);
         let (e, ty) = self.expr(&p.body, &mut body);
         if !ty.is_bool() {
             let got = self.show(&ty);

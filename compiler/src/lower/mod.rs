@@ -81,10 +81,46 @@ pub mod codes {
     pub const SIGNATURE: &str = "compiler::invalid_signature";
     /// Warning: a feature nothing reads or writes.
     pub const UNUSED_FEATURE: &str = "compiler::unused_feature";
-    /// Warning: a predicate or function nothing uses.
+    /// Warning: an oracle or goal predicate nothing uses.
     pub const UNUSED_PREDICATE: &str = "compiler::unused_predicate";
+    /// Warning: a function nothing calls.
+    pub const UNUSED_FUNCTION: &str = "compiler::unused_function";
     /// Warning: a `train` or `test` distribution is missing.
     pub const MISSING_DIST: &str = "compiler::missing_distribution";
+
+    /// Every code, for documentation and coverage tests.
+    pub const ALL: &[&str] = &[
+        SYNTAX,
+        DUPLICATE,
+        UNKNOWN_TYPE,
+        UNKNOWN_NAME,
+        UNKNOWN_FUNCTION,
+        UNKNOWN_PREDICATE,
+        UNKNOWN_FEATURE,
+        FEATURE_WRONG_TYPE,
+        EFFECT_TARGET,
+        ARITY,
+        TYPE_MISMATCH,
+        NON_BOOLEAN,
+        BOUNDS,
+        NONLINEAR,
+        UNBOUND,
+        STATIC_EFFECT,
+        NOT_GOAL,
+        RANDOM_IN_PURE,
+        RECURSION,
+        MISPLACED,
+        UNASSIGNED,
+        NOT_CONSTANT,
+        NATIVE,
+        SETTING,
+        COUNT,
+        SIGNATURE,
+        UNUSED_FEATURE,
+        UNUSED_PREDICATE,
+        UNUSED_FUNCTION,
+        MISSING_DIST,
+    ];
 }
 
 /// Compiles a spec against the host's natives.
@@ -108,6 +144,11 @@ pub fn compile(source: &str, natives: &Natives) -> Compiled {
         domain: ok.then_some(lx.domain),
         diagnostics,
     }
+}
+
+/// `1 argument`, `2 arguments`.
+pub(crate) fn plural(n: usize, word: &str) -> String {
+    format!("{n} {word}{}", if n == 1 { "" } else { "s" })
 }
 
 /// What kind of body is being lowered: decides what is allowed in it.
@@ -467,7 +508,17 @@ impl<'n> Lowerer<'n> {
     }
 
     fn warn_unused(&mut self, name: &ast::Ident, what: &str) {
-        if !self.callee_used.get(&name.name).copied().unwrap_or(false) {
+        // A duplicate was reported already; only the declaration that counts can be unused.
+        let registered = self
+            .callables
+            .get(&name.name)
+            .is_some_and(|&(_, s)| s == name.span);
+        if registered && !self.callee_used.get(&name.name).copied().unwrap_or(false) {
+            let code = if what == "function" {
+                codes::UNUSED_FUNCTION
+            } else {
+                codes::UNUSED_PREDICATE
+            };
             let help = match what {
                 "oracle predicate" => "name it in an oracle operator, or drop it",
                 "goal predicate" => "`achieve` it in the tasks' goal block, or drop it",
@@ -475,7 +526,7 @@ impl<'n> Lowerer<'n> {
             };
             self.diags.push(
                 Diagnostic::warning(
-                    codes::UNUSED_PREDICATE,
+                    code,
                     format!("{what} `{}` is never used", name.name),
                     name.span,
                     "unused",

@@ -1,0 +1,70 @@
+//! Building states by hand and stepping controllers by name, for the dynamics tests.
+#![allow(dead_code)]
+
+use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::simulator::{Step, step};
+use ivntr_compiler::state::{Objects, State};
+use ivntr_compiler::value::ObjId;
+use rand::SeedableRng;
+use std::sync::Arc;
+
+pub fn domain(name: &str) -> Domain {
+    let b = ivntr_domains::find(name).expect("bundled");
+    ivntr_compiler::compile(b.source, &ivntr_domains::natives())
+        .domain
+        .expect("compiles")
+}
+
+/// A state with `counts` objects per type name, all features zero.
+pub fn state(d: &Domain, counts: &[(&str, usize)]) -> State {
+    let mut n = vec![0; d.types.len()];
+    for (t, k) in counts {
+        n[d.type_id(t).expect("type")] = *k;
+    }
+    State::zeroed(Arc::new(Objects::new(d, &n)))
+}
+
+fn obj(s: &State, name: &str) -> ObjId {
+    s.objects
+        .by_name(name)
+        .unwrap_or_else(|| panic!("no object {name}"))
+}
+
+fn offset(d: &Domain, s: &State, o: &str, f: &str) -> usize {
+    let id = obj(s, o);
+    let ty = &d.types[s.objects.types[id as usize]];
+    s.objects.offsets[id as usize]
+        + ty.feature(f)
+            .unwrap_or_else(|| panic!("no feature {f}"))
+            .offset
+}
+
+pub fn set(d: &Domain, s: &mut State, o: &str, features: &[(&str, f64)]) {
+    for (f, v) in features {
+        let i = offset(d, s, o, f);
+        s.data[i] = *v;
+    }
+}
+
+pub fn get(d: &Domain, s: &State, o: &str, f: &str) -> f64 {
+    s.data[offset(d, s, o, f)]
+}
+
+pub fn run(d: &Domain, s: &State, ctrl: &str, args: &[&str], params: &[f64]) -> Step {
+    let mut m = Machine::new(d);
+    let c = d
+        .controller_id(ctrl)
+        .unwrap_or_else(|| panic!("no controller {ctrl}"));
+    let args: Vec<ObjId> = args.iter().map(|a| obj(s, a)).collect();
+    step(&mut m, s, c, &args, params, &mut Rng::seed_from_u64(0)).expect("step")
+}
+
+pub fn holds(d: &Domain, s: &State, pred: &str, args: &[&str]) -> bool {
+    let mut m = Machine::new(d);
+    let p = d
+        .pred_id(pred)
+        .unwrap_or_else(|| panic!("no predicate {pred}"));
+    let args: Vec<ObjId> = args.iter().map(|a| obj(s, a)).collect();
+    m.predicate(p, &args, s).expect("evaluates")
+}
