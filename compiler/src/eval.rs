@@ -42,7 +42,7 @@ const MAX_CALL_DEPTH: usize = 256;
 /// may take. Legal specs use a tiny fraction; the budget turns a hostile spec (nested
 /// quantifiers over huge ranges, `tries 100000000` inside `tries 100000000`) into an error
 /// instead of a hang.
-pub const DEFAULT_FUEL: u64 = 200_000_000;
+pub const DEFAULT_FUEL: u64 = 20_000_000;
 
 /// An evaluator over one domain. Reuse it: it keeps its stack allocation.
 pub struct Machine<'d> {
@@ -642,14 +642,14 @@ fn random(b: Builtin, a: &[Value], rng: &mut Rng) -> Result<Value, String> {
     Ok(match b {
         Builtin::Uniform => {
             let (lo, hi) = (a[0].num(), a[1].num());
-            if !(lo <= hi) {
+            if lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) {
                 return Err(format!("uniform({lo}, {hi}) has an empty range"));
             }
             Value::Num(lo + (hi - lo) * unit(rng))
         }
         Builtin::Normal => {
             let (mu, sigma) = (a[0].num(), a[1].num());
-            if !(sigma >= 0.0) {
+            if sigma.is_nan() || sigma < 0.0 {
                 return Err(format!(
                     "normal({mu}, {sigma}) needs a non-negative deviation"
                 ));
@@ -658,7 +658,7 @@ fn random(b: Builtin, a: &[Value], rng: &mut Rng) -> Result<Value, String> {
         }
         Builtin::Randint => {
             let (lo, hi) = (a[0].num().ceil(), a[1].num().ceil());
-            if !(lo < hi) || hi - lo > 1e15 {
+            if lo.is_nan() || hi.is_nan() || lo >= hi || hi - lo > 1e15 {
                 return Err(format!("randint({lo}, {hi}) has an empty range"));
             }
             Value::Num(lo + ((hi - lo) * unit(rng)).floor().min(hi - lo - 1.0))

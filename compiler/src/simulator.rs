@@ -139,13 +139,13 @@ pub fn step(
         .chain(params.iter().map(|&p| Value::Num(p)));
     let base = machine.push_frame(frame, c.slots);
     let result = (|| {
-        if let Some(g) = &c.guard {
-            if !machine.expr(g, base, state, &mut None)?.bool() {
-                return Ok(Step {
-                    state: state.clone(),
-                    applied: false,
-                });
-            }
+        if let Some(g) = &c.guard
+            && !machine.expr(g, base, state, &mut None)?.bool()
+        {
+            return Ok(Step {
+                state: state.clone(),
+                applied: false,
+            });
         }
         let mut values = Vec::with_capacity(c.effects.len());
         for e in &c.effects {

@@ -749,9 +749,9 @@ impl Lowerer<'_> {
                 Diagnostic::error(
                     codes::ARITY,
                     format!(
-                        "`{}` takes {} argument(s), got {}",
+                        "`{}` takes {}, got {}",
                         pred.name,
-                        pred.params.len(),
+                        super::plural(pred.params.len(), "argument"),
                         a.args.len()
                     ),
                     a.span,

@@ -648,13 +648,13 @@ impl Lowerer<'_> {
                 Diagnostic::error(
                     codes::ARITY,
                     format!(
-                        "`{}` takes {} argument(s), got {}",
+                        "`{}` takes {}, got {}",
                         name.name,
-                        params.len(),
+                        super::plural(params.len(), "argument"),
                         args.len()
                     ),
                     span,
-                    format!("{} argument(s) here", args.len()),
+                    format!("{} here", super::plural(args.len(), "argument")),
                 )
                 .with_label(decl, "declared here"),
             );

@@ -228,6 +228,9 @@ impl Body {
     }
 }
 
+/// A node of the call graph: `(0, function)` or `(1, predicate)`.
+type CallNode = (u8, usize);
+
 /// A callable name.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Callee {
@@ -247,7 +250,7 @@ pub(crate) struct Lowerer<'n> {
     /// Declared native signatures, for checking calls.
     native_sigs: Vec<(Vec<Ty>, Ty)>,
     /// Edges of the call graph, for rejecting recursion.
-    calls: HashMap<(u8, usize), Vec<((u8, usize), Span)>>,
+    calls: HashMap<CallNode, Vec<(CallNode, Span)>>,
     current: Option<(u8, usize)>,
     /// Uses, for the unused-item warnings.
     feature_used: HashMap<(TypeId, String), bool>,

@@ -204,9 +204,9 @@ impl Lowerer<'_> {
                 Diagnostic::error(
                     codes::ARITY,
                     format!(
-                        "`{}` takes {} argument(s), got {}",
+                        "`{}` takes {}, got {}",
                         pred.name,
-                        p_ir.params.len(),
+                        super::plural(p_ir.params.len(), "argument"),
                         args.len()
                     ),
                     s.span,
@@ -346,10 +346,11 @@ fn mark_assigned(stmts: &[Stmt], first: u32, assigned: &mut [bool]) {
     for s in stmts {
         match &s.kind {
             StmtKind::SetLocal(slot, _) => {
-                if let Some(i) = slot.checked_sub(first).map(|i| i as usize) {
-                    if i < assigned.len() {
-                        assigned[i] = true;
-                    }
+                if let Some(a) = slot
+                    .checked_sub(first)
+                    .and_then(|i| assigned.get_mut(i as usize))
+                {
+                    *a = true;
                 }
             }
             StmtKind::If(_, a, b) => {
