@@ -152,7 +152,7 @@ pub fn tasks(
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let tasks = taskgen::generate(&domain, dist, n, seed).map_err(|e| match &e {
+    let tasks = taskgen::generate(&domain, dist, n, seed + crate::planning::EVAL_SEED_OFFSET).map_err(|e| match &e {
         taskgen::TaskGenError::Runtime { task, error } => {
             let mut f = runtime_failure(&src, error);
             f.message = format!("task {task}:\n{}", f.message);

@@ -3,6 +3,7 @@
 mod cmd;
 mod fail;
 mod load;
+mod planning;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -44,6 +45,9 @@ enum Command {
         tasks: Option<PathBuf>,
     },
     /// Generate tasks of a distribution as JSON (schema `ivntr.tasks/1`).
+    ///
+    /// These are the evaluation tasks of seed S (drawn with seed S + 10000): exactly the tasks
+    /// `ivntr eval --dist D --seed S` evaluates, so a failure can be replayed with `ivntr plan`.
     Tasks {
         /// Spec file or bundled domain name.
         spec: String,
@@ -67,6 +71,65 @@ enum Command {
         /// Print as JSON.
         #[arg(long)]
         json: bool,
+    },
+    /// Plan tasks from a tasks file and print each plan and its outcome.
+    Plan {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// A tasks file (from `ivntr tasks`).
+        #[arg(long)]
+        tasks: PathBuf,
+        /// Only this task (0-based).
+        #[arg(long)]
+        task: Option<usize>,
+        /// Seed of tie-breaking and sampling.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print as JSON.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        args: planning::PlanArgs,
+    },
+    /// Plan, execute and check the goal on N generated tasks; report the success rate.
+    ///
+    /// The tasks are those of `ivntr tasks SPEC --dist D --seed S` (drawn with seed S + 10000).
+    Eval {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// Which distribution.
+        #[arg(long, value_enum)]
+        dist: DistArg,
+        /// How many tasks.
+        #[arg(short, default_value_t = 50)]
+        n: u64,
+        /// Seed.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Print one JSON object.
+        #[arg(long)]
+        json: bool,
+        #[command(flatten)]
+        args: planning::PlanArgs,
+    },
+    /// Oracle demonstrations on N train tasks (schema `ivntr.demos/1`).
+    Demos {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// How many train tasks.
+        #[arg(short, default_value_t = 500)]
+        n: u64,
+        /// Seed of the train tasks.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Output file.
+        #[arg(short, long)]
+        output: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+        #[command(flatten)]
+        args: planning::PlanArgs,
     },
     /// List the bundled domains.
     Domains,
@@ -142,6 +205,9 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             output,
         } => cmd::tasks(&spec, dist.into(), n, seed, output.as_deref()),
         Command::Layout { spec, json } => cmd::layout(&spec, json),
+        Command::Plan { spec, tasks, task, seed, json, args } => planning::plan_cmd(&spec, &tasks, task, &args, seed, json),
+        Command::Eval { spec, dist, n, seed, json, args } => planning::eval_cmd(&spec, dist.into(), n, seed, &args, json),
+        Command::Demos { spec, n, seed, output, quiet, args } => planning::demos_cmd(&spec, n, seed, &output, &args, quiet),
         Command::Domains => {
             for b in ivntr_domains::BUNDLED {
                 println!("{:<12} {}", b.name, b.summary);

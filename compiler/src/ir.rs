@@ -283,6 +283,8 @@ pub struct Operator {
     pub vars: Vec<(String, TypeId)>,
     /// Preconditions.
     pub pre: Vec<LiftedAtom>,
+    /// Pairs of variables that must name different objects.
+    pub distinct: Vec<(usize, usize)>,
     /// Add effects.
     pub add: Vec<LiftedAtom>,
     /// Delete effects.

@@ -243,6 +243,8 @@ pub struct OracleOp {
     pub extra: Vec<Param>,
     /// Preconditions.
     pub pre: Vec<Atom>,
+    /// `x != y` preconditions: the two variables name different objects.
+    pub distinct: Vec<(Ident, Ident)>,
     /// Add effects.
     pub add: Vec<Atom>,
     /// Delete effects.

@@ -181,6 +181,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::bound => "a bound `name in [lo, hi]`",
         Rule::assign | Rule::lvalue => "an assignment",
         Rule::atom | Rule::atoms => "an atom `P(x, ...)`",
+        Rule::distinct => "`x != y`",
         Rule::pre => "`pre`",
         Rule::add => "`add`",
         Rule::del => "`del`",
@@ -509,6 +510,7 @@ impl Builder {
             name: None,
             extra: Vec::new(),
             pre: Vec::new(),
+            distinct: Vec::new(),
             add: Vec::new(),
             del: Vec::new(),
             sample: None,
@@ -518,7 +520,17 @@ impl Builder {
             match q.as_rule() {
                 Rule::ident => op.name = Some(ident(q)),
                 Rule::params => op.extra = self.params(q)?,
-                Rule::pre => op.pre.extend(atoms(q)),
+                Rule::pre => {
+                    for item in q.into_inner() {
+                        if item.as_rule() == Rule::distinct {
+                            let mut i = item.into_inner();
+                            let a = ident(i.next().expect("lhs"));
+                            op.distinct.push((a, ident(i.next().expect("rhs"))));
+                        } else {
+                            op.pre.push(atom(item));
+                        }
+                    }
+                }
                 Rule::add => op.add.extend(atoms(q)),
                 Rule::del => op.del.extend(atoms(q)),
                 Rule::sample => {
@@ -878,19 +890,14 @@ impl Builder {
 }
 
 fn atoms(p: Pair<Rule>) -> Vec<Atom> {
-    p.into_inner()
-        .flat_map(|a| a.into_inner())
-        .map(|a| {
-            let span = span_of(&a);
-            let mut i = a.into_inner();
-            let pred = ident(i.next().expect("pred"));
-            Atom {
-                pred,
-                args: i.map(ident).collect(),
-                span,
-            }
-        })
-        .collect()
+    p.into_inner().flat_map(|a| a.into_inner()).map(atom).collect()
+}
+
+fn atom(a: Pair<Rule>) -> Atom {
+    let span = span_of(&a);
+    let mut i = a.into_inner();
+    let pred = ident(i.next().expect("pred"));
+    Atom { pred, args: i.map(ident).collect(), span }
 }
 
 /// Operator, precedence (higher binds tighter) and right-associativity.

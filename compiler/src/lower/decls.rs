@@ -672,6 +672,21 @@ impl Lowerer<'_> {
                 .collect()
         };
         let pre = lifted(self, &op.pre, false);
+        let mut distinct = Vec::new();
+        for (a, b) in &op.distinct {
+            let mut var = |x: &ast::Ident| match vars.iter().position(|v| v.0 == x.name) {
+                Some(i) => Some(i),
+                None => {
+                    let help = did_you_mean(&x.name, vars.iter().map(|v| v.0.as_str()));
+                    let d = self.error(codes::UNBOUND, format!("`{}` is not a variable of this operator", x.name), x.span, "unbound");
+                    d.help = help;
+                    None
+                }
+            };
+            if let (Some(i), Some(j)) = (var(a), var(b)) {
+                distinct.push((i.min(j), i.max(j)));
+            }
+        }
         let add = lifted(self, &op.add, true);
         let del = lifted(self, &op.del, true);
         let sampler = match &op.sample {
@@ -701,6 +716,7 @@ impl Lowerer<'_> {
             controller: ctrl,
             vars,
             pre,
+            distinct,
             add,
             del,
             sampler,

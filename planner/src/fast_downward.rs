@@ -1,0 +1,140 @@
+//! Fast Downward as an external task planner: the abstract task goes out as PDDL, FD's plan
+//! comes back as a skeleton of our ground operators.
+//!
+//! The command comes from `IVNTR_FAST_DOWNWARD` (e.g. `python3 /path/fast-downward.py`), else
+//! `fast-downward` or `fast-downward.py` on `PATH`.
+
+use crate::abstraction::Abstraction;
+use crate::ground::{AbstractTask, OpId};
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::pddl;
+use ivntr_compiler::state::Objects;
+use std::collections::HashMap;
+use std::path::PathBuf;
+use std::process::Command;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::time::Instant;
+
+/// The environment variable naming the Fast Downward command.
+pub const ENV: &str = "IVNTR_FAST_DOWNWARD";
+
+/// The command that runs Fast Downward, or why there is none.
+pub fn command() -> Result<Vec<String>, String> {
+    if let Ok(v) = std::env::var(ENV) {
+        let parts: Vec<String> = v.split_whitespace().map(String::from).collect();
+        if !parts.is_empty() {
+            return Ok(parts);
+        }
+    }
+    let path = std::env::var_os("PATH").unwrap_or_default();
+    for dir in std::env::split_paths(&path) {
+        for name in ["fast-downward", "fast-downward.py"] {
+            let p = dir.join(name);
+            if p.is_file() {
+                return Ok(vec![p.to_string_lossy().into_owned()]);
+            }
+        }
+    }
+    Err(format!(
+        "Fast Downward was not found: set {ENV} to the command that runs it (for the PyPI wheel: \
+         `pip install up-fast-downward`, then {ENV}=\"python3 $(python3 -c 'import up_fast_downward, os; \
+         print(os.path.dirname(up_fast_downward.__file__))')/downward/fast-downward.py\"), or put \
+         `fast-downward` on PATH"
+    ))
+}
+
+/// PDDL of an abstract task: the domain over the abstraction's predicates and the operators,
+/// and the problem from the task's initial facts and goal.
+pub fn task_pddl(domain: &Domain, abstraction: &dyn Abstraction, task: &AbstractTask, objects: &Objects) -> (String, String) {
+    let tname = |t: usize| pddl::type_name(&domain.types[t].name);
+    let types: Vec<String> = (0..domain.types.len()).map(tname).collect();
+    let preds: Vec<pddl::Predicate> = (0..abstraction.len())
+        .map(|p| pddl::Predicate {
+            name: abstraction.name(p).to_string(),
+            args: abstraction.arg_types(p).iter().enumerate().map(|(i, &t)| (format!("x{i}"), tname(t))).collect(),
+            comment: String::new(),
+        })
+        .collect();
+    let actions: Vec<pddl::Action> = task
+        .lifted
+        .iter()
+        .map(|op| {
+            let atom = |a: &ivntr_compiler::ir::LiftedAtom| pddl::lifted_atom(abstraction.name(a.pred), a, &op.vars);
+            pddl::Action {
+                name: op.name.clone(),
+                params: op.vars.iter().map(|(n, t)| (n.clone(), tname(*t))).collect(),
+                pre: op.pre.iter().map(atom).chain(op.distinct.iter().map(|&(a, b)| pddl::distinct(a, b, &op.vars))).collect(),
+                add: op.add.iter().map(atom).collect(),
+                del: op.del.iter().map(atom).collect(),
+            }
+        })
+        .collect();
+    let dom = pddl::write_domain("The abstract task of one ivntr planning call.", &domain.name, &types, &preds, &actions);
+    let show = |f: usize| pddl::ground_atom(abstraction.name(task.facts[f].pred), &task.facts[f], &objects.names);
+    let init: Vec<String> = task.init.ones().map(show).collect();
+    let goal: Vec<String> = task.goal.iter().map(|&f| show(f)).collect();
+    let prob = pddl::write_problem("task", &domain.name, &pddl::objects(domain, objects), &init, &goal);
+    (dom, prob)
+}
+
+/// Parses a plan file (`(name obj ...)` per line, `;` comments) into ground operators.
+pub fn parse_plan(text: &str, task: &AbstractTask, objects: &Objects) -> Result<Vec<OpId>, String> {
+    let mut by_name: HashMap<String, OpId> = HashMap::new();
+    for o in 0..task.ops.len() {
+        by_name.insert(task.op_name(o, &objects.names).to_lowercase(), o);
+    }
+    let mut plan = Vec::new();
+    for line in text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with(';')) {
+        let inner = line.trim_start_matches('(').trim_end_matches(')');
+        let key = inner.split_whitespace().collect::<Vec<_>>().join(" ").to_lowercase();
+        let op = by_name.get(&key).copied().ok_or_else(|| format!("the plan step `{line}` is not an operator of this task"))?;
+        plan.push(op);
+    }
+    Ok(plan)
+}
+
+static CALLS: AtomicU64 = AtomicU64::new(0);
+
+/// Runs Fast Downward on the abstract task; `Ok(None)` when it proves there is no plan or
+/// runs out of time.
+pub fn solve(
+    command: &[String],
+    search: &str,
+    domain: &Domain,
+    abstraction: &dyn Abstraction,
+    task: &AbstractTask,
+    objects: &Objects,
+    deadline: Instant,
+) -> Result<Option<Vec<OpId>>, String> {
+    let dir: PathBuf = std::env::temp_dir().join(format!("ivntr-fd-{}-{}", std::process::id(), CALLS.fetch_add(1, Ordering::Relaxed)));
+    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let (dom, prob) = task_pddl(domain, abstraction, task, objects);
+    let write = |name: &str, text: &str| std::fs::write(dir.join(name), text).map_err(|e| format!("cannot write {name}: {e}"));
+    write("domain.pddl", &dom)?;
+    write("problem.pddl", &prob)?;
+    let remaining = deadline.saturating_duration_since(Instant::now()).as_secs_f64().max(1.0).ceil() as u64;
+    let out = Command::new(&command[0])
+        .args(&command[1..])
+        .current_dir(&dir)
+        .arg("--overall-time-limit")
+        .arg(format!("{remaining}s"))
+        .arg("--plan-file")
+        .arg("plan")
+        .arg("domain.pddl")
+        .arg("problem.pddl")
+        .args(["--search", search])
+        .output()
+        .map_err(|e| format!("cannot run Fast Downward (`{}`): {e}", command.join(" ")))?;
+    let log = String::from_utf8_lossy(&out.stdout);
+    let result = if log.contains("Solution found") {
+        let text = std::fs::read_to_string(dir.join("plan")).map_err(|e| format!("Fast Downward wrote no plan: {e}"))?;
+        parse_plan(&text, task, objects).map(Some)
+    } else if log.contains("Search stopped without finding a solution") || log.contains("time limit") || log.contains("Time limit") {
+        Ok(None)
+    } else {
+        let tail: Vec<&str> = log.lines().rev().take(5).collect();
+        Err(format!("Fast Downward failed (exit {:?}): {}", out.status.code(), tail.into_iter().rev().collect::<Vec<_>>().join(" | ")))
+    };
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}

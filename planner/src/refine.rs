@@ -1,0 +1,185 @@
+//! Refinement: turning a skeleton into executable steps by depth-first backtracking over
+//! samples (SeSamE's low level).
+//!
+//! Step `t` draws up to `samples_per_step` proposals (one for a parameterless controller),
+//! projects each onto the controller's feasible set and simulates it. A step fails when its
+//! guard is false, when it leaves the state unchanged, or when the expected atoms after it do
+//! not hold: the atoms regressed from the goal, `N_T = goal`, `N_t = (N_{t+1} − add_t) ∪ pre_t`.
+//! A failed step is resampled while it has tries left; otherwise refinement backtracks to the
+//! previous step.
+
+use crate::abstraction::Abstraction;
+use crate::ground::{AbstractTask, FactId, OpId};
+use crate::projection::project;
+use crate::sampler::Sampler;
+use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::simulator::{SimError, step};
+use ivntr_compiler::state::State;
+use ivntr_compiler::value::ObjId;
+use std::time::Instant;
+
+/// One executable step: a controller, its objects, its parameters.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct Action {
+    /// The controller.
+    pub controller: usize,
+    /// Its objects.
+    pub objects: Vec<ObjId>,
+    /// Its parameters, feasible.
+    pub params: Vec<f64>,
+}
+
+/// How a refinement ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Refinement {
+    /// Every step refined: the actions and the states they lead through (init first).
+    Refined(Vec<Action>, Vec<State>),
+    /// Every combination of samples within the budget failed.
+    Exhausted,
+    /// The deadline passed.
+    Timeout,
+    /// The total sample budget ran out.
+    SampleBudget,
+}
+
+/// What refinement needs besides the skeleton.
+pub struct Refiner<'a, 'd> {
+    /// The simulator.
+    pub machine: &'a mut Machine<'d>,
+    /// Evaluates expected atoms.
+    pub abstraction: &'a mut dyn Abstraction,
+    /// Proposes parameters.
+    pub sampler: &'a mut dyn Sampler,
+    /// Tries per step with parameters.
+    pub samples_per_step: u64,
+    /// Samples drawn so far (across skeletons).
+    pub samples: u64,
+    /// Most samples in total.
+    pub max_samples: u64,
+    /// Why steps failed: `(skeleton step name, reason)` → count, for the user's diagnosis.
+    pub failures: std::collections::BTreeMap<(String, &'static str), u64>,
+    /// Object names, to name steps in `failures`.
+    pub names: Vec<String>,
+}
+
+/// The expected atoms after each step: `N_1 … N_T`, regressed from the goal.
+pub fn necessary_atoms(task: &AbstractTask, skeleton: &[OpId]) -> Vec<Vec<FactId>> {
+    let mut out = vec![Vec::new(); skeleton.len()];
+    let mut need: Vec<FactId> = task.goal.clone();
+    for t in (0..skeleton.len()).rev() {
+        out[t] = need.clone();
+        let op = &task.ops[skeleton[t]];
+        need.retain(|f| !op.add.contains(f));
+        for &p in &op.pre {
+            if !need.contains(&p) {
+                need.push(p);
+            }
+        }
+        need.sort_unstable();
+    }
+    out
+}
+
+impl Refiner<'_, '_> {
+    /// Refines `skeleton` from `init`.
+    pub fn refine(
+        &mut self,
+        task: &AbstractTask,
+        skeleton: &[OpId],
+        init: &State,
+        deadline: Instant,
+        rng: &mut Rng,
+    ) -> Result<Refinement, SimError> {
+        let n = skeleton.len();
+        let expected = necessary_atoms(task, skeleton);
+        let domain = self.machine.domain;
+        let max_tries: Vec<u64> = skeleton
+            .iter()
+            .map(|&o| {
+                let ctrl = task.lifted[task.ops[o].lifted].controller;
+                if domain.controllers[ctrl].params.is_empty() { 1 } else { self.samples_per_step.max(1) }
+            })
+            .collect();
+        let mut tries = vec![0u64; n];
+        let mut states: Vec<State> = Vec::with_capacity(n + 1);
+        states.push(init.clone());
+        let mut actions: Vec<Action> = Vec::with_capacity(n);
+        let mut cur = 0usize;
+        while cur < n {
+            if Instant::now() >= deadline {
+                return Ok(Refinement::Timeout);
+            }
+            if self.samples >= self.max_samples {
+                return Ok(Refinement::SampleBudget);
+            }
+            tries[cur] += 1;
+            self.samples += 1;
+            let g = &task.ops[skeleton[cur]];
+            let lifted = &task.lifted[g.lifted];
+            let ctrl = &domain.controllers[lifted.controller];
+            let objects = &g.objects[..ctrl.args.len().min(g.objects.len())];
+            let state = &states[cur];
+            let proposal = if ctrl.params.is_empty() {
+                Ok(Vec::new())
+            } else {
+                self.sampler.propose(g.lifted, &g.objects, state, rng)
+            };
+            let mut ok = None;
+            let reason = match proposal.map(|p| project(&p, &ctrl.params, &ctrl.constraints)) {
+                Err(_) => "sampler failed",
+                Ok(Err(_)) => "infeasible parameters",
+                Ok(Ok(params)) => {
+                    let r = step(self.machine, state, lifted.controller, objects, &params, rng)?;
+                    if !r.applied {
+                        "guard false"
+                    } else if r.state.data == state.data {
+                        "state unchanged"
+                    } else if !self.expected_hold(task, &expected[cur], &r.state)? {
+                        "expected atoms do not hold"
+                    } else {
+                        ok = Some((Action { controller: lifted.controller, objects: objects.to_vec(), params }, r.state));
+                        ""
+                    }
+                }
+            };
+            if ok.is_none() {
+                *self.failures.entry((format!("{cur}: {}", task.op_name(skeleton[cur], &self.names)), reason)).or_insert(0) += 1;
+            }
+            match ok {
+                Some((action, next)) => {
+                    actions.truncate(cur);
+                    states.truncate(cur + 1);
+                    actions.push(action);
+                    states.push(next);
+                    cur += 1;
+                }
+                None => {
+                    // Backtrack past every step that has used up its tries.
+                    loop {
+                        if tries[cur] < max_tries[cur] {
+                            break;
+                        }
+                        tries[cur] = 0;
+                        if cur == 0 {
+                            return Ok(Refinement::Exhausted);
+                        }
+                        cur -= 1;
+                    }
+                    actions.truncate(cur);
+                    states.truncate(cur + 1);
+                }
+            }
+        }
+        Ok(Refinement::Refined(actions, states))
+    }
+
+    fn expected_hold(&mut self, task: &AbstractTask, facts: &[FactId], state: &State) -> Result<bool, SimError> {
+        for &f in facts {
+            let a = &task.facts[f];
+            if !self.abstraction.holds(a.pred, &a.args, state)? {
+                return Ok(false);
+            }
+        }
+        Ok(true)
+    }
+}

@@ -1,0 +1,245 @@
+//! SeSamE: search for skeletons, sample and refine each, until one refines or a budget runs
+//! out. A call returns an outcome (never an error for "no plan") with its counters.
+
+use crate::abstraction::{Abstraction, LiftedOperator};
+use crate::fast_downward;
+use crate::ground::{AbstractTask, GroundError};
+use crate::heuristic::HeuristicKind;
+use crate::refine::{Action, Refinement, Refiner};
+use crate::sampler::Sampler;
+use crate::search::{Algorithm, SearchEnd, SkeletonSearch};
+use ivntr_compiler::eval::{Machine, Rng, RuntimeError};
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::simulator::SimError;
+use ivntr_compiler::state::{State, Task};
+use rand::SeedableRng;
+use std::time::{Duration, Instant};
+
+/// Where skeletons come from.
+#[derive(Clone, Debug, PartialEq)]
+pub enum TaskPlanner {
+    /// Our own search.
+    Internal {
+        /// The heuristic.
+        heuristic: HeuristicKind,
+        /// A* or GBFS.
+        algorithm: Algorithm,
+    },
+    /// An external Fast Downward: one skeleton per call, as in the reference.
+    FastDownward {
+        /// The command that runs it.
+        command: Vec<String>,
+        /// Its `--search` argument.
+        search: String,
+    },
+}
+
+/// Budgets and choices of one planning call.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Settings {
+    /// Wall-clock budget for the whole call, seconds.
+    pub timeout: f64,
+    /// Tries per step with parameters.
+    pub samples_per_step: u64,
+    /// Most skeletons tried.
+    pub skeletons: u64,
+    /// Most steps in a plan.
+    pub horizon: u64,
+    /// Most samples in total.
+    pub max_samples: u64,
+    /// Seed of the search's tie-breaking and of the samplers.
+    pub seed: u64,
+    /// Where skeletons come from.
+    pub task_planner: TaskPlanner,
+}
+
+impl Settings {
+    /// The domain's `plan { ... }` defaults with A* and LM-cut.
+    pub fn from_domain(domain: &Domain, seed: u64) -> Self {
+        let p = &domain.plan;
+        Settings {
+            timeout: p.timeout,
+            samples_per_step: p.samples_per_step,
+            skeletons: p.skeletons,
+            horizon: p.horizon,
+            max_samples: u64::MAX,
+            seed,
+            task_planner: TaskPlanner::Internal { heuristic: HeuristicKind::LmCut, algorithm: Algorithm::Astar },
+        }
+    }
+}
+
+/// Why a call stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Outcome {
+    /// A plan refined; its execution in the simulator reached the expected atoms.
+    Solved,
+    /// The wall-clock budget ran out.
+    Timeout,
+    /// The skeleton budget ran out without a refinable skeleton.
+    SkeletonLimit,
+    /// The search found no further skeleton.
+    SearchExhausted,
+    /// The total sample budget ran out.
+    SampleBudget,
+    /// The goal is unreachable in the abstraction.
+    Unreachable,
+}
+
+/// Counters of a call.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct Stats {
+    /// Search nodes expanded.
+    pub expanded: u64,
+    /// Search nodes created.
+    pub created: u64,
+    /// Heuristic evaluations.
+    pub evaluated: u64,
+    /// Skeletons tried.
+    pub skeletons: u64,
+    /// Samples drawn.
+    pub samples: u64,
+    /// Ground operators of the abstract task.
+    pub ground_ops: u64,
+    /// Wall time, seconds.
+    pub seconds: f64,
+}
+
+/// The result of a call.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlanResult {
+    /// Why it stopped.
+    pub outcome: Outcome,
+    /// More about the outcome (the unreachable atom, ...).
+    pub detail: Option<String>,
+    /// The plan, when solved.
+    pub actions: Vec<Action>,
+    /// The states it passes through (init first), when solved.
+    pub states: Vec<State>,
+    /// The abstract plan that refined (`Op obj ...`), when solved.
+    pub skeleton: Vec<String>,
+    /// Counters.
+    pub stats: Stats,
+}
+
+/// What can go wrong besides not finding a plan: the spec failing at runtime, or an external
+/// planner failing.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// A classifier failed.
+    #[error("{0}")]
+    Runtime(#[from] RuntimeError),
+    /// A step failed to simulate.
+    #[error("{0}")]
+    Sim(#[from] SimError),
+    /// Fast Downward failed.
+    #[error("{0}")]
+    External(String),
+}
+
+/// Plans for `task` with an abstraction, its operators and a sampler.
+pub fn plan(
+    domain: &Domain,
+    abstraction: &mut dyn Abstraction,
+    operators: &[LiftedOperator],
+    sampler: &mut dyn Sampler,
+    task: &Task,
+    settings: &Settings,
+) -> Result<PlanResult, PlanError> {
+    let start = Instant::now();
+    let deadline = start + Duration::from_secs_f64(settings.timeout.clamp(0.0, 1e9));
+    let mut result = PlanResult {
+        outcome: Outcome::Timeout,
+        detail: None,
+        actions: Vec::new(),
+        states: Vec::new(),
+        skeleton: Vec::new(),
+        stats: Stats::default(),
+    };
+    let finish = |mut r: PlanResult| {
+        r.stats.seconds = start.elapsed().as_secs_f64();
+        Ok(r)
+    };
+    let abs_task = match AbstractTask::new(abstraction, operators, &task.init, &task.goal) {
+        Ok(t) => t,
+        Err(GroundError::Unreachable { missing }) => {
+            result.outcome = Outcome::Unreachable;
+            result.detail = Some(format!("{missing} is unreachable"));
+            return finish(result);
+        }
+        Err(GroundError::Runtime(e)) => return Err(e.into()),
+    };
+    result.stats.ground_ops = abs_task.ops.len() as u64;
+    let mut machine = Machine::new(domain);
+    let mut refiner = Refiner {
+        machine: &mut machine,
+        abstraction,
+        sampler,
+        samples_per_step: settings.samples_per_step,
+        samples: 0,
+        max_samples: settings.max_samples,
+        failures: Default::default(),
+        names: task.init.objects.names.clone(),
+    };
+    let objects = &task.init.objects;
+    let try_skeleton = |refiner: &mut Refiner, skeleton: Vec<usize>, k: u64, result: &mut PlanResult| -> Result<Option<Outcome>, PlanError> {
+        result.stats.skeletons = k + 1;
+        let mut rng = Rng::seed_from_u64(settings.seed);
+        rng.set_stream(k);
+        let r = refiner.refine(&abs_task, &skeleton, &task.init, deadline, &mut rng)?;
+        result.stats.samples = refiner.samples;
+        Ok(match r {
+            Refinement::Refined(actions, states) => {
+                result.actions = actions;
+                result.states = states;
+                result.skeleton = skeleton.iter().map(|&o| abs_task.op_name(o, &objects.names)).collect();
+                Some(Outcome::Solved)
+            }
+            Refinement::Exhausted => None,
+            Refinement::Timeout => Some(Outcome::Timeout),
+            Refinement::SampleBudget => Some(Outcome::SampleBudget),
+        })
+    };
+    match &settings.task_planner {
+        TaskPlanner::Internal { heuristic, algorithm } => {
+            let mut search = SkeletonSearch::new(&abs_task, *heuristic, *algorithm, settings.seed, settings.skeletons, settings.horizon);
+            let mut k = 0;
+            let outcome = loop {
+                let next = search.next_skeleton(deadline);
+                result.stats.expanded = search.stats.expanded;
+                result.stats.created = search.stats.created;
+                result.stats.evaluated = search.stats.evaluated;
+                match next {
+                    Ok(skeleton) => {
+                        if let Some(o) = try_skeleton(&mut refiner, skeleton, k, &mut result)? {
+                            break o;
+                        }
+                        k += 1;
+                    }
+                    Err(SearchEnd::Limit) => break Outcome::SkeletonLimit,
+                    Err(SearchEnd::Timeout) => break Outcome::Timeout,
+                    Err(SearchEnd::Exhausted) => break Outcome::SearchExhausted,
+                }
+            };
+            result.outcome = outcome;
+        }
+        TaskPlanner::FastDownward { command, search } => {
+            match fast_downward::solve(command, search, domain, &*refiner.abstraction, &abs_task, objects, deadline)
+                .map_err(PlanError::External)?
+            {
+                None => result.outcome = if Instant::now() >= deadline { Outcome::Timeout } else { Outcome::SearchExhausted },
+                Some(skeleton) => {
+                    result.outcome = try_skeleton(&mut refiner, skeleton, 0, &mut result)?.unwrap_or(Outcome::SkeletonLimit);
+                }
+            }
+        }
+    }
+    if result.outcome != Outcome::Solved && !refiner.failures.is_empty() {
+        let mut worst: Vec<_> = refiner.failures.iter().collect();
+        worst.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
+        let top: Vec<String> = worst.iter().take(3).map(|((s, r), n)| format!("step {s}: {r} ×{n}")).collect();
+        result.detail = Some(format!("refinement failures: {}", top.join("; ")));
+    }
+    finish(result)
+}

@@ -1,0 +1,314 @@
+//! `ivntr plan`, `ivntr eval`, `ivntr demos`: the oracle approach end to end.
+
+use crate::fail::{Failure, write_atomic};
+use crate::load;
+use indicatif::{ProgressBar, ProgressStyle};
+use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::state::Task;
+use ivntr_compiler::{taskgen, tasks_json};
+use ivntr_planner::demos::{self, Demo, DemoFile};
+use ivntr_planner::execute::execute;
+use ivntr_planner::heuristic::HeuristicKind;
+use ivntr_planner::search::Algorithm;
+use ivntr_planner::{OracleSampler, Outcome, PlanResult, Settings, SpecAbstraction, TaskPlanner, fast_downward, plan};
+use rand::SeedableRng;
+use std::io::IsTerminal;
+use std::path::Path;
+
+/// Evaluation tasks of seed S are drawn with seed S + this, as in the reference, so they never
+/// coincide with the demonstration tasks of seed S.
+pub const EVAL_SEED_OFFSET: u64 = 10_000;
+
+/// Planning options shared by the commands.
+#[derive(clap::Args, Debug, Clone)]
+pub struct PlanArgs {
+    /// The approach: only `oracle` (the spec's reference abstraction) so far.
+    #[arg(long, default_value = "oracle")]
+    pub approach: String,
+    /// Seconds per task (default: the spec's `plan { timeout }`).
+    #[arg(long)]
+    pub timeout: Option<f64>,
+    /// Samples per skeleton step (default: the spec's).
+    #[arg(long)]
+    pub samples_per_step: Option<u64>,
+    /// Skeletons per task (default: the spec's).
+    #[arg(long)]
+    pub skeletons: Option<u64>,
+    /// Heuristic of the task planner.
+    #[arg(long, value_enum, default_value_t = HeuristicArg::LmCut)]
+    pub heuristic: HeuristicArg,
+    /// Search algorithm of the task planner.
+    #[arg(long, value_enum, default_value_t = AlgorithmArg::Astar)]
+    pub algorithm: AlgorithmArg,
+    /// Where skeletons come from: our search, or Fast Downward (`IVNTR_FAST_DOWNWARD`).
+    #[arg(long, value_enum, default_value_t = TaskPlannerArg::Internal)]
+    pub task_planner: TaskPlannerArg,
+    /// Fast Downward's `--search` argument.
+    #[arg(long, default_value = "astar(lmcut())")]
+    pub fd_search: String,
+}
+
+/// `--heuristic`
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum HeuristicArg {
+    /// Goal atoms not yet true.
+    GoalCount,
+    /// Additive relaxed cost.
+    Hadd,
+    /// Max relaxed cost.
+    Hmax,
+    /// Relaxed plan size.
+    Hff,
+    /// Landmark cut.
+    LmCut,
+}
+
+/// `--algorithm`
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum AlgorithmArg {
+    /// A*.
+    Astar,
+    /// Greedy best-first.
+    Gbfs,
+}
+
+/// `--task-planner`
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum TaskPlannerArg {
+    /// ivntr's own search.
+    Internal,
+    /// An installed Fast Downward.
+    FastDownward,
+}
+
+impl PlanArgs {
+    fn settings(&self, domain: &Domain, seed: u64) -> Result<Settings, Failure> {
+        if self.approach != "oracle" {
+            return Err(Failure::user(format!("unknown approach `{}`; available: oracle", self.approach)));
+        }
+        let mut s = Settings::from_domain(domain, seed);
+        if let Some(t) = self.timeout {
+            if !(t > 0.0 && t.is_finite()) {
+                return Err(Failure::user("--timeout must be a positive number of seconds"));
+            }
+            s.timeout = t;
+        }
+        if let Some(n) = self.samples_per_step {
+            s.samples_per_step = n.max(1);
+        }
+        if let Some(n) = self.skeletons {
+            s.skeletons = n.max(1);
+        }
+        s.task_planner = match self.task_planner {
+            TaskPlannerArg::Internal => TaskPlanner::Internal {
+                heuristic: match self.heuristic {
+                    HeuristicArg::GoalCount => HeuristicKind::GoalCount,
+                    HeuristicArg::Hadd => HeuristicKind::Hadd,
+                    HeuristicArg::Hmax => HeuristicKind::Hmax,
+                    HeuristicArg::Hff => HeuristicKind::Hff,
+                    HeuristicArg::LmCut => HeuristicKind::LmCut,
+                },
+                algorithm: match self.algorithm {
+                    AlgorithmArg::Astar => Algorithm::Astar,
+                    AlgorithmArg::Gbfs => Algorithm::Gbfs,
+                },
+            },
+            TaskPlannerArg::FastDownward => TaskPlanner::FastDownward {
+                command: fast_downward::command().map_err(Failure::user)?,
+                search: self.fd_search.clone(),
+            },
+        };
+        Ok(s)
+    }
+}
+
+fn plan_failure(src: &load::Source, e: ivntr_planner::sesame::PlanError) -> Failure {
+    use ivntr_compiler::simulator::SimError;
+    use ivntr_planner::sesame::PlanError;
+    match e {
+        PlanError::Runtime(r) | PlanError::Sim(SimError::Runtime(r)) => crate::cmd::runtime_failure(src, &r),
+        other => Failure::user(other.to_string()),
+    }
+}
+
+/// Plans one task with the oracle and executes the plan: (result, goal reached).
+fn solve_one(domain: &Domain, task: &Task, settings: &Settings, exec_seed: u64) -> Result<(PlanResult, bool), ivntr_planner::sesame::PlanError> {
+    let mut abstraction = SpecAbstraction::new(domain);
+    let operators = SpecAbstraction::oracle_operators(domain);
+    let mut sampler = OracleSampler::new(domain);
+    let result = plan(domain, &mut abstraction, &operators, &mut sampler, task, settings)?;
+    let reached = if result.outcome == Outcome::Solved {
+        let mut machine = Machine::new(domain);
+        execute(&mut machine, task, &result.actions, &mut Rng::seed_from_u64(exec_seed))?.1
+    } else {
+        false
+    };
+    Ok((result, reached))
+}
+
+fn progress(n: u64, quiet: bool, what: &str) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::hidden();
+    }
+    let bar = ProgressBar::new(n);
+    bar.set_style(
+        ProgressStyle::with_template("{prefix} [{bar:30}] {pos}/{len} {msg} ({elapsed})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar())
+            .progress_chars("=> "),
+    );
+    bar.set_prefix(what.to_string());
+    bar
+}
+
+/// `ivntr plan`
+pub fn plan_cmd(spec: &str, tasks: &Path, index: Option<usize>, args: &PlanArgs, seed: u64, json: bool) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    let text = std::fs::read_to_string(tasks).map_err(|e| Failure::user(format!("cannot read `{}`: {e}", tasks.display())))?;
+    let all = tasks_json::parse(&domain, &text).map_err(|e| Failure::user(format!("{}: {e}", tasks.display())))?;
+    let chosen: Vec<usize> = match index {
+        Some(i) if i < all.len() => vec![i],
+        Some(i) => return Err(Failure::user(format!("--task {i}: the file has {} tasks (0..{})", all.len(), all.len()))),
+        None => (0..all.len()).collect(),
+    };
+    let settings = args.settings(&domain, seed)?;
+    let mut out = Vec::new();
+    for i in chosen {
+        let (r, reached) = solve_one(&domain, &all[i], &settings, seed).map_err(|e| plan_failure(&src, e))?;
+        let names = &all[i].init.objects.names;
+        if json {
+            out.push(serde_json::json!({
+                "task": i,
+                "outcome": r.outcome,
+                "detail": r.detail,
+                "goal_reached": reached,
+                "skeleton": r.skeleton,
+                "actions": r.actions.iter().map(|a| serde_json::json!({
+                    "controller": domain.controllers[a.controller].name,
+                    "objects": a.objects.iter().map(|&o| names[o as usize].clone()).collect::<Vec<_>>(),
+                    "params": a.params,
+                })).collect::<Vec<_>>(),
+                "stats": r.stats,
+            }));
+            continue;
+        }
+        println!("task {i}: {:?}{} in {:.3} s", r.outcome, r.detail.as_ref().map(|d| format!(" ({d})")).unwrap_or_default(), r.stats.seconds);
+        for (k, a) in r.actions.iter().enumerate() {
+            let c = &domain.controllers[a.controller];
+            let objs: Vec<&str> = a.objects.iter().map(|&o| names[o as usize].as_str()).collect();
+            let params: Vec<String> = c.params.iter().zip(&a.params).map(|(p, v)| format!("{}={v:.4}", p.name)).collect();
+            let params = if params.is_empty() { String::new() } else { format!(" [{}]", params.join(", ")) };
+            println!("  {k:>3}. {}({}){params}", c.name, objs.join(", "));
+        }
+        if r.outcome == Outcome::Solved {
+            println!("  goal {} after executing the plan", if reached { "holds" } else { "does NOT hold" });
+        }
+        let s = &r.stats;
+        println!(
+            "  {} skeletons, {} samples, {} nodes expanded, {} created, {} ground operators",
+            s.skeletons, s.samples, s.expanded, s.created, s.ground_ops
+        );
+    }
+    if json {
+        println!("{}", serde_json::Value::Array(out));
+    }
+    Ok(())
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+}
+
+/// `ivntr eval`
+pub fn eval_cmd(spec: &str, dist: Dist, n: u64, seed: u64, args: &PlanArgs, json: bool) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    let tasks = taskgen::generate(&domain, dist, n, seed + EVAL_SEED_OFFSET).map_err(|e| Failure::user(e.to_string()))?;
+    let settings = args.settings(&domain, seed)?;
+    let bar = progress(n, json, &format!("{} {}", domain.name, dist.name()));
+    let mut times = Vec::new();
+    let mut solved = 0u64;
+    let mut failures = Vec::new();
+    for (i, t) in tasks.iter().enumerate() {
+        let (r, reached) = solve_one(&domain, t, &settings, seed + i as u64).map_err(|e| plan_failure(&src, e))?;
+        times.push(r.stats.seconds);
+        if reached {
+            solved += 1;
+        } else {
+            failures.push((i, r.outcome));
+        }
+        bar.inc(1);
+        bar.set_message(format!("{solved} solved"));
+    }
+    bar.finish_and_clear();
+    let max = times.iter().copied().fold(0.0, f64::max);
+    let med = median(&mut times.clone());
+    let rate = if n == 0 { 0.0 } else { solved as f64 / n as f64 };
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "domain": domain.name, "approach": args.approach, "dist": dist.name(), "seed": seed,
+                "tasks": n, "solved": solved, "success_rate": rate,
+                "median_plan_seconds": med, "max_plan_seconds": max,
+                "failures": failures.iter().map(|(i, o)| serde_json::json!({"task": i, "outcome": o})).collect::<Vec<_>>(),
+            })
+        );
+    } else {
+        println!(
+            "{} {} {} seed {seed}: {solved}/{n} solved ({:.1}%), planning time median {:.3} s, max {:.3} s",
+            domain.name,
+            args.approach,
+            dist.name(),
+            100.0 * rate,
+            med,
+            max
+        );
+        for (i, o) in &failures {
+            println!("  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -o t.json && ivntr plan {spec} --tasks t.json --task {i})", dist.name());
+        }
+    }
+    Ok(())
+}
+
+/// `ivntr demos`
+pub fn demos_cmd(spec: &str, n: u64, seed: u64, output: &Path, args: &PlanArgs, quiet: bool) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    let tasks = taskgen::generate(&domain, Dist::Train, n, seed).map_err(|e| Failure::user(e.to_string()))?;
+    let settings = args.settings(&domain, seed)?;
+    let bar = progress(n, quiet, &format!("{} demos", domain.name));
+    let start = std::time::Instant::now();
+    let mut file = DemoFile { schema: demos::SCHEMA.into(), domain: domain.name.clone(), seed: Some(seed), tasks_tried: n, skipped: Vec::new(), demos: Vec::new() };
+    let mut transitions = 0;
+    for (i, t) in tasks.into_iter().enumerate() {
+        let (r, reached) = solve_one(&domain, &t, &settings, seed + i as u64).map_err(|e| plan_failure(&src, e))?;
+        if reached {
+            transitions += r.actions.len();
+            let demo = Demo { task: t, states: r.states, actions: r.actions };
+            file.demos.push(demos::to_json(&domain, Some(i as u64), &demo));
+        } else {
+            file.skipped.push(i as u64);
+        }
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    let mut text = serde_json::to_string(&file).map_err(|e| Failure::user(format!("cannot encode demonstrations: {e}")))?;
+    text.push('\n');
+    write_atomic(output, text.as_bytes())?;
+    eprintln!(
+        "{}: {} demonstrations ({transitions} transitions), {} skipped, in {:.1} s → {}",
+        domain.name,
+        file.demos.len(),
+        file.skipped.len(),
+        start.elapsed().as_secs_f64(),
+        output.display()
+    );
+    Ok(())
+}
