@@ -125,7 +125,11 @@ pub fn compile_pddl(
         if tasks.is_empty() {
             String::new()
         } else {
-            format!(" and {} problems", tasks.len())
+            format!(
+                " and {} problem{}",
+                tasks.len(),
+                if tasks.len() == 1 { "" } else { "s" }
+            )
         }
     );
     Ok(())
@@ -152,14 +156,15 @@ pub fn tasks(
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let tasks = taskgen::generate(&domain, dist, n, seed + crate::planning::EVAL_SEED_OFFSET).map_err(|e| match &e {
-        taskgen::TaskGenError::Runtime { task, error } => {
-            let mut f = runtime_failure(&src, error);
-            f.message = format!("task {task}:\n{}", f.message);
-            f
-        }
-        other => Failure::user(other.to_string()),
-    })?;
+    let tasks = taskgen::generate(&domain, dist, n, seed + crate::planning::EVAL_SEED_OFFSET)
+        .map_err(|e| match &e {
+            taskgen::TaskGenError::Runtime { task, error } => {
+                let mut f = runtime_failure(&src, error);
+                f.message = format!("task {task}:\n{}", f.message);
+                f
+            }
+            other => Failure::user(other.to_string()),
+        })?;
     let file = tasks_json::to_file(&domain, &tasks, Some(dist), Some(seed));
     let mut text = serde_json::to_string_pretty(&file)
         .map_err(|e| Failure::user(format!("cannot encode tasks: {e}")))?;
@@ -192,7 +197,12 @@ pub fn layout(spec: &str, json: bool) -> Result<(), Failure> {
         return Ok(());
     }
     for t in &domain.types {
-        println!("{} ({} floats)", t.name, t.width);
+        println!(
+            "{} ({} float{})",
+            t.name,
+            t.width,
+            if t.width == 1 { "" } else { "s" }
+        );
         for f in &t.features {
             println!(
                 "  [{:>3}..{:>3})  {:<20} {:?}",

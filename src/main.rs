@@ -205,9 +205,30 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             output,
         } => cmd::tasks(&spec, dist.into(), n, seed, output.as_deref()),
         Command::Layout { spec, json } => cmd::layout(&spec, json),
-        Command::Plan { spec, tasks, task, seed, json, args } => planning::plan_cmd(&spec, &tasks, task, &args, seed, json),
-        Command::Eval { spec, dist, n, seed, json, args } => planning::eval_cmd(&spec, dist.into(), n, seed, &args, json),
-        Command::Demos { spec, n, seed, output, quiet, args } => planning::demos_cmd(&spec, n, seed, &output, &args, quiet),
+        Command::Plan {
+            spec,
+            tasks,
+            task,
+            seed,
+            json,
+            args,
+        } => planning::plan_cmd(&spec, &tasks, task, &args, seed, json),
+        Command::Eval {
+            spec,
+            dist,
+            n,
+            seed,
+            json,
+            args,
+        } => planning::eval_cmd(&spec, dist.into(), n, seed, &args, json),
+        Command::Demos {
+            spec,
+            n,
+            seed,
+            output,
+            quiet,
+            args,
+        } => planning::demos_cmd(&spec, n, seed, &output, &args, quiet),
         Command::Domains => {
             for b in ivntr_domains::BUNDLED {
                 println!("{:<12} {}", b.name, b.summary);

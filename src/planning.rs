@@ -11,7 +11,9 @@ use ivntr_planner::demos::{self, Demo, DemoFile};
 use ivntr_planner::execute::execute;
 use ivntr_planner::heuristic::HeuristicKind;
 use ivntr_planner::search::Algorithm;
-use ivntr_planner::{OracleSampler, Outcome, PlanResult, Settings, SpecAbstraction, TaskPlanner, fast_downward, plan};
+use ivntr_planner::{
+    OracleSampler, Outcome, PlanResult, Settings, SpecAbstraction, TaskPlanner, fast_downward, plan,
+};
 use rand::SeedableRng;
 use std::io::IsTerminal;
 use std::path::Path;
@@ -85,12 +87,17 @@ pub enum TaskPlannerArg {
 impl PlanArgs {
     fn settings(&self, domain: &Domain, seed: u64) -> Result<Settings, Failure> {
         if self.approach != "oracle" {
-            return Err(Failure::user(format!("unknown approach `{}`; available: oracle", self.approach)));
+            return Err(Failure::user(format!(
+                "unknown approach `{}`; available: oracle",
+                self.approach
+            )));
         }
         let mut s = Settings::from_domain(domain, seed);
         if let Some(t) = self.timeout {
             if !(t > 0.0 && t.is_finite()) {
-                return Err(Failure::user("--timeout must be a positive number of seconds"));
+                return Err(Failure::user(
+                    "--timeout must be a positive number of seconds",
+                ));
             }
             s.timeout = t;
         }
@@ -127,20 +134,40 @@ fn plan_failure(src: &load::Source, e: ivntr_planner::sesame::PlanError) -> Fail
     use ivntr_compiler::simulator::SimError;
     use ivntr_planner::sesame::PlanError;
     match e {
-        PlanError::Runtime(r) | PlanError::Sim(SimError::Runtime(r)) => crate::cmd::runtime_failure(src, &r),
+        PlanError::Runtime(r) | PlanError::Sim(SimError::Runtime(r)) => {
+            crate::cmd::runtime_failure(src, &r)
+        }
         other => Failure::user(other.to_string()),
     }
 }
 
 /// Plans one task with the oracle and executes the plan: (result, goal reached).
-fn solve_one(domain: &Domain, task: &Task, settings: &Settings, exec_seed: u64) -> Result<(PlanResult, bool), ivntr_planner::sesame::PlanError> {
+fn solve_one(
+    domain: &Domain,
+    task: &Task,
+    settings: &Settings,
+    exec_seed: u64,
+) -> Result<(PlanResult, bool), ivntr_planner::sesame::PlanError> {
     let mut abstraction = SpecAbstraction::new(domain);
     let operators = SpecAbstraction::oracle_operators(domain);
     let mut sampler = OracleSampler::new(domain);
-    let result = plan(domain, &mut abstraction, &operators, &mut sampler, task, settings)?;
+    let result = plan(
+        domain,
+        &mut abstraction,
+        &operators,
+        &mut sampler,
+        task,
+        settings,
+    )?;
     let reached = if result.outcome == Outcome::Solved {
         let mut machine = Machine::new(domain);
-        execute(&mut machine, task, &result.actions, &mut Rng::seed_from_u64(exec_seed))?.1
+        execute(
+            &mut machine,
+            task,
+            &result.actions,
+            &mut Rng::seed_from_u64(exec_seed),
+        )?
+        .1
     } else {
         false
     };
@@ -162,20 +189,36 @@ fn progress(n: u64, quiet: bool, what: &str) -> ProgressBar {
 }
 
 /// `ivntr plan`
-pub fn plan_cmd(spec: &str, tasks: &Path, index: Option<usize>, args: &PlanArgs, seed: u64, json: bool) -> Result<(), Failure> {
+pub fn plan_cmd(
+    spec: &str,
+    tasks: &Path,
+    index: Option<usize>,
+    args: &PlanArgs,
+    seed: u64,
+    json: bool,
+) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let text = std::fs::read_to_string(tasks).map_err(|e| Failure::user(format!("cannot read `{}`: {e}", tasks.display())))?;
-    let all = tasks_json::parse(&domain, &text).map_err(|e| Failure::user(format!("{}: {e}", tasks.display())))?;
+    let text = std::fs::read_to_string(tasks)
+        .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", tasks.display())))?;
+    let all = tasks_json::parse(&domain, &text)
+        .map_err(|e| Failure::user(format!("{}: {e}", tasks.display())))?;
     let chosen: Vec<usize> = match index {
         Some(i) if i < all.len() => vec![i],
-        Some(i) => return Err(Failure::user(format!("--task {i}: the file has {} tasks (0..{})", all.len(), all.len()))),
+        Some(i) => {
+            return Err(Failure::user(format!(
+                "--task {i}: the file has {} tasks (0..{})",
+                all.len(),
+                all.len()
+            )));
+        }
         None => (0..all.len()).collect(),
     };
     let settings = args.settings(&domain, seed)?;
     let mut out = Vec::new();
     for i in chosen {
-        let (r, reached) = solve_one(&domain, &all[i], &settings, seed).map_err(|e| plan_failure(&src, e))?;
+        let (r, reached) =
+            solve_one(&domain, &all[i], &settings, seed).map_err(|e| plan_failure(&src, e))?;
         let names = &all[i].init.objects.names;
         if json {
             out.push(serde_json::json!({
@@ -193,16 +236,40 @@ pub fn plan_cmd(spec: &str, tasks: &Path, index: Option<usize>, args: &PlanArgs,
             }));
             continue;
         }
-        println!("task {i}: {:?}{} in {:.3} s", r.outcome, r.detail.as_ref().map(|d| format!(" ({d})")).unwrap_or_default(), r.stats.seconds);
+        println!(
+            "task {i}: {:?}{} in {:.3} s",
+            r.outcome,
+            r.detail
+                .as_ref()
+                .map(|d| format!(" ({d})"))
+                .unwrap_or_default(),
+            r.stats.seconds
+        );
         for (k, a) in r.actions.iter().enumerate() {
             let c = &domain.controllers[a.controller];
-            let objs: Vec<&str> = a.objects.iter().map(|&o| names[o as usize].as_str()).collect();
-            let params: Vec<String> = c.params.iter().zip(&a.params).map(|(p, v)| format!("{}={v:.4}", p.name)).collect();
-            let params = if params.is_empty() { String::new() } else { format!(" [{}]", params.join(", ")) };
+            let objs: Vec<&str> = a
+                .objects
+                .iter()
+                .map(|&o| names[o as usize].as_str())
+                .collect();
+            let params: Vec<String> = c
+                .params
+                .iter()
+                .zip(&a.params)
+                .map(|(p, v)| format!("{}={v:.4}", p.name))
+                .collect();
+            let params = if params.is_empty() {
+                String::new()
+            } else {
+                format!(" [{}]", params.join(", "))
+            };
             println!("  {k:>3}. {}({}){params}", c.name, objs.join(", "));
         }
         if r.outcome == Outcome::Solved {
-            println!("  goal {} after executing the plan", if reached { "holds" } else { "does NOT hold" });
+            println!(
+                "  goal {} after executing the plan",
+                if reached { "holds" } else { "does NOT hold" }
+            );
         }
         let s = &r.stats;
         println!(
@@ -222,21 +289,34 @@ fn median(v: &mut [f64]) -> f64 {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
 }
 
 /// `ivntr eval`
-pub fn eval_cmd(spec: &str, dist: Dist, n: u64, seed: u64, args: &PlanArgs, json: bool) -> Result<(), Failure> {
+pub fn eval_cmd(
+    spec: &str,
+    dist: Dist,
+    n: u64,
+    seed: u64,
+    args: &PlanArgs,
+    json: bool,
+) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let tasks = taskgen::generate(&domain, dist, n, seed + EVAL_SEED_OFFSET).map_err(|e| Failure::user(e.to_string()))?;
+    let tasks = taskgen::generate(&domain, dist, n, seed + EVAL_SEED_OFFSET)
+        .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
     let bar = progress(n, json, &format!("{} {}", domain.name, dist.name()));
     let mut times = Vec::new();
     let mut solved = 0u64;
     let mut failures = Vec::new();
     for (i, t) in tasks.iter().enumerate() {
-        let (r, reached) = solve_one(&domain, t, &settings, seed + i as u64).map_err(|e| plan_failure(&src, e))?;
+        let (r, reached) =
+            solve_one(&domain, t, &settings, seed + i as u64).map_err(|e| plan_failure(&src, e))?;
         times.push(r.stats.seconds);
         if reached {
             solved += 1;
@@ -249,7 +329,11 @@ pub fn eval_cmd(spec: &str, dist: Dist, n: u64, seed: u64, args: &PlanArgs, json
     bar.finish_and_clear();
     let max = times.iter().copied().fold(0.0, f64::max);
     let med = median(&mut times.clone());
-    let rate = if n == 0 { 0.0 } else { solved as f64 / n as f64 };
+    let rate = if n == 0 {
+        0.0
+    } else {
+        solved as f64 / n as f64
+    };
     if json {
         println!(
             "{}",
@@ -271,35 +355,60 @@ pub fn eval_cmd(spec: &str, dist: Dist, n: u64, seed: u64, args: &PlanArgs, json
             max
         );
         for (i, o) in &failures {
-            println!("  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -o t.json && ivntr plan {spec} --tasks t.json --task {i})", dist.name());
+            println!(
+                "  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -o t.json && ivntr plan {spec} --tasks t.json --task {i})",
+                dist.name()
+            );
         }
     }
     Ok(())
 }
 
 /// `ivntr demos`
-pub fn demos_cmd(spec: &str, n: u64, seed: u64, output: &Path, args: &PlanArgs, quiet: bool) -> Result<(), Failure> {
+pub fn demos_cmd(
+    spec: &str,
+    n: u64,
+    seed: u64,
+    output: &Path,
+    args: &PlanArgs,
+    quiet: bool,
+) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let tasks = taskgen::generate(&domain, Dist::Train, n, seed).map_err(|e| Failure::user(e.to_string()))?;
+    let tasks = taskgen::generate(&domain, Dist::Train, n, seed)
+        .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
     let bar = progress(n, quiet, &format!("{} demos", domain.name));
     let start = std::time::Instant::now();
-    let mut file = DemoFile { schema: demos::SCHEMA.into(), domain: domain.name.clone(), seed: Some(seed), tasks_tried: n, skipped: Vec::new(), demos: Vec::new() };
+    let mut file = DemoFile {
+        schema: demos::SCHEMA.into(),
+        domain: domain.name.clone(),
+        seed: Some(seed),
+        tasks_tried: n,
+        skipped: Vec::new(),
+        demos: Vec::new(),
+    };
     let mut transitions = 0;
     for (i, t) in tasks.into_iter().enumerate() {
-        let (r, reached) = solve_one(&domain, &t, &settings, seed + i as u64).map_err(|e| plan_failure(&src, e))?;
+        let (r, reached) = solve_one(&domain, &t, &settings, seed + i as u64)
+            .map_err(|e| plan_failure(&src, e))?;
         if reached {
             transitions += r.actions.len();
-            let demo = Demo { task: t, states: r.states, actions: r.actions };
-            file.demos.push(demos::to_json(&domain, Some(i as u64), &demo));
+            let demo = Demo {
+                task: t,
+                states: r.states,
+                actions: r.actions,
+            };
+            file.demos
+                .push(demos::to_json(&domain, Some(i as u64), &demo));
         } else {
             file.skipped.push(i as u64);
         }
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let mut text = serde_json::to_string(&file).map_err(|e| Failure::user(format!("cannot encode demonstrations: {e}")))?;
+    let mut text = serde_json::to_string(&file)
+        .map_err(|e| Failure::user(format!("cannot encode demonstrations: {e}")))?;
     text.push('\n');
     write_atomic(output, text.as_bytes())?;
     eprintln!(

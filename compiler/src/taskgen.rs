@@ -34,6 +34,18 @@ pub enum TaskGenError {
         /// The task's index.
         task: u64,
     },
+    /// `init` left a feature NaN or infinite.
+    #[error("task {task}: `init` set `{object}.{feature}` to {value}; features must be finite")]
+    NotFinite {
+        /// The task's index.
+        task: u64,
+        /// The object.
+        object: String,
+        /// The feature.
+        feature: String,
+        /// Its value.
+        value: f64,
+    },
     /// The spec's expressions failed.
     #[error("task {task}: {error}")]
     Runtime {
@@ -106,6 +118,29 @@ pub fn generate_one(
                 block: "init",
                 tries: init.tries,
                 task: index,
+            });
+        }
+        if let Some(i) = state.data.iter().position(|x| !x.is_finite()) {
+            let o = objects
+                .offsets
+                .iter()
+                .rposition(|&off| off <= i)
+                .unwrap_or(0);
+            let ty = &domain.types[objects.types[o]];
+            let at = i - objects.offsets[o];
+            let feature = ty
+                .features
+                .iter()
+                .rev()
+                .find(|f| f.offset <= at)
+                .map(|f| f.name.clone())
+                .unwrap_or_default();
+            let (object, value) = (objects.names[o].clone(), state.data[i]);
+            return Err(TaskGenError::NotFinite {
+                task: index,
+                object,
+                feature,
+                value,
             });
         }
     }

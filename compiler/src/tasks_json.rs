@@ -162,7 +162,24 @@ fn from_json(domain: &Domain, t: &TaskJson) -> Result<Task, String> {
         let ty = domain
             .type_id(&o.ty)
             .ok_or_else(|| format!("object `{}` has unknown type `{}`", o.name, o.ty))?;
-        if named.iter().any(|(n, _)| n == &o.name) {
+        let pddl_safe = o
+            .name
+            .chars()
+            .next()
+            .is_some_and(|c| c.is_ascii_alphabetic())
+            && o.name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+        if !pddl_safe {
+            return Err(format!(
+                "object name `{}` must start with a letter and use only letters, digits, `_` and `-`",
+                o.name
+            ));
+        }
+        if named
+            .iter()
+            .any(|(n, _): &(String, usize)| n.eq_ignore_ascii_case(&o.name))
+        {
             return Err(format!("object `{}` appears twice", o.name));
         }
         named.push((o.name.clone(), ty));
@@ -197,7 +214,7 @@ fn from_json(domain: &Domain, t: &TaskJson) -> Result<Task, String> {
                 }
             };
             if vals.len() != f.kind.width()
-                || (f.kind != FeatureKind::Real && matches!(v, Json::Number(_)))
+                || (f.kind == FeatureKind::Real) != matches!(v, Json::Number(_))
             {
                 return Err(format!(
                     "object `{}`: feature `{}` needs {} value(s), got {}",
@@ -222,6 +239,13 @@ fn from_json(domain: &Domain, t: &TaskJson) -> Result<Task, String> {
             .pred_id(&a.predicate)
             .ok_or_else(|| format!("unknown goal predicate `{}`", a.predicate))?;
         let p = &domain.predicates[pred];
+        if p.role != ivntr_grammar::ast::Role::Goal {
+            return Err(format!(
+                "`{}` is a {} predicate, not a goal predicate",
+                p.name,
+                p.role.keyword()
+            ));
+        }
         if a.args.len() != p.params.len() {
             return Err(format!(
                 "`{}` takes {} argument(s), got {}",

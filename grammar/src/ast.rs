@@ -505,6 +505,8 @@ pub struct Tasks {
     pub init: Option<GenBlock>,
     /// How goal atoms are built.
     pub goal: Option<GenBlock>,
+    /// Spans of `init` or `goal` blocks beyond the first of each (an error).
+    pub extra_blocks: Vec<Span>,
     /// The `tasks` keyword.
     pub span: Span,
 }

@@ -89,6 +89,13 @@ fn check_bracket_depth(source: &str) -> Result<(), SyntaxError> {
                     i += 1;
                 }
             }
+            b'/' if bytes.get(i + 1) == Some(&b'*') => {
+                i += 2;
+                while i + 1 < bytes.len() && !(bytes[i] == b'*' && bytes[i + 1] == b'/') {
+                    i += 1;
+                }
+                i += 1;
+            }
             b'(' | b'[' | b'{' => {
                 depth += 1;
                 if depth > MAX_DEPTH {
@@ -224,9 +231,24 @@ fn describe(rule: Rule) -> Option<&'static str> {
     })
 }
 
+/// A pair's span without the trailing whitespace and comments pest may have consumed while
+/// trying to extend a repetition, so labels end on the last token.
 fn span_of(p: &Pair<Rule>) -> Span {
-    let s = p.as_span();
-    Span::new(s.start(), s.end())
+    let start = p.as_span().start();
+    let mut text = p.as_str();
+    loop {
+        let trimmed = text.trim_end();
+        let line = trimmed.rfind('\n').map_or(0, |i| i + 1);
+        // The language has no strings, so `//` always starts a comment.
+        match trimmed[line..].find("//") {
+            Some(c) => text = &trimmed[..line + c],
+            None => {
+                text = trimmed;
+                break;
+            }
+        }
+    }
+    Span::new(start, start + text.len())
 }
 
 fn ident(p: Pair<Rule>) -> Ident {
@@ -568,6 +590,7 @@ impl Builder {
             dists: Vec::new(),
             init: None,
             goal: None,
+            extra_blocks: Vec::new(),
             span,
         };
         for q in p.into_inner() {
@@ -589,6 +612,7 @@ impl Builder {
                 }
                 Rule::init_block | Rule::goal_block => {
                     let is_init = q.as_rule() == Rule::init_block;
+                    let bspan = span_of(&q);
                     let mut tries = None;
                     let mut body = None;
                     for s in q.into_inner() {
@@ -601,10 +625,11 @@ impl Builder {
                         tries,
                         body: body.expect("block"),
                     };
-                    if is_init {
-                        t.init = Some(g)
+                    let slot = if is_init { &mut t.init } else { &mut t.goal };
+                    if slot.is_some() {
+                        t.extra_blocks.push(Span::new(bspan.start, bspan.start + 4));
                     } else {
-                        t.goal = Some(g)
+                        *slot = Some(g);
                     }
                 }
                 r => unreachable!("tasks part {r:?}"),
@@ -890,14 +915,21 @@ impl Builder {
 }
 
 fn atoms(p: Pair<Rule>) -> Vec<Atom> {
-    p.into_inner().flat_map(|a| a.into_inner()).map(atom).collect()
+    p.into_inner()
+        .flat_map(|a| a.into_inner())
+        .map(atom)
+        .collect()
 }
 
 fn atom(a: Pair<Rule>) -> Atom {
     let span = span_of(&a);
     let mut i = a.into_inner();
     let pred = ident(i.next().expect("pred"));
-    Atom { pred, args: i.map(ident).collect(), span }
+    Atom {
+        pred,
+        args: i.map(ident).collect(),
+        span,
+    }
 }
 
 /// Operator, precedence (higher binds tighter) and right-associativity.

@@ -66,8 +66,15 @@ pub struct SpecAbstraction<'d> {
 impl<'d> SpecAbstraction<'d> {
     /// The abstraction of every predicate the spec declares.
     pub fn new(domain: &'d Domain) -> Self {
-        let types = domain.predicates.iter().map(|p| p.params.iter().map(|(_, t)| *t).collect()).collect();
-        SpecAbstraction { machine: Machine::new(domain), types }
+        let types = domain
+            .predicates
+            .iter()
+            .map(|p| p.params.iter().map(|(_, t)| *t).collect())
+            .collect();
+        SpecAbstraction {
+            machine: Machine::new(domain),
+            types,
+        }
     }
 
     /// The spec's oracle operators over it.

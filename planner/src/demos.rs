@@ -87,14 +87,23 @@ pub fn to_json(domain: &Domain, index: Option<u64>, demo: &Demo) -> DemoJson {
     let objs = &demo.task.init.objects;
     DemoJson {
         task: index,
-        objects: (0..objs.len()).map(|o| ObjectRef { name: objs.names[o].clone(), ty: domain.types[objs.types[o]].name.clone() }).collect(),
+        objects: (0..objs.len())
+            .map(|o| ObjectRef {
+                name: objs.names[o].clone(),
+                ty: domain.types[objs.types[o]].name.clone(),
+            })
+            .collect(),
         goal: demo
             .task
             .goal
             .iter()
             .map(|g| AtomJson {
                 predicate: domain.predicates[g.pred].name.clone(),
-                args: g.args.iter().map(|&o| objs.names[o as usize].clone()).collect(),
+                args: g
+                    .args
+                    .iter()
+                    .map(|&o| objs.names[o as usize].clone())
+                    .collect(),
             })
             .collect(),
         states: demo.states.iter().map(|s| s.data.clone()).collect(),
@@ -103,7 +112,11 @@ pub fn to_json(domain: &Domain, index: Option<u64>, demo: &Demo) -> DemoJson {
             .iter()
             .map(|a| ActionJson {
                 controller: domain.controllers[a.controller].name.clone(),
-                objects: a.objects.iter().map(|&o| objs.names[o as usize].clone()).collect(),
+                objects: a
+                    .objects
+                    .iter()
+                    .map(|&o| objs.names[o as usize].clone())
+                    .collect(),
                 params: a.params.clone(),
             })
             .collect(),
@@ -112,28 +125,44 @@ pub fn to_json(domain: &Domain, index: Option<u64>, demo: &Demo) -> DemoJson {
 
 /// Parses and validates a demonstrations file against the domain.
 pub fn parse(domain: &Domain, text: &str) -> Result<Vec<Demo>, String> {
-    let file: DemoFile = serde_json::from_str(text).map_err(|e| format!("not a demonstrations file: {e}"))?;
+    let file: DemoFile =
+        serde_json::from_str(text).map_err(|e| format!("not a demonstrations file: {e}"))?;
     if file.schema != SCHEMA {
         return Err(format!("schema `{}` is not `{SCHEMA}`", file.schema));
     }
     if file.domain != domain.name {
-        return Err(format!("the demonstrations are for domain `{}`, the spec is `{}`", file.domain, domain.name));
+        return Err(format!(
+            "the demonstrations are for domain `{}`, the spec is `{}`",
+            file.domain, domain.name
+        ));
     }
-    file.demos.iter().enumerate().map(|(i, d)| from_json(domain, d).map_err(|m| format!("demo {i}: {m}"))).collect()
+    file.demos
+        .iter()
+        .enumerate()
+        .map(|(i, d)| from_json(domain, d).map_err(|m| format!("demo {i}: {m}")))
+        .collect()
 }
 
 fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
     let mut named = Vec::new();
     for o in &d.objects {
-        let t = domain.type_id(&o.ty).ok_or_else(|| format!("object `{}` has unknown type `{}`", o.name, o.ty))?;
+        let t = domain
+            .type_id(&o.ty)
+            .ok_or_else(|| format!("object `{}` has unknown type `{}`", o.name, o.ty))?;
         named.push((o.name.clone(), t));
     }
     let objects = Arc::new(Objects::named(domain, named));
     if (0..objects.len()).any(|i| objects.names[i] != d.objects[i].name) {
-        return Err("objects must be listed in layout order (by type, in declaration order)".into());
+        return Err(
+            "objects must be listed in layout order (by type, in declaration order)".into(),
+        );
     }
     if d.states.len() != d.actions.len() + 1 {
-        return Err(format!("{} states for {} actions; there must be one more state", d.states.len(), d.actions.len()));
+        return Err(format!(
+            "{} states for {} actions; there must be one more state",
+            d.states.len(),
+            d.actions.len()
+        ));
     }
     let states = d
         .states
@@ -141,25 +170,62 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
         .enumerate()
         .map(|(i, s)| {
             if s.len() != objects.width {
-                return Err(format!("state {i} has {} floats; the layout has {}", s.len(), objects.width));
+                return Err(format!(
+                    "state {i} has {} floats; the layout has {}",
+                    s.len(),
+                    objects.width
+                ));
             }
             if s.iter().any(|x| !x.is_finite()) {
                 return Err(format!("state {i} is not finite"));
             }
-            Ok(State { objects: objects.clone(), data: s.clone() })
+            Ok(State {
+                objects: objects.clone(),
+                data: s.clone(),
+            })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let obj = |n: &str| objects.by_name(n).ok_or_else(|| format!("unknown object `{n}`"));
+    let obj = |n: &str| {
+        objects
+            .by_name(n)
+            .ok_or_else(|| format!("unknown object `{n}`"))
+    };
     let mut actions = Vec::new();
     for a in &d.actions {
-        let c = domain.controller_id(&a.controller).ok_or_else(|| format!("unknown controller `{}`", a.controller))?;
-        let objs = a.objects.iter().map(|n| obj(n)).collect::<Result<Vec<_>, _>>()?;
-        actions.push(Action { controller: c, objects: objs, params: a.params.clone() });
+        let c = domain
+            .controller_id(&a.controller)
+            .ok_or_else(|| format!("unknown controller `{}`", a.controller))?;
+        let objs = a
+            .objects
+            .iter()
+            .map(|n| obj(n))
+            .collect::<Result<Vec<_>, _>>()?;
+        actions.push(Action {
+            controller: c,
+            objects: objs,
+            params: a.params.clone(),
+        });
     }
     let mut goal = Vec::new();
     for g in &d.goal {
-        let pred = domain.pred_id(&g.predicate).ok_or_else(|| format!("unknown predicate `{}`", g.predicate))?;
-        goal.push(GroundAtom { pred, args: g.args.iter().map(|n| obj(n)).collect::<Result<Vec<_>, _>>()? });
+        let pred = domain
+            .pred_id(&g.predicate)
+            .ok_or_else(|| format!("unknown predicate `{}`", g.predicate))?;
+        goal.push(GroundAtom {
+            pred,
+            args: g
+                .args
+                .iter()
+                .map(|n| obj(n))
+                .collect::<Result<Vec<_>, _>>()?,
+        });
     }
-    Ok(Demo { task: Task { init: states[0].clone(), goal }, states, actions })
+    Ok(Demo {
+        task: Task {
+            init: states[0].clone(),
+            goal,
+        },
+        states,
+        actions,
+    })
 }

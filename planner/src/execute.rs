@@ -8,7 +8,12 @@ use ivntr_compiler::state::{State, Task};
 
 /// Executes `actions` from the task's initial state; returns the final state and whether every
 /// goal atom holds in it. Steps whose guard fails are executed as the no-ops they are.
-pub fn execute(machine: &mut Machine<'_>, task: &Task, actions: &[Action], rng: &mut Rng) -> Result<(State, bool), SimError> {
+pub fn execute(
+    machine: &mut Machine<'_>,
+    task: &Task,
+    actions: &[Action],
+    rng: &mut Rng,
+) -> Result<(State, bool), SimError> {
     let mut state = task.init.clone();
     for a in actions {
         state = step(machine, &state, a.controller, &a.objects, &a.params, rng)?.state;

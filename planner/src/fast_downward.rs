@@ -45,13 +45,23 @@ pub fn command() -> Result<Vec<String>, String> {
 
 /// PDDL of an abstract task: the domain over the abstraction's predicates and the operators,
 /// and the problem from the task's initial facts and goal.
-pub fn task_pddl(domain: &Domain, abstraction: &dyn Abstraction, task: &AbstractTask, objects: &Objects) -> (String, String) {
+pub fn task_pddl(
+    domain: &Domain,
+    abstraction: &dyn Abstraction,
+    task: &AbstractTask,
+    objects: &Objects,
+) -> (String, String) {
     let tname = |t: usize| pddl::type_name(&domain.types[t].name);
     let types: Vec<String> = (0..domain.types.len()).map(tname).collect();
     let preds: Vec<pddl::Predicate> = (0..abstraction.len())
         .map(|p| pddl::Predicate {
             name: abstraction.name(p).to_string(),
-            args: abstraction.arg_types(p).iter().enumerate().map(|(i, &t)| (format!("x{i}"), tname(t))).collect(),
+            args: abstraction
+                .arg_types(p)
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| (format!("x{i}"), tname(t)))
+                .collect(),
             comment: String::new(),
         })
         .collect();
@@ -59,21 +69,54 @@ pub fn task_pddl(domain: &Domain, abstraction: &dyn Abstraction, task: &Abstract
         .lifted
         .iter()
         .map(|op| {
-            let atom = |a: &ivntr_compiler::ir::LiftedAtom| pddl::lifted_atom(abstraction.name(a.pred), a, &op.vars);
+            let atom = |a: &ivntr_compiler::ir::LiftedAtom| {
+                pddl::lifted_atom(abstraction.name(a.pred), a, &op.vars)
+            };
             pddl::Action {
                 name: op.name.clone(),
-                params: op.vars.iter().map(|(n, t)| (n.clone(), tname(*t))).collect(),
-                pre: op.pre.iter().map(atom).chain(op.distinct.iter().map(|&(a, b)| pddl::distinct(a, b, &op.vars))).collect(),
+                params: op
+                    .vars
+                    .iter()
+                    .map(|(n, t)| (n.clone(), tname(*t)))
+                    .collect(),
+                pre: op
+                    .pre
+                    .iter()
+                    .map(atom)
+                    .chain(
+                        op.distinct
+                            .iter()
+                            .map(|&(a, b)| pddl::distinct(a, b, &op.vars)),
+                    )
+                    .collect(),
                 add: op.add.iter().map(atom).collect(),
                 del: op.del.iter().map(atom).collect(),
             }
         })
         .collect();
-    let dom = pddl::write_domain("The abstract task of one ivntr planning call.", &domain.name, &types, &preds, &actions);
-    let show = |f: usize| pddl::ground_atom(abstraction.name(task.facts[f].pred), &task.facts[f], &objects.names);
+    let dom = pddl::write_domain(
+        "The abstract task of one ivntr planning call.",
+        &domain.name,
+        &types,
+        &preds,
+        &actions,
+    );
+    let show = |f: usize| {
+        pddl::ground_atom(
+            abstraction.name(task.facts[f].pred),
+            &task.facts[f],
+            &objects.names,
+        )
+    };
     let init: Vec<String> = task.init.ones().map(show).collect();
     let goal: Vec<String> = task.goal.iter().map(|&f| show(f)).collect();
-    let prob = pddl::write_problem("task", &domain.name, &pddl::objects(domain, objects), &init, &goal);
+    let prob = pddl::write_problem(
+        "task",
+        &domain.name,
+        &pddl::objects(domain, objects),
+        &init,
+        &goal,
+    );
     (dom, prob)
 }
 
@@ -84,10 +127,21 @@ pub fn parse_plan(text: &str, task: &AbstractTask, objects: &Objects) -> Result<
         by_name.insert(task.op_name(o, &objects.names).to_lowercase(), o);
     }
     let mut plan = Vec::new();
-    for line in text.lines().map(str::trim).filter(|l| !l.is_empty() && !l.starts_with(';')) {
+    for line in text
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty() && !l.starts_with(';'))
+    {
         let inner = line.trim_start_matches('(').trim_end_matches(')');
-        let key = inner.split_whitespace().collect::<Vec<_>>().join(" ").to_lowercase();
-        let op = by_name.get(&key).copied().ok_or_else(|| format!("the plan step `{line}` is not an operator of this task"))?;
+        let key = inner
+            .split_whitespace()
+            .collect::<Vec<_>>()
+            .join(" ")
+            .to_lowercase();
+        let op = by_name
+            .get(&key)
+            .copied()
+            .ok_or_else(|| format!("the plan step `{line}` is not an operator of this task"))?;
         plan.push(op);
     }
     Ok(plan)
@@ -106,13 +160,23 @@ pub fn solve(
     objects: &Objects,
     deadline: Instant,
 ) -> Result<Option<Vec<OpId>>, String> {
-    let dir: PathBuf = std::env::temp_dir().join(format!("ivntr-fd-{}-{}", std::process::id(), CALLS.fetch_add(1, Ordering::Relaxed)));
+    let dir: PathBuf = std::env::temp_dir().join(format!(
+        "ivntr-fd-{}-{}",
+        std::process::id(),
+        CALLS.fetch_add(1, Ordering::Relaxed)
+    ));
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
     let (dom, prob) = task_pddl(domain, abstraction, task, objects);
-    let write = |name: &str, text: &str| std::fs::write(dir.join(name), text).map_err(|e| format!("cannot write {name}: {e}"));
+    let write = |name: &str, text: &str| {
+        std::fs::write(dir.join(name), text).map_err(|e| format!("cannot write {name}: {e}"))
+    };
     write("domain.pddl", &dom)?;
     write("problem.pddl", &prob)?;
-    let remaining = deadline.saturating_duration_since(Instant::now()).as_secs_f64().max(1.0).ceil() as u64;
+    let remaining = deadline
+        .saturating_duration_since(Instant::now())
+        .as_secs_f64()
+        .max(1.0)
+        .ceil() as u64;
     let out = Command::new(&command[0])
         .args(&command[1..])
         .current_dir(&dir)
@@ -127,13 +191,21 @@ pub fn solve(
         .map_err(|e| format!("cannot run Fast Downward (`{}`): {e}", command.join(" ")))?;
     let log = String::from_utf8_lossy(&out.stdout);
     let result = if log.contains("Solution found") {
-        let text = std::fs::read_to_string(dir.join("plan")).map_err(|e| format!("Fast Downward wrote no plan: {e}"))?;
+        let text = std::fs::read_to_string(dir.join("plan"))
+            .map_err(|e| format!("Fast Downward wrote no plan: {e}"))?;
         parse_plan(&text, task, objects).map(Some)
-    } else if log.contains("Search stopped without finding a solution") || log.contains("time limit") || log.contains("Time limit") {
+    } else if log.contains("Search stopped without finding a solution")
+        || log.contains("time limit")
+        || log.contains("Time limit")
+    {
         Ok(None)
     } else {
         let tail: Vec<&str> = log.lines().rev().take(5).collect();
-        Err(format!("Fast Downward failed (exit {:?}): {}", out.status.code(), tail.into_iter().rev().collect::<Vec<_>>().join(" | ")))
+        Err(format!(
+            "Fast Downward failed (exit {:?}): {}",
+            out.status.code(),
+            tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
+        ))
     };
     let _ = std::fs::remove_dir_all(&dir);
     result

@@ -132,18 +132,22 @@ impl AbstractTask {
         };
         // Truth of ground atoms in the initial state, evaluated lazily.
         let mut truth: HashMap<GroundAtom, bool> = HashMap::new();
-        let mut holds = |abstraction: &mut dyn Abstraction, atom: &GroundAtom| -> Result<bool, RuntimeError> {
-            if let Some(&t) = truth.get(atom) {
-                return Ok(t);
-            }
-            let t = abstraction.holds(atom.pred, &atom.args, state)?;
-            truth.insert(atom.clone(), t);
-            Ok(t)
-        };
+        let mut holds =
+            |abstraction: &mut dyn Abstraction, atom: &GroundAtom| -> Result<bool, RuntimeError> {
+                if let Some(&t) = truth.get(atom) {
+                    return Ok(t);
+                }
+                let t = abstraction.holds(atom.pred, &atom.args, state)?;
+                truth.insert(atom.clone(), t);
+                Ok(t)
+            };
         let mut init_facts = Vec::new();
         for (li, op) in operators.iter().enumerate() {
-            let domains: Vec<&[ObjId]> =
-                op.vars.iter().map(|(_, t)| objects.by_type.get(*t).map(|v| v.as_slice()).unwrap_or(&[])).collect();
+            let domains: Vec<&[ObjId]> = op
+                .vars
+                .iter()
+                .map(|(_, t)| objects.by_type.get(*t).map(|v| v.as_slice()).unwrap_or(&[]))
+                .collect();
             // Static preconditions, keyed by the last variable they mention, prune the search.
             let statics: Vec<&LiftedAtom> = op.pre.iter().filter(|a| !dynamic[a.pred]).collect();
             let mut binding: Vec<ObjId> = Vec::with_capacity(op.vars.len());
@@ -153,14 +157,23 @@ impl AbstractTask {
                 let depth = binding.len();
                 if depth == op.vars.len() {
                     // A full binding: build the ground operator.
-                    let ground = |a: &LiftedAtom| GroundAtom { pred: a.pred, args: a.args.iter().map(|&v| binding[v]).collect() };
+                    let ground = |a: &LiftedAtom| GroundAtom {
+                        pred: a.pred,
+                        args: a.args.iter().map(|&v| binding[v]).collect(),
+                    };
                     let mut pre = Vec::new();
                     for a in &op.pre {
                         pre.push(task.intern(ground(a)));
                     }
                     let add: Vec<FactId> = op.add.iter().map(|a| task.intern(ground(a))).collect();
                     let del: Vec<FactId> = op.del.iter().map(|a| task.intern(ground(a))).collect();
-                    let g = GroundOp { lifted: li, objects: binding.clone(), pre: dedup(pre), add: dedup(add), del: dedup(del) };
+                    let g = GroundOp {
+                        lifted: li,
+                        objects: binding.clone(),
+                        pre: dedup(pre),
+                        add: dedup(add),
+                        del: dedup(del),
+                    };
                     if !g.add.is_empty() || !g.del.is_empty() {
                         task.ops.push(g);
                     }
@@ -176,13 +189,19 @@ impl AbstractTask {
                 *stack.last_mut().expect("non-empty") += 1;
                 binding.push(domains[depth][i]);
                 let bound = binding.len();
-                let mut ok = !op.distinct.iter().any(|&(a, b)| b == bound - 1 && binding[a] == binding[b]);
+                let mut ok = !op
+                    .distinct
+                    .iter()
+                    .any(|&(a, b)| b == bound - 1 && binding[a] == binding[b]);
                 for a in &statics {
                     if !ok {
                         break;
                     }
                     if a.args.iter().all(|&v| v < bound) && a.args.iter().any(|&v| v == bound - 1) {
-                        let atom = GroundAtom { pred: a.pred, args: a.args.iter().map(|&v| binding[v]).collect() };
+                        let atom = GroundAtom {
+                            pred: a.pred,
+                            args: a.args.iter().map(|&v| binding[v]).collect(),
+                        };
                         if !holds(abstraction, &atom)? {
                             ok = false;
                             break;
@@ -227,7 +246,11 @@ impl AbstractTask {
     }
 
     /// Relaxed reachability: keep operators whose preconditions can all become true.
-    fn prune_unreachable(&mut self, abstraction: &dyn Abstraction, names: &[String]) -> Result<(), GroundError> {
+    fn prune_unreachable(
+        &mut self,
+        abstraction: &dyn Abstraction,
+        names: &[String],
+    ) -> Result<(), GroundError> {
         let mut reached = self.init.clone();
         reached.grow(self.facts.len());
         let mut usable = vec![false; self.ops.len()];
@@ -247,7 +270,9 @@ impl AbstractTask {
         if let Some(&missing) = self.goal.iter().find(|&&f| !reached.contains(f)) {
             let a = &self.facts[missing];
             let args: Vec<&str> = a.args.iter().map(|&o| names[o as usize].as_str()).collect();
-            return Err(GroundError::Unreachable { missing: format!("{}({})", abstraction.name(a.pred), args.join(", ")) });
+            return Err(GroundError::Unreachable {
+                missing: format!("{}({})", abstraction.name(a.pred), args.join(", ")),
+            });
         }
         let mut keep = usable.iter();
         self.ops.retain(|_| *keep.next().expect("one flag per op"));

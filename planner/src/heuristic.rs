@@ -27,8 +27,13 @@ pub enum HeuristicKind {
 
 impl HeuristicKind {
     /// Every kind, for tests and help.
-    pub const ALL: [HeuristicKind; 5] =
-        [HeuristicKind::GoalCount, HeuristicKind::Hadd, HeuristicKind::Hmax, HeuristicKind::Hff, HeuristicKind::LmCut];
+    pub const ALL: [HeuristicKind; 5] = [
+        HeuristicKind::GoalCount,
+        HeuristicKind::Hadd,
+        HeuristicKind::Hmax,
+        HeuristicKind::Hff,
+        HeuristicKind::LmCut,
+    ];
 }
 
 /// The relaxed task: for each fact, the operators that need it.
@@ -57,7 +62,11 @@ impl Relaxed {
                 free.push(o);
             }
         }
-        Relaxed { consumers, num_pre, free }
+        Relaxed {
+            consumers,
+            num_pre,
+            free,
+        }
     }
 }
 
@@ -90,7 +99,11 @@ pub fn forward_pass(
             heap.push(Reverse((0u32, f)));
         }
     }
-    let reach_op = |o: OpId, base: u32, fact: &mut Vec<u32>, supporter: &mut Vec<Option<OpId>>, heap: &mut BinaryHeap<Reverse<(u32, FactId)>>| {
+    let reach_op = |o: OpId,
+                    base: u32,
+                    fact: &mut Vec<u32>,
+                    supporter: &mut Vec<Option<OpId>>,
+                    heap: &mut BinaryHeap<Reverse<(u32, FactId)>>| {
         let c = base.saturating_add(cost(o));
         for &a in &task.ops[o].add {
             if c < fact[a] {
@@ -110,7 +123,11 @@ pub fn forward_pass(
         }
         done[f] = true;
         for &o in &relaxed.consumers[f] {
-            acc[o] = if additive { acc[o].saturating_add(c) } else { acc[o].max(c) };
+            acc[o] = if additive {
+                acc[o].saturating_add(c)
+            } else {
+                acc[o].max(c)
+            };
             remaining[o] -= 1;
             if remaining[o] == 0 {
                 reach_op(o, acc[o], &mut fact, &mut supporter, &mut heap);
@@ -133,7 +150,12 @@ impl<'t> Heuristic<'t> {
     pub fn new(kind: HeuristicKind, task: &'t AbstractTask) -> Self {
         let relaxed = Relaxed::new(task);
         let lmcut = (kind == HeuristicKind::LmCut).then(|| LmCut::new(task));
-        Heuristic { kind, task, relaxed, lmcut }
+        Heuristic {
+            kind,
+            task,
+            relaxed,
+            lmcut,
+        }
     }
 
     /// The estimate for `state`; [`INF`] for a dead end.
@@ -141,13 +163,19 @@ impl<'t> Heuristic<'t> {
         let task = self.task;
         let unit = |_: OpId| 1u32;
         match self.kind {
-            HeuristicKind::GoalCount => task.goal.iter().filter(|&&f| !state.contains(f)).count() as u32,
+            HeuristicKind::GoalCount => {
+                task.goal.iter().filter(|&&f| !state.contains(f)).count() as u32
+            }
             HeuristicKind::Hmax | HeuristicKind::Hadd => {
                 let additive = self.kind == HeuristicKind::Hadd;
                 let pass = forward_pass(task, &self.relaxed, state, &unit, additive);
                 let mut h = 0u32;
                 for &g in &task.goal {
-                    h = if additive { h.saturating_add(pass.fact[g]) } else { h.max(pass.fact[g]) };
+                    h = if additive {
+                        h.saturating_add(pass.fact[g])
+                    } else {
+                        h.max(pass.fact[g])
+                    };
                 }
                 h
             }

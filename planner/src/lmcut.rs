@@ -24,7 +24,9 @@ pub struct LmCut {
 impl LmCut {
     /// Prepares LM-cut for a task.
     pub fn new(task: &AbstractTask) -> Self {
-        LmCut { cost: vec![1; task.ops.len()] }
+        LmCut {
+            cost: vec![1; task.ops.len()],
+        }
     }
 
     /// The LM-cut estimate of `state`; [`INF`] when the goal is relaxed-unreachable.
@@ -40,7 +42,13 @@ impl LmCut {
             let cost = &self.cost;
             let pass = forward_pass(task, relaxed, state, &|o| cost[o], false);
             let hmax = &pass.fact;
-            let Some(&top_goal) = task.goal.iter().max_by_key(|&&g| (hmax[g], std::cmp::Reverse(g))) else { return h };
+            let Some(&top_goal) = task
+                .goal
+                .iter()
+                .max_by_key(|&&g| (hmax[g], std::cmp::Reverse(g)))
+            else {
+                return h;
+            };
             if hmax[top_goal] == INF {
                 return INF;
             }
@@ -71,7 +79,9 @@ impl LmCut {
 
             // The goal zone: nodes reaching the goal over zero-cost edges.
             let mut goal_zone = vec![false; n + 2];
-            let zero_cost = EdgeFiltered::from_fn(&graph, |e| *e.weight() == GOAL_EDGE || cost[*e.weight()] == 0);
+            let zero_cost = EdgeFiltered::from_fn(&graph, |e| {
+                *e.weight() == GOAL_EDGE || cost[*e.weight()] == 0
+            });
             let back = Reversed(&zero_cost);
             let mut bfs = Bfs::new(back, goal_node);
             while let Some(v) = bfs.next(back) {
@@ -81,14 +91,19 @@ impl LmCut {
             let outside = EdgeFiltered::from_fn(&graph, |e| !goal_zone[e.target().index()]);
             let mut before = vec![false; n + 2];
             let mut dfs = Dfs::new(&outside, init_node);
-            dfs.stack.extend(state.ones().filter(|&f| f < n).map(NodeIndex::new));
+            dfs.stack
+                .extend(state.ones().filter(|&f| f < n).map(NodeIndex::new));
             while let Some(v) = dfs.next(&outside) {
                 before[v.index()] = true;
             }
             // The cut.
             let mut cut: Vec<OpId> = graph
                 .edge_references()
-                .filter(|e| *e.weight() != GOAL_EDGE && before[e.source().index()] && goal_zone[e.target().index()])
+                .filter(|e| {
+                    *e.weight() != GOAL_EDGE
+                        && before[e.source().index()]
+                        && goal_zone[e.target().index()]
+                })
                 .map(|e| *e.weight())
                 .collect();
             cut.sort_unstable();

@@ -97,7 +97,11 @@ impl Refiner<'_, '_> {
             .iter()
             .map(|&o| {
                 let ctrl = task.lifted[task.ops[o].lifted].controller;
-                if domain.controllers[ctrl].params.is_empty() { 1 } else { self.samples_per_step.max(1) }
+                if domain.controllers[ctrl].params.is_empty() {
+                    1
+                } else {
+                    self.samples_per_step.max(1)
+                }
             })
             .collect();
         let mut tries = vec![0u64; n];
@@ -129,7 +133,14 @@ impl Refiner<'_, '_> {
                 Err(_) => "sampler failed",
                 Ok(Err(_)) => "infeasible parameters",
                 Ok(Ok(params)) => {
-                    let r = step(self.machine, state, lifted.controller, objects, &params, rng)?;
+                    let r = step(
+                        self.machine,
+                        state,
+                        lifted.controller,
+                        objects,
+                        &params,
+                        rng,
+                    )?;
                     if !r.applied {
                         "guard false"
                     } else if r.state.data == state.data {
@@ -137,13 +148,26 @@ impl Refiner<'_, '_> {
                     } else if !self.expected_hold(task, &expected[cur], &r.state)? {
                         "expected atoms do not hold"
                     } else {
-                        ok = Some((Action { controller: lifted.controller, objects: objects.to_vec(), params }, r.state));
+                        ok = Some((
+                            Action {
+                                controller: lifted.controller,
+                                objects: objects.to_vec(),
+                                params,
+                            },
+                            r.state,
+                        ));
                         ""
                     }
                 }
             };
             if ok.is_none() {
-                *self.failures.entry((format!("{cur}: {}", task.op_name(skeleton[cur], &self.names)), reason)).or_insert(0) += 1;
+                *self
+                    .failures
+                    .entry((
+                        format!("{cur}: {}", task.op_name(skeleton[cur], &self.names)),
+                        reason,
+                    ))
+                    .or_insert(0) += 1;
             }
             match ok {
                 Some((action, next)) => {
@@ -173,7 +197,12 @@ impl Refiner<'_, '_> {
         Ok(Refinement::Refined(actions, states))
     }
 
-    fn expected_hold(&mut self, task: &AbstractTask, facts: &[FactId], state: &State) -> Result<bool, SimError> {
+    fn expected_hold(
+        &mut self,
+        task: &AbstractTask,
+        facts: &[FactId],
+        state: &State,
+    ) -> Result<bool, SimError> {
         for &f in facts {
             let a = &task.facts[f];
             if !self.abstraction.holds(a.pred, &a.args, state)? {

@@ -12,7 +12,13 @@ use ivntr_compiler::value::ObjId;
 pub trait Sampler {
     /// A proposal for lifted operator `op` bound to `objects` (its variables, in order) in
     /// `state`. An `Err` counts as one failed try.
-    fn propose(&mut self, op: usize, objects: &[ObjId], state: &State, rng: &mut Rng) -> Result<Vec<f64>, String>;
+    fn propose(
+        &mut self,
+        op: usize,
+        objects: &[ObjId],
+        state: &State,
+        rng: &mut Rng,
+    ) -> Result<Vec<f64>, String>;
 }
 
 /// The spec's oracle samplers, indexed like `domain.operators`.
@@ -23,13 +29,28 @@ pub struct OracleSampler<'d> {
 impl<'d> OracleSampler<'d> {
     /// Samplers of every oracle operator of the domain.
     pub fn new(domain: &'d Domain) -> Self {
-        OracleSampler { machine: Machine::new(domain) }
+        OracleSampler {
+            machine: Machine::new(domain),
+        }
     }
 }
 
 impl Sampler for OracleSampler<'_> {
-    fn propose(&mut self, op: usize, objects: &[ObjId], state: &State, rng: &mut Rng) -> Result<Vec<f64>, String> {
+    fn propose(
+        &mut self,
+        op: usize,
+        objects: &[ObjId],
+        state: &State,
+        rng: &mut Rng,
+    ) -> Result<Vec<f64>, String> {
         let domain = self.machine.domain;
-        sample(&mut self.machine, &domain.operators[op], objects, state, rng).map_err(|e| e.to_string())
+        sample(
+            &mut self.machine,
+            &domain.operators[op],
+            objects,
+            state,
+            rng,
+        )
+        .map_err(|e| e.to_string())
     }
 }

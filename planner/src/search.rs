@@ -81,7 +81,14 @@ pub struct SkeletonSearch<'t> {
 
 impl<'t> SkeletonSearch<'t> {
     /// Starts a search from the task's initial state.
-    pub fn new(task: &'t AbstractTask, kind: HeuristicKind, algorithm: Algorithm, seed: u64, max_skeletons: u64, horizon: u64) -> Self {
+    pub fn new(
+        task: &'t AbstractTask,
+        kind: HeuristicKind,
+        algorithm: Algorithm,
+        seed: u64,
+        max_skeletons: u64,
+        horizon: u64,
+    ) -> Self {
         let mut s = SkeletonSearch {
             task,
             heuristic: Heuristic::new(kind, task),
@@ -95,7 +102,10 @@ impl<'t> SkeletonSearch<'t> {
             horizon: horizon.min(u32::MAX as u64) as u32,
             stats: SearchStats::default(),
         };
-        let root = s.tree.add_node(Node { state: task.init.clone(), g: 0 });
+        let root = s.tree.add_node(Node {
+            state: task.init.clone(),
+            g: 0,
+        });
         s.push(root);
         s
     }
@@ -126,7 +136,8 @@ impl<'t> SkeletonSearch<'t> {
         };
         self.stats.created += 1;
         let key = self.rng.random::<u64>();
-        self.open.push(Reverse((prio, h, key, self.stats.created, n)));
+        self.open
+            .push(Reverse((prio, h, key, self.stats.created, n)));
     }
 
     /// The ground operators from the root to `n`.
@@ -174,7 +185,10 @@ impl<'t> SkeletonSearch<'t> {
                 if self.best_g.get(&next).is_some_and(|&b| b <= g + 1) {
                     continue;
                 }
-                let child = self.tree.add_node(Node { state: next, g: g + 1 });
+                let child = self.tree.add_node(Node {
+                    state: next,
+                    g: g + 1,
+                });
                 self.tree.add_edge(n, child, op);
                 self.push(child);
             }

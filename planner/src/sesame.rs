@@ -64,7 +64,10 @@ impl Settings {
             horizon: p.horizon,
             max_samples: u64::MAX,
             seed,
-            task_planner: TaskPlanner::Internal { heuristic: HeuristicKind::LmCut, algorithm: Algorithm::Astar },
+            task_planner: TaskPlanner::Internal {
+                heuristic: HeuristicKind::LmCut,
+                algorithm: Algorithm::Astar,
+            },
         }
     }
 }
@@ -183,7 +186,11 @@ pub fn plan(
         names: task.init.objects.names.clone(),
     };
     let objects = &task.init.objects;
-    let try_skeleton = |refiner: &mut Refiner, skeleton: Vec<usize>, k: u64, result: &mut PlanResult| -> Result<Option<Outcome>, PlanError> {
+    let try_skeleton = |refiner: &mut Refiner,
+                        skeleton: Vec<usize>,
+                        k: u64,
+                        result: &mut PlanResult|
+     -> Result<Option<Outcome>, PlanError> {
         result.stats.skeletons = k + 1;
         let mut rng = Rng::seed_from_u64(settings.seed);
         rng.set_stream(k);
@@ -193,7 +200,10 @@ pub fn plan(
             Refinement::Refined(actions, states) => {
                 result.actions = actions;
                 result.states = states;
-                result.skeleton = skeleton.iter().map(|&o| abs_task.op_name(o, &objects.names)).collect();
+                result.skeleton = skeleton
+                    .iter()
+                    .map(|&o| abs_task.op_name(o, &objects.names))
+                    .collect();
                 Some(Outcome::Solved)
             }
             Refinement::Exhausted => None,
@@ -202,8 +212,18 @@ pub fn plan(
         })
     };
     match &settings.task_planner {
-        TaskPlanner::Internal { heuristic, algorithm } => {
-            let mut search = SkeletonSearch::new(&abs_task, *heuristic, *algorithm, settings.seed, settings.skeletons, settings.horizon);
+        TaskPlanner::Internal {
+            heuristic,
+            algorithm,
+        } => {
+            let mut search = SkeletonSearch::new(
+                &abs_task,
+                *heuristic,
+                *algorithm,
+                settings.seed,
+                settings.skeletons,
+                settings.horizon,
+            );
             let mut k = 0;
             let outcome = loop {
                 let next = search.next_skeleton(deadline);
@@ -225,12 +245,27 @@ pub fn plan(
             result.outcome = outcome;
         }
         TaskPlanner::FastDownward { command, search } => {
-            match fast_downward::solve(command, search, domain, &*refiner.abstraction, &abs_task, objects, deadline)
-                .map_err(PlanError::External)?
+            match fast_downward::solve(
+                command,
+                search,
+                domain,
+                &*refiner.abstraction,
+                &abs_task,
+                objects,
+                deadline,
+            )
+            .map_err(PlanError::External)?
             {
-                None => result.outcome = if Instant::now() >= deadline { Outcome::Timeout } else { Outcome::SearchExhausted },
+                None => {
+                    result.outcome = if Instant::now() >= deadline {
+                        Outcome::Timeout
+                    } else {
+                        Outcome::SearchExhausted
+                    }
+                }
                 Some(skeleton) => {
-                    result.outcome = try_skeleton(&mut refiner, skeleton, 0, &mut result)?.unwrap_or(Outcome::SkeletonLimit);
+                    result.outcome = try_skeleton(&mut refiner, skeleton, 0, &mut result)?
+                        .unwrap_or(Outcome::SkeletonLimit);
                 }
             }
         }
@@ -238,7 +273,11 @@ pub fn plan(
     if result.outcome != Outcome::Solved && !refiner.failures.is_empty() {
         let mut worst: Vec<_> = refiner.failures.iter().collect();
         worst.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));
-        let top: Vec<String> = worst.iter().take(3).map(|((s, r), n)| format!("step {s}: {r} ×{n}")).collect();
+        let top: Vec<String> = worst
+            .iter()
+            .take(3)
+            .map(|((s, r), n)| format!("step {s}: {r} ×{n}"))
+            .collect();
         result.detail = Some(format!("refinement failures: {}", top.join("; ")));
     }
     finish(result)

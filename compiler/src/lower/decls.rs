@@ -252,6 +252,15 @@ impl Lowerer<'_> {
                 n.span,
                 format!("declared as `{got}`"),
             );
+            // Still bind the declared signature, so calls do not cascade into more errors.
+            self.native_sigs.push((params, ret));
+            let id = self.domain.natives.len();
+            self.callables
+                .insert(n.name.name.clone(), (Callee::Native(id), n.name.span));
+            self.domain.natives.push(NativeRef {
+                name: n.name.name.clone(),
+                func,
+            });
             return;
         }
         let id = self.domain.natives.len();
@@ -678,7 +687,12 @@ impl Lowerer<'_> {
                 Some(i) => Some(i),
                 None => {
                     let help = did_you_mean(&x.name, vars.iter().map(|v| v.0.as_str()));
-                    let d = self.error(codes::UNBOUND, format!("`{}` is not a variable of this operator", x.name), x.span, "unbound");
+                    let d = self.error(
+                        codes::UNBOUND,
+                        format!("`{}` is not a variable of this operator", x.name),
+                        x.span,
+                        "unbound",
+                    );
                     d.help = help;
                     None
                 }
@@ -822,6 +836,16 @@ impl Lowerer<'_> {
             return;
         }
         self.tasks_seen = true;
+        for &span in &t.extra_blocks {
+            self.error(
+                codes::DUPLICATE,
+                "a second generator block of the same kind",
+                span,
+                "defined again",
+            )
+            .help =
+                Some("a `tasks` section has one `init` and one `goal` block; merge them".into());
+        }
         for d in &t.dists {
             let mut counts = Counts::default();
             for c in &d.counts {

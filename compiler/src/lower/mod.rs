@@ -79,6 +79,8 @@ pub mod codes {
     pub const COUNT: &str = "compiler::invalid_count";
     /// A predicate or controller argument with a union or non-object type.
     pub const SIGNATURE: &str = "compiler::invalid_signature";
+    /// A name that PDDL cannot carry: a keyword, or equal to another up to case.
+    pub const PDDL_NAME: &str = "compiler::pddl_name";
     /// Warning: a feature nothing reads or writes.
     pub const UNUSED_FEATURE: &str = "compiler::unused_feature";
     /// Warning: an oracle or goal predicate nothing uses.
@@ -333,6 +335,7 @@ impl<'n> Lowerer<'n> {
             );
         }
         self.check_recursion();
+        self.check_pddl_names(spec);
         self.unused(spec);
     }
 
@@ -411,6 +414,83 @@ impl<'n> Lowerer<'n> {
                 self.error(codes::SIGNATURE, format!("`{}` must be an object, not `{shown}`", p.name.name), p.ty.span, "not an object type")
                     .help = Some("predicate and controller arguments are objects; continuous values are controller `params`".into());
                 None
+            }
+        }
+    }
+
+    /// PDDL is case-insensitive and reserves some words: names that collide there are errors.
+    fn check_pddl_names(&mut self, spec: &ast::Spec) {
+        const KEYWORDS: &[&str] = &[
+            "define",
+            "domain",
+            "problem",
+            "and",
+            "or",
+            "not",
+            "imply",
+            "forall",
+            "exists",
+            "when",
+            "either",
+            "object",
+            "number",
+            "at",
+            "over",
+            "start",
+            "end",
+            "all",
+            "sometime",
+            "always",
+            "within",
+            "preference",
+        ];
+        let mut kinds: [(&str, Vec<(String, Span)>); 3] = [
+            ("type", Vec::new()),
+            ("predicate", Vec::new()),
+            ("operator", Vec::new()),
+        ];
+        for item in &spec.items {
+            match item {
+                ast::Item::Type(t) => kinds[0]
+                    .1
+                    .push((crate::pddl::type_name(&t.name.name), t.name.span)),
+                ast::Item::Pred(p) => kinds[1].1.push((p.name.name.clone(), p.name.span)),
+                ast::Item::Controller(c) => {
+                    for op in &c.oracles {
+                        let (n, sp) = op
+                            .name
+                            .as_ref()
+                            .map(|n| (n.name.clone(), n.span))
+                            .unwrap_or((c.name.name.clone(), c.name.span));
+                        kinds[2].1.push((n, sp));
+                    }
+                }
+                _ => {}
+            }
+        }
+        for (kind, names) in kinds {
+            let mut seen: HashMap<String, (String, Span)> = HashMap::new();
+            for (name, span) in names {
+                let lower = name.to_lowercase();
+                if kind != "type" && KEYWORDS.contains(&lower.as_str()) {
+                    self.error(
+                        codes::PDDL_NAME,
+                        format!("`{name}` is a PDDL keyword and cannot name a {kind}"),
+                        span,
+                        "reserved in PDDL",
+                    )
+                    .help = Some("rename it".into());
+                } else if let Some((other, first)) = seen.get(&lower) {
+                    // Exact repeats are `duplicate_definition`s, reported already.
+                    if *other != name {
+                        let d = Diagnostic::error(codes::PDDL_NAME, format!("{kind} `{name}` and `{other}` are the same name in PDDL"), span, "collides in PDDL")
+                            .with_label(*first, "with this one")
+                            .with_help("PDDL ignores case (and writes a type `object` as `object_type`); rename one of them");
+                        self.diags.push(d);
+                    }
+                } else {
+                    seen.insert(lower, (name, span));
+                }
             }
         }
     }
