@@ -94,3 +94,135 @@ fn fast_downward_solves_exported_problems_and_val_accepts_the_plans() {
     }
     let _ = std::fs::remove_dir_all(&root);
 }
+
+/// Our A* + LM-cut finds plans as short as Fast Downward's `astar(lmcut())` on the exported
+/// oracle problems, and VAL accepts our abstract plans on the exported PDDL.
+#[test]
+fn our_optimal_plans_match_fast_downward_and_pass_val() {
+    use ivntr_compiler::ir::Dist;
+    use ivntr_planner::SpecAbstraction;
+    use ivntr_planner::ground::AbstractTask;
+    use ivntr_planner::heuristic::HeuristicKind;
+    use ivntr_planner::search::{Algorithm, SkeletonSearch};
+    use std::time::{Duration, Instant};
+
+    let (Some(fd), Some(val)) = (tool("IVNTR_FAST_DOWNWARD"), tool("IVNTR_VALIDATE")) else {
+        eprintln!("skipped: set IVNTR_FAST_DOWNWARD and IVNTR_VALIDATE (see .ci/run)");
+        return;
+    };
+    let root = std::env::temp_dir().join(format!("ivntr-fdcmp-{}", std::process::id()));
+    for name in ["satellites", "blocks"] {
+        let b = ivntr_domains::find(name).unwrap();
+        let domain = ivntr_compiler::compile(b.source, &ivntr_domains::natives())
+            .domain
+            .unwrap();
+        let dir = root.join(name);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("domain.pddl"),
+            ivntr_compiler::pddl::domain_pddl(&domain),
+        )
+        .unwrap();
+        let ops = SpecAbstraction::oracle_operators(&domain);
+        for i in 0..20 {
+            let task =
+                ivntr_compiler::taskgen::generate_one(&domain, Dist::Test, 10_000, i).unwrap();
+            let problem = dir.join(format!("problem-{i:03}.pddl"));
+            std::fs::write(
+                &problem,
+                ivntr_compiler::pddl::problem_pddl(&domain, &task, "p").unwrap(),
+            )
+            .unwrap();
+            let abs = AbstractTask::new(
+                &mut SpecAbstraction::new(&domain),
+                &ops,
+                &task.init,
+                &task.goal,
+            )
+            .unwrap();
+            let mut search =
+                SkeletonSearch::new(&abs, HeuristicKind::LmCut, Algorithm::Astar, 0, 1, 100);
+            let ours = search
+                .next_skeleton(Instant::now() + Duration::from_secs(60))
+                .expect("a plan");
+            let ours_file = dir.join(format!("ours-{i:03}"));
+            let text: String = ours
+                .iter()
+                .map(|&o| format!("({})\n", abs.op_name(o, &task.init.objects.names)))
+                .collect();
+            std::fs::write(&ours_file, text).unwrap();
+            let v = Command::new(&val[0])
+                .args(&val[1..])
+                .arg(dir.join("domain.pddl"))
+                .arg(&problem)
+                .arg(&ours_file)
+                .output()
+                .unwrap();
+            assert!(
+                v.status.success(),
+                "{name} {i}: VAL rejects our plan: {}",
+                String::from_utf8_lossy(&v.stdout)
+            );
+
+            let fd_plan = dir.join(format!("fd-{i:03}"));
+            let out = Command::new(&fd[0])
+                .args(&fd[1..])
+                .current_dir(&dir)
+                .arg("--plan-file")
+                .arg(&fd_plan)
+                .arg(dir.join("domain.pddl"))
+                .arg(&problem)
+                .args(["--search", "astar(lmcut())"])
+                .output()
+                .unwrap();
+            assert!(
+                out.status.success(),
+                "{name} {i}: {}",
+                String::from_utf8_lossy(&out.stdout)
+            );
+            let fd_len = std::fs::read_to_string(&fd_plan)
+                .unwrap()
+                .lines()
+                .filter(|l| l.starts_with('('))
+                .count();
+            assert_eq!(
+                ours.len(),
+                fd_len,
+                "{name} task {i}: our optimal length vs Fast Downward's"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&root);
+}
+
+/// `--task-planner fast-downward`: FD's skeletons refine with our samplers.
+#[test]
+fn fast_downward_skeletons_refine() {
+    if tool("IVNTR_FAST_DOWNWARD").is_none() {
+        eprintln!("skipped: set IVNTR_FAST_DOWNWARD (see .ci/run)");
+        return;
+    }
+    for name in ["satellites", "blocks"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_ivntr"))
+            .args([
+                "eval",
+                name,
+                "--dist",
+                "test",
+                "-n",
+                "5",
+                "--json",
+                "--task-planner",
+                "fast-downward",
+            ])
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["solved"], 5, "{name}: {v}");
+    }
+}

@@ -74,6 +74,35 @@ impl AbstractTask {
         self.index.get(atom).copied()
     }
 
+    /// A task from ground parts, for callers that ground elsewhere (and for tests). Facts are
+    /// `facts`; operators refer to them by index.
+    pub fn from_parts(
+        facts: Vec<GroundAtom>,
+        ops: Vec<GroundOp>,
+        lifted: Vec<LiftedOperator>,
+        init: &[FactId],
+        goal: Vec<FactId>,
+    ) -> Self {
+        let index = facts
+            .iter()
+            .cloned()
+            .enumerate()
+            .map(|(i, f)| (f, i))
+            .collect();
+        let mut bits = FixedBitSet::with_capacity(facts.len());
+        for &f in init {
+            bits.insert(f);
+        }
+        AbstractTask {
+            facts,
+            index,
+            ops,
+            lifted,
+            init: bits,
+            goal,
+        }
+    }
+
     /// Whether `op` applies in `s`.
     pub fn applicable(&self, op: OpId, s: &AbstractState) -> bool {
         self.ops[op].pre.iter().all(|&f| s.contains(f))

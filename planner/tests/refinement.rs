@@ -1,0 +1,126 @@
+//! Refinement backtracks over samples, and the search yields distinct skeletons in order.
+
+use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::taskgen::generate_one;
+use ivntr_planner::ground::AbstractTask;
+use ivntr_planner::heuristic::HeuristicKind;
+use ivntr_planner::search::{Algorithm, SkeletonSearch};
+use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
+use std::time::{Duration, Instant};
+
+/// Step 1 places a slider anywhere in [0, 1]; step 2 only works when it sits above `THRESHOLD`.
+/// Nothing in the abstraction tells the two apart, so only backtracking into step 1 succeeds.
+fn slider(threshold: f64) -> Domain {
+    let src = format!(
+        "domain slider
+         type slider {{ x: real, done: real }}
+         goal Done(s: slider) = s.done > 0.5
+         oracle Placed(s: slider) = s.x > 0
+         controller Place(s: slider) {{
+           params {{ u in [0, 1] }}
+           effect {{ s.x = u }}
+           oracle {{ add Placed(s) sample {{ u = uniform(0, 1) }} }}
+         }}
+         controller Finish(s: slider) {{
+           guard s.x > {threshold}
+           effect {{ s.done = 1 }}
+           oracle {{ pre Placed(s) add Done(s) }}
+         }}
+         tasks {{ train {{ slider: 1 }} test {{ slider: 1 }} init {{ }} goal {{ for s: slider {{ achieve Done(s) }} }} }}
+         plan {{ timeout: 5s, samples_per_step: 50, skeletons: 1 }}"
+    );
+    let out = ivntr_compiler::compile(&src, &ivntr_compiler::natives::Natives::new());
+    out.domain
+        .unwrap_or_else(|| panic!("{:?}", out.diagnostics))
+}
+
+fn run(domain: &Domain, samples: u64) -> ivntr_planner::PlanResult {
+    let task = generate_one(domain, Dist::Train, 0, 0).unwrap();
+    let mut settings = Settings::from_domain(domain, 3);
+    settings.samples_per_step = samples;
+    let ops = SpecAbstraction::oracle_operators(domain);
+    plan(
+        domain,
+        &mut SpecAbstraction::new(domain),
+        &ops,
+        &mut OracleSampler::new(domain),
+        &task,
+        &settings,
+    )
+    .unwrap()
+}
+
+#[test]
+fn refinement_backtracks_into_earlier_steps() {
+    let d = slider(0.9);
+    let r = run(&d, 50);
+    assert_eq!(r.outcome, Outcome::Solved);
+    assert!(
+        r.actions[0].params[0] > 0.9,
+        "the kept sample of step 1 is one that lets step 2 succeed"
+    );
+    // Finish is parameterless (one try), so every failure of it sends refinement back to Place.
+    assert!(
+        r.stats.samples > 2,
+        "{} samples: it backtracked",
+        r.stats.samples
+    );
+    assert_eq!(
+        r.stats.samples % 2,
+        0,
+        "each attempt is one Place sample plus one Finish try"
+    );
+}
+
+#[test]
+fn impossible_refinement_exhausts_its_budget() {
+    let d = slider(2.0);
+    let r = run(&d, 7);
+    assert_eq!(r.outcome, Outcome::SkeletonLimit);
+    assert_eq!(
+        r.stats.samples, 14,
+        "7 samples of Place, each followed by one failed Finish"
+    );
+    assert!(r.detail.unwrap().contains("guard false"));
+}
+
+#[test]
+fn skeletons_are_distinct_and_in_order() {
+    let b = ivntr_domains::find("blocks").unwrap();
+    let d = ivntr_compiler::compile(b.source, &ivntr_domains::natives())
+        .domain
+        .unwrap();
+    let task = generate_one(&d, Dist::Test, 5, 1).unwrap();
+    let ops = SpecAbstraction::oracle_operators(&d);
+    let abs =
+        AbstractTask::new(&mut SpecAbstraction::new(&d), &ops, &task.init, &task.goal).unwrap();
+    let mut search = SkeletonSearch::new(&abs, HeuristicKind::LmCut, Algorithm::Astar, 0, 10, 100);
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut seen = Vec::new();
+    while let Ok(s) = search.next_skeleton(deadline) {
+        // Each skeleton reaches the goal in the abstraction.
+        let mut state = abs.init.clone();
+        for &o in &s {
+            assert!(abs.applicable(o, &state));
+            state = abs.apply(o, &state);
+        }
+        assert!(abs.is_goal(&state));
+        assert!(!seen.contains(&s), "distinct");
+        if let Some(prev) = seen.last() {
+            let prev: &Vec<usize> = prev;
+            assert!(
+                prev.len() <= s.len(),
+                "A* yields skeletons in non-decreasing length"
+            );
+        }
+        seen.push(s);
+    }
+    assert_eq!(seen.len(), 10);
+}
+
+#[test]
+fn same_seed_same_plan() {
+    let d = slider(0.5);
+    let (a, b) = (run(&d, 50), run(&d, 50));
+    assert_eq!(a.actions, b.actions);
+}
