@@ -1,5 +1,6 @@
 //! `ivntr`: check, compile and generate tasks for `.ivn` domain specs.
 
+mod bench;
 mod cmd;
 mod fail;
 mod load;
@@ -131,6 +132,21 @@ enum Command {
         #[command(flatten)]
         args: planning::PlanArgs,
     },
+    /// Benchmark task planning: our A* + LM-cut against Fast Downward on Blocks of growing size.
+    Bench {
+        /// Numbers of blocks.
+        #[arg(long, value_delimiter = ',', default_value = "6,10,15,20")]
+        blocks: Vec<u64>,
+        /// Problems per size.
+        #[arg(long, default_value_t = 5)]
+        problems: u64,
+        /// Seconds per problem and planner.
+        #[arg(long, default_value_t = 60.0)]
+        timeout: f64,
+        /// Seed of the problems.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+    },
     /// List the bundled domains.
     Domains,
 }
@@ -229,6 +245,7 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             quiet,
             args,
         } => planning::demos_cmd(&spec, n, seed, &output, &args, quiet),
+        Command::Bench { blocks, problems, timeout, seed } => bench::bench(&blocks, problems, timeout, seed),
         Command::Domains => {
             for b in ivntr_domains::BUNDLED {
                 println!("{:<12} {}", b.name, b.summary);

@@ -8,7 +8,7 @@
 
 use crate::abstraction::goal_holds;
 use crate::eval::{Effects, Flow, Machine, Rng, RuntimeError, Target, unit};
-use crate::ir::{Dist, Domain};
+use crate::ir::{Counts, Dist, Domain};
 use crate::state::{Objects, State, Task};
 use rand::SeedableRng;
 use std::sync::Arc;
@@ -82,6 +82,12 @@ pub fn generate_one(
         Dist::Test => domain.tasks.test.as_ref(),
     }
     .ok_or(TaskGenError::NoDistribution(dist.name()))?;
+    generate_with_counts(domain, counts, seed, index)
+}
+
+/// Generates task `index` with object counts of the caller's choosing (benchmarks of larger
+/// problems, for instance) and the spec's `init` and `goal` blocks.
+pub fn generate_with_counts(domain: &Domain, counts: &Counts, seed: u64, index: u64) -> Result<Task, TaskGenError> {
     let goal_prog = domain.tasks.goal.as_ref().ok_or(TaskGenError::NoGoal)?;
     let mut rng = task_rng(seed, index);
     let mut n = vec![0usize; domain.types.len()];

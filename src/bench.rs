@@ -1,0 +1,125 @@
+//! `ivntr bench`: task-planning speed of our A* + LM-cut against Fast Downward's
+//! `astar(lmcut())` on the same exported PDDL, Blocks problems of growing size.
+
+use crate::fail::Failure;
+use ivntr_compiler::ir::Counts;
+use ivntr_compiler::{pddl, taskgen};
+use ivntr_planner::SpecAbstraction;
+use ivntr_planner::ground::AbstractTask;
+use ivntr_planner::heuristic::HeuristicKind;
+use ivntr_planner::search::{Algorithm, SkeletonSearch};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+struct Row {
+    blocks: u64,
+    ours: Vec<(f64, u64, usize)>,
+    fd: Vec<Option<(f64, f64, u64, usize)>>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+}
+
+/// The number right after `key` on the last line of FD's log that has one
+/// (`Search time: 0.01s`, `Expanded 12 state(s).`).
+fn fd_number(log: &str, key: &str) -> Option<f64> {
+    log.lines().rev().find_map(|line| {
+        let rest = &line[line.find(key)? + key.len()..];
+        let num: String = rest.trim_start().chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
+        num.parse().ok()
+    })
+}
+
+/// Runs the benchmark.
+pub fn bench(sizes: &[u64], per_size: u64, timeout: f64, seed: u64) -> Result<(), Failure> {
+    let b = ivntr_domains::find("blocks").ok_or_else(|| Failure::user("the blocks domain is not bundled"))?;
+    let domain = ivntr_compiler::compile(b.source, &ivntr_domains::natives()).domain.ok_or_else(|| Failure::user("blocks does not compile"))?;
+    let fd = ivntr_planner::fast_downward::command().ok();
+    if fd.is_none() {
+        eprintln!("note: Fast Downward not found ({}); reporting ours only", ivntr_planner::fast_downward::ENV);
+    }
+    let block = domain.type_id("block").ok_or_else(|| Failure::user("no block type"))?;
+    let robot = domain.type_id("robot").ok_or_else(|| Failure::user("no robot type"))?;
+    let ops = SpecAbstraction::oracle_operators(&domain);
+    let dir = std::env::temp_dir().join(format!("ivntr-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| Failure::user(format!("cannot create {}: {e}", dir.display())))?;
+    std::fs::write(dir.join("domain.pddl"), pddl::domain_pddl(&domain)).map_err(|e| Failure::user(e.to_string()))?;
+    let mut rows = Vec::new();
+    for &n in sizes {
+        let counts = Counts(vec![(robot, 1, 1), (block, n, n)]);
+        let mut row = Row { blocks: n, ours: Vec::new(), fd: Vec::new() };
+        for i in 0..per_size {
+            let task = taskgen::generate_with_counts(&domain, &counts, seed, i).map_err(|e| Failure::user(e.to_string()))?;
+            let start = Instant::now();
+            let abs = AbstractTask::new(&mut SpecAbstraction::new(&domain), &ops, &task.init, &task.goal)
+                .map_err(|e| Failure::user(e.to_string()))?;
+            let mut search = SkeletonSearch::new(&abs, HeuristicKind::LmCut, Algorithm::Astar, seed, 1, 10_000);
+            let found = search.next_skeleton(start + Duration::from_secs_f64(timeout));
+            let secs = start.elapsed().as_secs_f64();
+            if let Ok(plan) = found {
+                row.ours.push((secs, search.stats.expanded, plan.len()));
+            }
+            eprintln!("  {n} blocks #{i}: ours {:.3} s, {} expanded{}", secs, search.stats.expanded, if row.ours.len() as u64 == i + 1 { "" } else { " (timeout)" });
+            let Some(fd) = &fd else { continue };
+            let problem = dir.join(format!("p{n}-{i}.pddl"));
+            std::fs::write(&problem, pddl::problem_pddl(&domain, &task, "p").map_err(|e| Failure::user(e.to_string()))?)
+                .map_err(|e| Failure::user(e.to_string()))?;
+            let start = Instant::now();
+            let out = Command::new(&fd[0])
+                .args(&fd[1..])
+                .current_dir(&dir)
+                .arg("--overall-time-limit")
+                .arg(format!("{}s", timeout.ceil() as u64))
+                .arg("--plan-file")
+                .arg(format!("plan{n}-{i}"))
+                .arg("domain.pddl")
+                .arg(&problem)
+                .args(["--search", "astar(lmcut())"])
+                .output()
+                .map_err(|e| Failure::user(format!("cannot run Fast Downward: {e}")))?;
+            let wall = start.elapsed().as_secs_f64();
+            let log = String::from_utf8_lossy(&out.stdout);
+            let r = log.contains("Solution found").then(|| {
+                let search = fd_number(&log, "Search time:").unwrap_or(f64::NAN);
+                let expanded = fd_number(&log, "Expanded ").unwrap_or(0.0) as u64;
+                let len = fd_number(&log, "Plan length:").unwrap_or(0.0) as usize;
+                (wall, search, expanded, len)
+            });
+            eprintln!("  {n} blocks #{i}: FD {:.3} s wall{}", wall, r.map(|r| format!(", {:.3} s search", r.1)).unwrap_or(" (no plan)".into()));
+            row.fd.push(r);
+        }
+        rows.push(row);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    println!("Blocks, A* + LM-cut to the first (optimal) plan, median over {per_size} problems per size, timeout {timeout} s");
+    println!("| blocks | solved ours / FD | ours s (ground+search) | ours nodes/s | FD search s | FD wall s | FD nodes/s | FD search ÷ ours | FD wall ÷ ours |");
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for r in &rows {
+        let ours_t = median(r.ours.iter().map(|x| x.0).collect());
+        let ours_nps = median(r.ours.iter().map(|x| x.1 as f64 / x.0.max(1e-9)).collect());
+        let fd_ok: Vec<_> = r.fd.iter().flatten().collect();
+        let fd_search = median(fd_ok.iter().map(|x| x.1).collect());
+        let fd_wall = median(fd_ok.iter().map(|x| x.0).collect());
+        let fd_nps = median(fd_ok.iter().map(|x| x.2 as f64 / x.1.max(1e-9)).collect());
+        println!(
+            "| {} | {}/{} | {:.4} | {:.0} | {:.4} | {:.3} | {:.0} | {:.2} | {:.2} |",
+            r.blocks,
+            r.ours.len(),
+            fd_ok.len(),
+            ours_t,
+            ours_nps,
+            fd_search,
+            fd_wall,
+            fd_nps,
+            fd_search / ours_t,
+            fd_wall / ours_t
+        );
+    }
+    Ok(())
+}
