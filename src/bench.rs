@@ -23,7 +23,11 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
-    if n % 2 == 1 { v[n / 2] } else { (v[n / 2 - 1] + v[n / 2]) / 2.0 }
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
 }
 
 /// The number right after `key` on the last line of FD's log that has one
@@ -31,45 +35,91 @@ fn median(mut v: Vec<f64>) -> f64 {
 fn fd_number(log: &str, key: &str) -> Option<f64> {
     log.lines().rev().find_map(|line| {
         let rest = &line[line.find(key)? + key.len()..];
-        let num: String = rest.trim_start().chars().take_while(|c| c.is_ascii_digit() || *c == '.').collect();
+        let num: String = rest
+            .trim_start()
+            .chars()
+            .take_while(|c| c.is_ascii_digit() || *c == '.')
+            .collect();
         num.parse().ok()
     })
 }
 
 /// Runs the benchmark.
 pub fn bench(sizes: &[u64], per_size: u64, timeout: f64, seed: u64) -> Result<(), Failure> {
-    let b = ivntr_domains::find("blocks").ok_or_else(|| Failure::user("the blocks domain is not bundled"))?;
-    let domain = ivntr_compiler::compile(b.source, &ivntr_domains::natives()).domain.ok_or_else(|| Failure::user("blocks does not compile"))?;
+    let b = ivntr_domains::find("blocks")
+        .ok_or_else(|| Failure::user("the blocks domain is not bundled"))?;
+    let domain = ivntr_compiler::compile(b.source, &ivntr_domains::natives())
+        .domain
+        .ok_or_else(|| Failure::user("blocks does not compile"))?;
     let fd = ivntr_planner::fast_downward::command().ok();
     if fd.is_none() {
-        eprintln!("note: Fast Downward not found ({}); reporting ours only", ivntr_planner::fast_downward::ENV);
+        eprintln!(
+            "note: Fast Downward not found ({}); reporting ours only",
+            ivntr_planner::fast_downward::ENV
+        );
     }
-    let block = domain.type_id("block").ok_or_else(|| Failure::user("no block type"))?;
-    let robot = domain.type_id("robot").ok_or_else(|| Failure::user("no robot type"))?;
+    let block = domain
+        .type_id("block")
+        .ok_or_else(|| Failure::user("no block type"))?;
+    let robot = domain
+        .type_id("robot")
+        .ok_or_else(|| Failure::user("no robot type"))?;
     let ops = SpecAbstraction::oracle_operators(&domain);
     let dir = std::env::temp_dir().join(format!("ivntr-bench-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| Failure::user(format!("cannot create {}: {e}", dir.display())))?;
-    std::fs::write(dir.join("domain.pddl"), pddl::domain_pddl(&domain)).map_err(|e| Failure::user(e.to_string()))?;
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| Failure::user(format!("cannot create {}: {e}", dir.display())))?;
+    std::fs::write(dir.join("domain.pddl"), pddl::domain_pddl(&domain))
+        .map_err(|e| Failure::user(e.to_string()))?;
     let mut rows = Vec::new();
     for &n in sizes {
         let counts = Counts(vec![(robot, 1, 1), (block, n, n)]);
-        let mut row = Row { blocks: n, ours: Vec::new(), fd: Vec::new() };
+        let mut row = Row {
+            blocks: n,
+            ours: Vec::new(),
+            fd: Vec::new(),
+        };
         for i in 0..per_size {
-            let task = taskgen::generate_with_counts(&domain, &counts, seed, i).map_err(|e| Failure::user(e.to_string()))?;
-            let start = Instant::now();
-            let abs = AbstractTask::new(&mut SpecAbstraction::new(&domain), &ops, &task.init, &task.goal)
+            let task = taskgen::generate_with_counts(&domain, &counts, seed, i)
                 .map_err(|e| Failure::user(e.to_string()))?;
-            let mut search = SkeletonSearch::new(&abs, HeuristicKind::LmCut, Algorithm::Astar, seed, 1, 10_000);
+            let start = Instant::now();
+            let abs = AbstractTask::new(
+                &mut SpecAbstraction::new(&domain),
+                &ops,
+                &task.init,
+                &task.goal,
+            )
+            .map_err(|e| Failure::user(e.to_string()))?;
+            let mut search = SkeletonSearch::new(
+                &abs,
+                HeuristicKind::LmCut,
+                Algorithm::Astar,
+                seed,
+                1,
+                10_000,
+            );
             let found = search.next_skeleton(start + Duration::from_secs_f64(timeout));
             let secs = start.elapsed().as_secs_f64();
             if let Ok(plan) = found {
                 row.ours.push((secs, search.stats.expanded, plan.len()));
             }
-            eprintln!("  {n} blocks #{i}: ours {:.3} s, {} expanded{}", secs, search.stats.expanded, if row.ours.len() as u64 == i + 1 { "" } else { " (timeout)" });
+            eprintln!(
+                "  {n} blocks #{i}: ours {:.3} s, {} expanded{}",
+                secs,
+                search.stats.expanded,
+                if row.ours.len() as u64 == i + 1 {
+                    ""
+                } else {
+                    " (timeout)"
+                }
+            );
             let Some(fd) = &fd else { continue };
             let problem = dir.join(format!("p{n}-{i}.pddl"));
-            std::fs::write(&problem, pddl::problem_pddl(&domain, &task, "p").map_err(|e| Failure::user(e.to_string()))?)
-                .map_err(|e| Failure::user(e.to_string()))?;
+            std::fs::write(
+                &problem,
+                pddl::problem_pddl(&domain, &task, "p")
+                    .map_err(|e| Failure::user(e.to_string()))?,
+            )
+            .map_err(|e| Failure::user(e.to_string()))?;
             let start = Instant::now();
             let out = Command::new(&fd[0])
                 .args(&fd[1..])
@@ -91,14 +141,23 @@ pub fn bench(sizes: &[u64], per_size: u64, timeout: f64, seed: u64) -> Result<()
                 let len = fd_number(&log, "Plan length:").unwrap_or(0.0) as usize;
                 (wall, search, expanded, len)
             });
-            eprintln!("  {n} blocks #{i}: FD {:.3} s wall{}", wall, r.map(|r| format!(", {:.3} s search", r.1)).unwrap_or(" (no plan)".into()));
+            eprintln!(
+                "  {n} blocks #{i}: FD {:.3} s wall{}",
+                wall,
+                r.map(|r| format!(", {:.3} s search", r.1))
+                    .unwrap_or(" (no plan)".into())
+            );
             row.fd.push(r);
         }
         rows.push(row);
     }
     let _ = std::fs::remove_dir_all(&dir);
-    println!("Blocks, A* + LM-cut to the first (optimal) plan, median over {per_size} problems per size, timeout {timeout} s");
-    println!("| blocks | solved ours / FD | ours s (ground+search) | ours nodes/s | FD search s | FD wall s | FD nodes/s | FD search ÷ ours | FD wall ÷ ours |");
+    println!(
+        "Blocks, A* + LM-cut to the first (optimal) plan, median over {per_size} problems per size, timeout {timeout} s"
+    );
+    println!(
+        "| blocks | solved ours / FD | ours s (ground+search) | ours nodes/s | FD search s | FD wall s | FD nodes/s | FD search ÷ ours | FD wall ÷ ours |"
+    );
     println!("|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         let ours_t = median(r.ours.iter().map(|x| x.0).collect());

@@ -245,7 +245,12 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             quiet,
             args,
         } => planning::demos_cmd(&spec, n, seed, &output, &args, quiet),
-        Command::Bench { blocks, problems, timeout, seed } => bench::bench(&blocks, problems, timeout, seed),
+        Command::Bench {
+            blocks,
+            problems,
+            timeout,
+            seed,
+        } => bench::bench(&blocks, problems, timeout, seed),
         Command::Domains => {
             for b in ivntr_domains::BUNDLED {
                 println!("{:<12} {}", b.name, b.summary);

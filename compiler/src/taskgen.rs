@@ -87,7 +87,12 @@ pub fn generate_one(
 
 /// Generates task `index` with object counts of the caller's choosing (benchmarks of larger
 /// problems, for instance) and the spec's `init` and `goal` blocks.
-pub fn generate_with_counts(domain: &Domain, counts: &Counts, seed: u64, index: u64) -> Result<Task, TaskGenError> {
+pub fn generate_with_counts(
+    domain: &Domain,
+    counts: &Counts,
+    seed: u64,
+    index: u64,
+) -> Result<Task, TaskGenError> {
     let goal_prog = domain.tasks.goal.as_ref().ok_or(TaskGenError::NoGoal)?;
     let mut rng = task_rng(seed, index);
     let mut n = vec![0usize; domain.types.len()];

@@ -87,54 +87,132 @@ pub fn forward_pass(
     cost: &dyn Fn(OpId) -> u32,
     additive: bool,
 ) -> Pass {
-    let n = task.facts.len();
-    let mut fact = vec![INF; n];
-    let mut supporter = vec![None; n];
-    let mut remaining = relaxed.num_pre.clone();
-    let mut acc = vec![0u32; task.ops.len()];
-    let mut heap = BinaryHeap::new();
-    for f in state.ones() {
-        if f < n {
-            fact[f] = 0;
-            heap.push(Reverse((0u32, f)));
-        }
+    let mut buffers = PassBuffers::default();
+    buffers.run(task, relaxed, state, cost, additive);
+    Pass {
+        fact: buffers.fact,
+        supporter: buffers.supporter,
     }
-    let reach_op = |o: OpId,
-                    base: u32,
-                    fact: &mut Vec<u32>,
-                    supporter: &mut Vec<Option<OpId>>,
-                    heap: &mut BinaryHeap<Reverse<(u32, FactId)>>| {
-        let c = base.saturating_add(cost(o));
-        for &a in &task.ops[o].add {
-            if c < fact[a] {
-                fact[a] = c;
-                supporter[a] = Some(o);
-                heap.push(Reverse((c, a)));
-            }
+}
+
+/// Reusable buffers of [`forward_pass`]: the heuristics call it once per state (LM-cut once
+/// per round), and allocation showed up in profiles.
+#[derive(Default)]
+pub struct PassBuffers {
+    /// Cost of each fact after [`PassBuffers::run`].
+    pub fact: Vec<u32>,
+    /// The operator that first reached each fact at its cost.
+    pub supporter: Vec<Option<OpId>>,
+    remaining: Vec<u32>,
+    acc: Vec<u32>,
+    done: Vec<bool>,
+    heap: BinaryHeap<Reverse<(u32, FactId)>>,
+    /// Bucket queue for the max case, whose costs are small integers.
+    buckets: Vec<Vec<FactId>>,
+}
+
+impl PassBuffers {
+    /// Runs the pass, leaving costs in `fact` and supporters in `supporter`.
+    pub fn run(
+        &mut self,
+        task: &AbstractTask,
+        relaxed: &Relaxed,
+        state: &AbstractState,
+        cost: &dyn Fn(OpId) -> u32,
+        additive: bool,
+    ) {
+        let n = task.facts.len();
+        self.fact.clear();
+        self.fact.resize(n, INF);
+        self.supporter.clear();
+        self.supporter.resize(n, None);
+        self.remaining.clear();
+        self.remaining.extend_from_slice(&relaxed.num_pre);
+        self.acc.clear();
+        self.acc.resize(task.ops.len(), 0);
+        self.done.clear();
+        self.done.resize(n, false);
+        self.heap.clear();
+        for b in &mut self.buckets {
+            b.clear();
         }
-    };
-    for &o in &relaxed.free {
-        reach_op(o, 0, &mut fact, &mut supporter, &mut heap);
-    }
-    let mut done = vec![false; n];
-    while let Some(Reverse((c, f))) = heap.pop() {
-        if done[f] || c > fact[f] {
-            continue;
-        }
-        done[f] = true;
-        for &o in &relaxed.consumers[f] {
-            acc[o] = if additive {
-                acc[o].saturating_add(c)
+        let Self {
+            fact,
+            supporter,
+            remaining,
+            acc,
+            done,
+            heap,
+            buckets,
+        } = self;
+        let push = |c: u32,
+                    f: FactId,
+                    heap: &mut BinaryHeap<Reverse<(u32, FactId)>>,
+                    buckets: &mut Vec<Vec<FactId>>| {
+            if additive {
+                heap.push(Reverse((c, f)));
             } else {
-                acc[o].max(c)
+                let c = c as usize;
+                if buckets.len() <= c {
+                    buckets.resize_with(c + 1, Vec::new);
+                }
+                buckets[c].push(f);
+            }
+        };
+        for f in state.ones().filter(|&f| f < n) {
+            fact[f] = 0;
+            push(0, f, heap, buckets);
+        }
+        let mut reach = |o: OpId,
+                         base: u32,
+                         fact: &mut Vec<u32>,
+                         heap: &mut BinaryHeap<Reverse<(u32, FactId)>>,
+                         buckets: &mut Vec<Vec<FactId>>| {
+            let c = base.saturating_add(cost(o));
+            for &a in &task.ops[o].add {
+                if c < fact[a] {
+                    fact[a] = c;
+                    supporter[a] = Some(o);
+                    push(c, a, heap, buckets);
+                }
+            }
+        };
+        for &o in &relaxed.free {
+            reach(o, 0, fact, heap, buckets);
+        }
+        let mut level = 0usize;
+        loop {
+            // Next fact in cost order: from the heap (additive) or the lowest non-empty bucket.
+            let next = if additive {
+                heap.pop().map(|Reverse((c, f))| (c, f))
+            } else {
+                while level < buckets.len() && buckets[level].is_empty() {
+                    level += 1;
+                }
+                if level == buckets.len() {
+                    None
+                } else {
+                    buckets[level].pop().map(|f| (level as u32, f))
+                }
             };
-            remaining[o] -= 1;
-            if remaining[o] == 0 {
-                reach_op(o, acc[o], &mut fact, &mut supporter, &mut heap);
+            let Some((c, f)) = next else { break };
+            if done[f] || c > fact[f] {
+                continue;
+            }
+            done[f] = true;
+            for &o in &relaxed.consumers[f] {
+                acc[o] = if additive {
+                    acc[o].saturating_add(c)
+                } else {
+                    acc[o].max(c)
+                };
+                remaining[o] -= 1;
+                if remaining[o] == 0 {
+                    reach(o, acc[o], fact, heap, buckets);
+                }
             }
         }
     }
-    Pass { fact, supporter }
 }
 
 /// A heuristic evaluator for one abstract task.
