@@ -316,7 +316,7 @@ pub fn eval_cmd(
     let mut failures = Vec::new();
     for (i, t) in tasks.iter().enumerate() {
         let (r, reached) =
-            solve_one(&domain, t, &settings, seed + i as u64).map_err(|e| plan_failure(&src, e))?;
+            solve_one(&domain, t, &settings, seed).map_err(|e| plan_failure(&src, e))?;
         times.push(r.stats.seconds);
         if reached {
             solved += 1;
@@ -356,7 +356,7 @@ pub fn eval_cmd(
         );
         for (i, o) in &failures {
             println!(
-                "  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -o t.json && ivntr plan {spec} --tasks t.json --task {i})",
+                "  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -n {n} -o t.json && ivntr plan {spec} --tasks t.json --task {i} --seed {seed})",
                 dist.name()
             );
         }
@@ -390,8 +390,8 @@ pub fn demos_cmd(
     };
     let mut transitions = 0;
     for (i, t) in tasks.into_iter().enumerate() {
-        let (r, reached) = solve_one(&domain, &t, &settings, seed + i as u64)
-            .map_err(|e| plan_failure(&src, e))?;
+        let (r, reached) =
+            solve_one(&domain, &t, &settings, seed).map_err(|e| plan_failure(&src, e))?;
         if reached {
             transitions += r.actions.len();
             let demo = Demo {

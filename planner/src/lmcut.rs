@@ -8,9 +8,11 @@
 //! precondition choice the state reaches without entering the zone and that adds a fact in it.
 //! Its cheapest cost is added to h and subtracted from every operator of the cut, until hmax of
 //! the goal is 0. The graph is cleared, not dropped, between rounds: it keeps its allocation.
-//! (Filtering one static relaxed planning graph instead, built once per task, measured slower:
-//! 0.65 s against 0.61 s median on 10-block problems, as every traversal then walks each
-//! operator's edges once per precondition.)
+//! Alternatives measured on five 10-block problems: filtering one static relaxed planning graph
+//! built once per task was slower (0.65 s against 0.61 s median), and walking the justification
+//! graph implicitly through the task's index, with no graph at all, was within the machine's
+//! noise (19.8–21.4 s against 21.8–22.5 s for the five). Most of the time is the hmax pass of
+//! each round; an incremental hmax, as in Fast Downward, is the next step.
 
 use crate::ground::{AbstractState, AbstractTask, OpId};
 use crate::heuristic::{INF, PassBuffers, Relaxed};

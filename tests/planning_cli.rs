@@ -1,0 +1,169 @@
+//! The oracle approach end to end through the CLI: eval, plan, demos.
+
+use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::simulator::step;
+use rand::SeedableRng;
+use std::process::{Command, Output};
+
+fn ivntr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ivntr"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn json(out: &Output) -> serde_json::Value {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("json")
+}
+
+#[test]
+fn oracle_solves_every_evaluated_task() {
+    for d in ["satellites", "blocks"] {
+        for dist in ["train", "test"] {
+            let v = json(&ivntr(&[
+                "eval", d, "--dist", dist, "-n", "15", "--seed", "1", "--json",
+            ]));
+            assert_eq!(v["tasks"], 15);
+            assert_eq!(v["solved"], 15, "{d} {dist}: {v}");
+            assert_eq!(v["success_rate"], 1.0);
+            assert!(
+                v["median_plan_seconds"].as_f64().unwrap()
+                    <= v["max_plan_seconds"].as_f64().unwrap()
+            );
+        }
+    }
+}
+
+#[test]
+fn tasks_replay_what_eval_evaluates() {
+    let dir = std::env::temp_dir().join(format!("ivntr-replay-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("t.json");
+    assert!(
+        ivntr(&[
+            "tasks",
+            "blocks",
+            "--dist",
+            "test",
+            "-n",
+            "4",
+            "--seed",
+            "3",
+            "-o",
+            file.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+    let plans = json(&ivntr(&[
+        "plan",
+        "blocks",
+        "--tasks",
+        file.to_str().unwrap(),
+        "--seed",
+        "3",
+        "--json",
+    ]));
+    let eval = json(&ivntr(&[
+        "eval", "blocks", "--dist", "test", "-n", "4", "--seed", "3", "--json",
+    ]));
+    assert_eq!(plans.as_array().unwrap().len(), 4);
+    for p in plans.as_array().unwrap() {
+        assert_eq!(p["outcome"], "solved");
+        assert_eq!(p["goal_reached"], true);
+    }
+    assert_eq!(eval["solved"], 4);
+    // One task alone gives the same plan as within the file.
+    let one = json(&ivntr(&[
+        "plan",
+        "blocks",
+        "--tasks",
+        file.to_str().unwrap(),
+        "--task",
+        "2",
+        "--seed",
+        "3",
+        "--json",
+    ]));
+    assert_eq!(one[0]["actions"], plans[2]["actions"]);
+    let bad = ivntr(&[
+        "plan",
+        "blocks",
+        "--tasks",
+        file.to_str().unwrap(),
+        "--task",
+        "9",
+    ]);
+    assert_eq!(bad.status.code(), Some(1));
+}
+
+#[test]
+fn demos_are_deterministic_and_replay_in_the_simulator() {
+    let dir = std::env::temp_dir().join(format!("ivntr-demos-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for d in ["satellites", "blocks"] {
+        let (a, b) = (
+            dir.join(format!("{d}-a.json")),
+            dir.join(format!("{d}-b.json")),
+        );
+        for f in [&a, &b] {
+            let out = ivntr(&[
+                "demos",
+                d,
+                "-n",
+                "8",
+                "--seed",
+                "2",
+                "-o",
+                f.to_str().unwrap(),
+                "--quiet",
+            ]);
+            assert!(
+                out.status.success(),
+                "{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        let text = std::fs::read_to_string(&a).unwrap();
+        assert_eq!(
+            text,
+            std::fs::read_to_string(&b).unwrap(),
+            "same seed, same bytes"
+        );
+        let src = ivntr_domains::find(d).unwrap().source;
+        let domain = ivntr_compiler::compile(src, &ivntr_domains::natives())
+            .domain
+            .unwrap();
+        let demos = ivntr_planner::demos::parse(&domain, &text).unwrap();
+        assert_eq!(demos.len(), 8);
+        let mut m = Machine::new(&domain);
+        for demo in &demos {
+            let mut s = demo.states[0].clone();
+            for (i, act) in demo.actions.iter().enumerate() {
+                let r = step(
+                    &mut m,
+                    &s,
+                    act.controller,
+                    &act.objects,
+                    &act.params,
+                    &mut Rng::seed_from_u64(0),
+                )
+                .unwrap();
+                assert!(r.applied);
+                assert_eq!(
+                    r.state,
+                    demo.states[i + 1],
+                    "recorded states are the simulator's"
+                );
+                s = r.state;
+            }
+            m.refuel();
+            assert!(ivntr_compiler::abstraction::goal_holds(&mut m, &s, &demo.task.goal).unwrap());
+        }
+    }
+}
