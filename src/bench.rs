@@ -44,8 +44,37 @@ fn fd_number(log: &str, key: &str) -> Option<f64> {
     })
 }
 
+/// Which pair of planners to compare.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Config {
+    /// Our A* + LM-cut against FD's `astar(lmcut())`: optimal plans.
+    Optimal,
+    /// Our GBFS + hFF against FD's `eager_greedy([ff()])`: satisficing plans.
+    Satisficing,
+}
+
 /// Runs the benchmark.
-pub fn bench(sizes: &[u64], per_size: u64, timeout: f64, seed: u64) -> Result<(), Failure> {
+pub fn bench(
+    sizes: &[u64],
+    per_size: u64,
+    timeout: f64,
+    seed: u64,
+    config: Config,
+) -> Result<(), Failure> {
+    let (kind, algorithm, fd_search, label) = match config {
+        Config::Optimal => (
+            HeuristicKind::LmCut,
+            Algorithm::Astar,
+            "astar(lmcut())",
+            "A* + LM-cut, first (optimal) plan",
+        ),
+        Config::Satisficing => (
+            HeuristicKind::Hff,
+            Algorithm::Gbfs,
+            "eager_greedy([ff()])",
+            "GBFS + hFF, first plan",
+        ),
+    };
     let b = ivntr_domains::find("blocks")
         .ok_or_else(|| Failure::user("the blocks domain is not bundled"))?;
     let domain = ivntr_compiler::compile(b.source, &ivntr_domains::natives())
@@ -89,14 +118,7 @@ pub fn bench(sizes: &[u64], per_size: u64, timeout: f64, seed: u64) -> Result<()
                 &task.goal,
             )
             .map_err(|e| Failure::user(e.to_string()))?;
-            let mut search = SkeletonSearch::new(
-                &abs,
-                HeuristicKind::LmCut,
-                Algorithm::Astar,
-                seed,
-                1,
-                10_000,
-            );
+            let mut search = SkeletonSearch::new(&abs, kind, algorithm, seed, 1, 10_000);
             let found = search.next_skeleton(start + Duration::from_secs_f64(timeout));
             let secs = start.elapsed().as_secs_f64();
             if let Ok(plan) = found {
@@ -130,7 +152,7 @@ pub fn bench(sizes: &[u64], per_size: u64, timeout: f64, seed: u64) -> Result<()
                 .arg(format!("plan{n}-{i}"))
                 .arg("domain.pddl")
                 .arg(&problem)
-                .args(["--search", "astar(lmcut())"])
+                .args(["--search", fd_search])
                 .output()
                 .map_err(|e| Failure::user(format!("cannot run Fast Downward: {e}")))?;
             let wall = start.elapsed().as_secs_f64();
@@ -153,12 +175,12 @@ pub fn bench(sizes: &[u64], per_size: u64, timeout: f64, seed: u64) -> Result<()
     }
     let _ = std::fs::remove_dir_all(&dir);
     println!(
-        "Blocks, A* + LM-cut to the first (optimal) plan, median over {per_size} problems per size, timeout {timeout} s"
+        "Blocks, {label} (FD: `{fd_search}`), medians over the solved of {per_size} problems per size, timeout {timeout} s"
     );
     println!(
-        "| blocks | solved ours / FD | ours s (ground+search) | ours nodes/s | FD search s | FD wall s | FD nodes/s | FD search ÷ ours | FD wall ÷ ours |"
+        "| blocks | solved ours / FD | ours s (ground+search) | ours expanded | ours nodes/s | FD search s | FD wall s | FD expanded | FD nodes/s | plan length ours / FD | FD search ÷ ours |"
     );
-    println!("|---|---|---|---|---|---|---|---|---|");
+    println!("|---|---|---|---|---|---|---|---|---|---|---|");
     for r in &rows {
         let ours_t = median(r.ours.iter().map(|x| x.0).collect());
         let ours_nps = median(r.ours.iter().map(|x| x.1 as f64 / x.0.max(1e-9)).collect());
@@ -166,18 +188,25 @@ pub fn bench(sizes: &[u64], per_size: u64, timeout: f64, seed: u64) -> Result<()
         let fd_search = median(fd_ok.iter().map(|x| x.1).collect());
         let fd_wall = median(fd_ok.iter().map(|x| x.0).collect());
         let fd_nps = median(fd_ok.iter().map(|x| x.2 as f64 / x.1.max(1e-9)).collect());
+        let ours_exp = median(r.ours.iter().map(|x| x.1 as f64).collect());
+        let fd_exp = median(fd_ok.iter().map(|x| x.2 as f64).collect());
+        let ours_len = median(r.ours.iter().map(|x| x.2 as f64).collect());
+        let fd_len = median(fd_ok.iter().map(|x| x.3 as f64).collect());
         println!(
-            "| {} | {}/{} | {:.4} | {:.0} | {:.4} | {:.3} | {:.0} | {:.2} | {:.2} |",
+            "| {} | {}/{} | {:.4} | {:.0} | {:.0} | {:.4} | {:.3} | {:.0} | {:.0} | {:.0} / {:.0} | {:.2} |",
             r.blocks,
             r.ours.len(),
             fd_ok.len(),
             ours_t,
+            ours_exp,
             ours_nps,
             fd_search,
             fd_wall,
+            fd_exp,
             fd_nps,
+            ours_len,
+            fd_len,
             fd_search / ours_t,
-            fd_wall / ours_t
         );
     }
     Ok(())

@@ -156,15 +156,16 @@ pub fn tasks(
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let tasks = taskgen::generate(&domain, dist, n, seed + crate::planning::EVAL_SEED_OFFSET)
-        .map_err(|e| match &e {
+    let tasks = taskgen::generate(&domain, dist, n, crate::planning::eval_seed(seed)?).map_err(
+        |e| match &e {
             taskgen::TaskGenError::Runtime { task, error } => {
                 let mut f = runtime_failure(&src, error);
                 f.message = format!("task {task}:\n{}", f.message);
                 f
             }
             other => Failure::user(other.to_string()),
-        })?;
+        },
+    )?;
     let file = tasks_json::to_file(&domain, &tasks, Some(dist), Some(seed));
     let mut text = serde_json::to_string_pretty(&file)
         .map_err(|e| Failure::user(format!("cannot encode tasks: {e}")))?;

@@ -146,6 +146,9 @@ enum Command {
         /// Seed of the problems.
         #[arg(long, default_value_t = 0)]
         seed: u64,
+        /// Optimal (A* + LM-cut) or satisficing (GBFS + hFF) planners.
+        #[arg(long, value_enum, default_value_t = bench::Config::Optimal)]
+        config: bench::Config,
     },
     /// List the bundled domains.
     Domains,
@@ -250,7 +253,8 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             problems,
             timeout,
             seed,
-        } => bench::bench(&blocks, problems, timeout, seed),
+            config,
+        } => bench::bench(&blocks, problems, timeout, seed, config),
         Command::Domains => {
             for b in ivntr_domains::BUNDLED {
                 println!("{:<12} {}", b.name, b.summary);

@@ -22,6 +22,16 @@ use std::path::Path;
 /// coincide with the demonstration tasks of seed S.
 pub const EVAL_SEED_OFFSET: u64 = 10_000;
 
+/// The generator seed of the evaluation tasks of seed `seed`.
+pub fn eval_seed(seed: u64) -> Result<u64, Failure> {
+    seed.checked_add(EVAL_SEED_OFFSET).ok_or_else(|| {
+        Failure::user(format!(
+            "--seed must be at most {}",
+            u64::MAX - EVAL_SEED_OFFSET
+        ))
+    })
+}
+
 /// Planning options shared by the commands.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PlanArgs {
@@ -307,7 +317,7 @@ pub fn eval_cmd(
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let tasks = taskgen::generate(&domain, dist, n, seed + EVAL_SEED_OFFSET)
+    let tasks = taskgen::generate(&domain, dist, n, eval_seed(seed)?)
         .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
     let bar = progress(n, json, &format!("{} {}", domain.name, dist.name()));

@@ -213,15 +213,16 @@ fn from_json(domain: &Domain, t: &TaskJson) -> Result<Task, String> {
                     ));
                 }
             };
+            let want = match f.kind {
+                FeatureKind::Real => "a number".to_string(),
+                k => format!("an array of {} numbers", k.width()),
+            };
             if vals.len() != f.kind.width()
                 || (f.kind == FeatureKind::Real) != matches!(v, Json::Number(_))
             {
                 return Err(format!(
-                    "object `{}`: feature `{}` needs {} value(s), got {}",
-                    o.name,
-                    f.name,
-                    f.kind.width(),
-                    vals.len()
+                    "object `{}`: feature `{}` must be {want}",
+                    o.name, f.name
                 ));
             }
             if vals.iter().any(|x| !x.is_finite()) {

@@ -36,10 +36,10 @@ pub fn command() -> Result<Vec<String>, String> {
         }
     }
     Err(format!(
-        "Fast Downward was not found: set {ENV} to the command that runs it (for the PyPI wheel: \
-         `pip install up-fast-downward`, then {ENV}=\"python3 $(python3 -c 'import up_fast_downward, os; \
-         print(os.path.dirname(up_fast_downward.__file__))')/downward/fast-downward.py\"), or put \
-         `fast-downward` on PATH"
+        "Fast Downward was not found: set {ENV} to the command that runs it, or put \
+         `fast-downward` on PATH. From PyPI: `python3 -m venv v && v/bin/pip install up-fast-downward`, \
+         then {ENV}=\"v/bin/python $(v/bin/python -c 'import sysconfig; print(sysconfig.get_paths()[\"purelib\"])')\
+         /up_fast_downward/downward/fast-downward.py\""
     ))
 }
 
@@ -200,10 +200,21 @@ pub fn solve(
     {
         Ok(None)
     } else {
-        let tail: Vec<&str> = log.lines().rev().take(5).collect();
+        let err = String::from_utf8_lossy(&out.stderr);
+        let tail: Vec<&str> = log
+            .lines()
+            .chain(err.lines())
+            .filter(|l| !l.trim().is_empty())
+            .rev()
+            .take(5)
+            .collect();
+        let code = out
+            .status
+            .code()
+            .map(|c| c.to_string())
+            .unwrap_or_else(|| "a signal".into());
         Err(format!(
-            "Fast Downward failed (exit {:?}): {}",
-            out.status.code(),
+            "Fast Downward failed (exit {code}): {}",
             tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
         ))
     };

@@ -272,12 +272,12 @@ impl<'t> Heuristic<'t> {
                         continue;
                     }
                     seen[f] = true;
-                    if let Some(o) = pass.supporter[f] {
-                        if !in_plan[o] {
-                            in_plan[o] = true;
-                            size += 1;
-                            todo.extend(task.ops[o].pre.iter().copied());
-                        }
+                    if let Some(o) = pass.supporter[f]
+                        && !in_plan[o]
+                    {
+                        in_plan[o] = true;
+                        size += 1;
+                        todo.extend(task.ops[o].pre.iter().copied());
                     }
                 }
                 size

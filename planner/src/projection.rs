@@ -142,7 +142,7 @@ mod tests {
             coeffs: vec![1.0, 1.0, 1.0],
             rhs: 1.5,
         };
-        let x = project(&[2.0, -3.0, 0.5], &unit_box(3), &[sum.clone()]).unwrap();
+        let x = project(&[2.0, -3.0, 0.5], &unit_box(3), std::slice::from_ref(&sum)).unwrap();
         for (a, b) in x.iter().zip([1.0, 0.0, 0.5]) {
             assert!((a - b).abs() < 1e-4, "{x:?}");
         }
@@ -157,7 +157,7 @@ mod tests {
             rhs: 0.0,
         };
         assert_eq!(
-            project(&[0.2, 0.6], &unit_box(2), &[diag.clone()]).unwrap(),
+            project(&[0.2, 0.6], &unit_box(2), std::slice::from_ref(&diag)).unwrap(),
             vec![0.2, 0.6]
         );
         // Onto x0 ≤ x1 from (0.8, 0.2): the midpoint (0.5, 0.5).

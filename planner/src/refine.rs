@@ -57,7 +57,7 @@ pub struct Refiner<'a, 'd> {
     /// Most samples in total.
     pub max_samples: u64,
     /// Why steps failed: `(skeleton step name, reason)` → count, for the user's diagnosis.
-    pub failures: std::collections::BTreeMap<(String, &'static str), u64>,
+    pub failures: std::collections::BTreeMap<(String, String), u64>,
     /// Object names, to name steps in `failures`.
     pub names: Vec<String>,
 }
@@ -129,43 +129,45 @@ impl Refiner<'_, '_> {
                 self.sampler.propose(g.lifted, &g.objects, state, rng)
             };
             let mut ok = None;
-            let reason = match proposal.map(|p| project(&p, &ctrl.params, &ctrl.constraints)) {
-                Err(_) => "sampler failed",
-                Ok(Err(_)) => "infeasible parameters",
-                Ok(Ok(params)) => {
-                    let r = step(
-                        self.machine,
-                        state,
-                        lifted.controller,
-                        objects,
-                        &params,
-                        rng,
-                    )?;
-                    if !r.applied {
-                        "guard false"
-                    } else if r.state.data == state.data {
-                        "state unchanged"
-                    } else if !self.expected_hold(task, &expected[cur], &r.state)? {
-                        "expected atoms do not hold"
-                    } else {
-                        ok = Some((
-                            Action {
-                                controller: lifted.controller,
-                                objects: objects.to_vec(),
-                                params,
-                            },
-                            r.state,
-                        ));
-                        ""
+            let reason: std::borrow::Cow<'static, str> =
+                match proposal.map(|p| project(&p, &ctrl.params, &ctrl.constraints)) {
+                    // The sampler's own words: a rejection count, or a runtime error of the spec.
+                    Err(e) => e.into(),
+                    Ok(Err(_)) => "infeasible parameters".into(),
+                    Ok(Ok(params)) => {
+                        let r = step(
+                            self.machine,
+                            state,
+                            lifted.controller,
+                            objects,
+                            &params,
+                            rng,
+                        )?;
+                        if !r.applied {
+                            "guard false".into()
+                        } else if r.state.data == state.data {
+                            "state unchanged".into()
+                        } else if !self.expected_hold(task, &expected[cur], &r.state)? {
+                            "expected atoms do not hold".into()
+                        } else {
+                            ok = Some((
+                                Action {
+                                    controller: lifted.controller,
+                                    objects: objects.to_vec(),
+                                    params,
+                                },
+                                r.state,
+                            ));
+                            "".into()
+                        }
                     }
-                }
-            };
+                };
             if ok.is_none() {
                 *self
                     .failures
                     .entry((
                         format!("{cur}: {}", task.op_name(skeleton[cur], &self.names)),
-                        reason,
+                        reason.into_owned(),
                     ))
                     .or_insert(0) += 1;
             }

@@ -31,6 +31,9 @@ pub enum Algorithm {
     Gbfs,
 }
 
+/// An open-list entry: (priority, h, random key, insertion order, node); smallest first.
+type OpenEntry = (u32, u32, u64, u64, NodeIndex);
+
 /// A search node.
 #[derive(Clone, Debug)]
 struct Node {
@@ -69,7 +72,7 @@ pub struct SkeletonSearch<'t> {
     algorithm: Algorithm,
     tree: DiGraph<Node, OpId>,
     /// Min-heap on (priority, h, random key, insertion order).
-    open: BinaryHeap<Reverse<(u32, u32, u64, u64, NodeIndex)>>,
+    open: BinaryHeap<Reverse<OpenEntry>>,
     best_g: HashMap<AbstractState, u32>,
     h_cache: HashMap<AbstractState, u32>,
     rng: Rng,
@@ -157,7 +160,7 @@ impl<'t> SkeletonSearch<'t> {
             return Err(SearchEnd::Limit);
         }
         while let Some(Reverse((_, _, _, _, n))) = self.open.pop() {
-            if self.stats.expanded % 64 == 0 && Instant::now() >= deadline {
+            if self.stats.expanded.is_multiple_of(16) && Instant::now() >= deadline {
                 self.open.push(Reverse((0, 0, 0, 0, n)));
                 return Err(SearchEnd::Timeout);
             }

@@ -156,12 +156,9 @@ fn orderings_hold_on_random_tasks() {
         if lmcut != INF {
             assert!(lmcut <= hff, "LM-cut ≤ h+ ≤ hFF: {lmcut} > {hff}");
         }
-        match optimal(&t) {
-            Some(star) => {
-                assert!(lmcut <= star, "LM-cut is admissible: {lmcut} > h* = {star}");
-                checked += 1;
-            }
-            None => {}
+        if let Some(star) = optimal(&t) {
+            assert!(lmcut <= star, "LM-cut is admissible: {lmcut} > h* = {star}");
+            checked += 1;
         }
     }
     assert!(checked > 50, "enough solvable tasks: {checked}");

@@ -230,6 +230,9 @@ impl Body {
     }
 }
 
+/// A name as written, as PDDL writes it, and where: for [`Lowerer::check_pddl_names`].
+type PddlName = (String, String, Span);
+
 /// A node of the call graph: `(0, function)` or `(1, predicate)`.
 type CallNode = (u8, usize);
 
@@ -420,49 +423,32 @@ impl<'n> Lowerer<'n> {
 
     /// PDDL is case-insensitive and reserves some words: names that collide there are errors.
     fn check_pddl_names(&mut self, spec: &ast::Spec) {
+        // Words of the PDDL syntax itself (types `object` and `number` are renamed, not rejected).
         const KEYWORDS: &[&str] = &[
-            "define",
-            "domain",
-            "problem",
-            "and",
-            "or",
-            "not",
-            "imply",
-            "forall",
-            "exists",
-            "when",
+            "define", "domain", "problem", "and", "or", "not", "imply", "forall", "exists", "when",
             "either",
-            "object",
-            "number",
-            "at",
-            "over",
-            "start",
-            "end",
-            "all",
-            "sometime",
-            "always",
-            "within",
-            "preference",
         ];
-        let mut kinds: [(&str, Vec<(String, Span)>); 3] = [
+        let mut kinds: [(&str, Vec<PddlName>); 3] = [
             ("type", Vec::new()),
             ("predicate", Vec::new()),
             ("operator", Vec::new()),
         ];
         for item in &spec.items {
             match item {
-                ast::Item::Type(t) => kinds[0]
-                    .1
-                    .push((crate::pddl::type_name(&t.name.name), t.name.span)),
-                ast::Item::Pred(p) => kinds[1].1.push((p.name.name.clone(), p.name.span)),
+                ast::Item::Type(t) => kinds[0].1.push((
+                    t.name.name.clone(),
+                    crate::pddl::type_name(&t.name.name),
+                    t.name.span,
+                )),
+                ast::Item::Pred(p) => {
+                    kinds[1]
+                        .1
+                        .push((p.name.name.clone(), p.name.name.clone(), p.name.span))
+                }
                 ast::Item::Controller(c) => {
                     for op in &c.oracles {
-                        let (n, sp) = op
-                            .name
-                            .as_ref()
-                            .map(|n| (n.name.clone(), n.span))
-                            .unwrap_or((c.name.name.clone(), c.name.span));
-                        kinds[2].1.push((n, sp));
+                        let n = op.name.as_ref().unwrap_or(&c.name);
+                        kinds[2].1.push((n.name.clone(), n.name.clone(), n.span));
                     }
                 }
                 _ => {}
@@ -470,22 +456,28 @@ impl<'n> Lowerer<'n> {
         }
         for (kind, names) in kinds {
             let mut seen: HashMap<String, (String, Span)> = HashMap::new();
-            for (name, span) in names {
-                let lower = name.to_lowercase();
-                if kind != "type" && KEYWORDS.contains(&lower.as_str()) {
+            for (name, pddl, span) in names {
+                let lower = pddl.to_lowercase();
+                let article = if kind == "operator" { "an" } else { "a" };
+                if KEYWORDS.contains(&lower.as_str()) {
                     self.error(
                         codes::PDDL_NAME,
-                        format!("`{name}` is a PDDL keyword and cannot name a {kind}"),
+                        format!("`{name}` is a PDDL keyword and cannot name {article} {kind}"),
                         span,
                         "reserved in PDDL",
                     )
                     .help = Some("rename it".into());
                 } else if let Some((other, first)) = seen.get(&lower) {
-                    // Exact repeats are `duplicate_definition`s, reported already.
+                    // The same name twice is a `duplicate_definition`, reported already.
                     if *other != name {
-                        let d = Diagnostic::error(codes::PDDL_NAME, format!("{kind} `{name}` and `{other}` are the same name in PDDL"), span, "collides in PDDL")
-                            .with_label(*first, "with this one")
-                            .with_help("PDDL ignores case (and writes a type `object` as `object_type`); rename one of them");
+                        let d = Diagnostic::error(
+                            codes::PDDL_NAME,
+                            format!("{kind} `{name}` and `{other}` are the same name in PDDL (`{pddl}`)"),
+                            span,
+                            "collides in PDDL",
+                        )
+                        .with_label(*first, "with this one")
+                        .with_help("PDDL ignores case (and writes a type `object` as `object_type`); rename one of them");
                         self.diags.push(d);
                     }
                 } else {

@@ -1,0 +1,185 @@
+//! A classifier trained on the supervision of an oracle predicate's true effect vector recovers
+//! that predicate on held-out states (≥ 99% of groundings).
+
+use ivntr_compiler::eval::Machine;
+use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::taskgen::generate_one;
+use ivntr_learner::classifier::{Classifier, TrainConfig};
+use ivntr_learner::group::Group;
+use ivntr_learner::labels::{Effect, Supervision, features, groundings};
+use ivntr_learner::transitions::Transitions;
+use ivntr_planner::demos::Demo;
+use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
+
+fn domain(name: &str) -> Domain {
+    ivntr_compiler::compile(
+        ivntr_domains::find(name).unwrap().source,
+        &ivntr_domains::natives(),
+    )
+    .domain
+    .unwrap()
+}
+
+fn demos(d: &Domain, n: u64) -> Vec<Demo> {
+    let ops = SpecAbstraction::oracle_operators(d);
+    (0..n)
+        .filter_map(|i| {
+            let task = generate_one(d, Dist::Train, 0, i).unwrap();
+            let r = plan(
+                d,
+                &mut SpecAbstraction::new(d),
+                &ops,
+                &mut OracleSampler::new(d),
+                &task,
+                &Settings::from_domain(d, 0),
+            )
+            .unwrap();
+            (r.outcome == Outcome::Solved).then_some(Demo {
+                task,
+                states: r.states,
+                actions: r.actions,
+            })
+        })
+        .collect()
+}
+
+/// The effect vector of an oracle predicate, read off the oracle operators.
+fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
+    let p = d.pred_id(pred).unwrap();
+    (0..d.controllers.len())
+        .map(|c| {
+            let ops: Vec<_> = d.operators.iter().filter(|o| o.controller == c).collect();
+            if ops.iter().any(|o| o.add.iter().any(|a| a.pred == p)) {
+                Effect::Add
+            } else if ops.iter().any(|o| o.del.iter().any(|a| a.pred == p)) {
+                Effect::Del
+            } else {
+                Effect::None
+            }
+        })
+        .collect()
+}
+
+/// Agreement of the classifier with the oracle predicate on every grounding of the held-out
+/// transitions' states.
+fn agreement(d: &Domain, group: &Group, pred: &str, c: &Classifier, t: &Transitions) -> f64 {
+    let p = d.pred_id(pred).unwrap();
+    let mut m = Machine::new(d);
+    let (mut same, mut total) = (0usize, 0usize);
+    for &i in &t.val {
+        for s in [&t.all[i].before, &t.all[i].after] {
+            let gs = groundings(group, s);
+            let mut rows = Vec::new();
+            for g in &gs {
+                features(s, g, &mut rows);
+            }
+            let pred_vals = c.predict(&rows).unwrap();
+            for (g, v) in gs.iter().zip(pred_vals) {
+                total += 1;
+                same += (m.predicate(p, g, s).unwrap() == v) as usize;
+            }
+        }
+    }
+    same as f64 / total as f64
+}
+
+fn learn(d: &Domain, t: &Transitions, group: Group, pred: &str) -> f64 {
+    let v = oracle_vector(d, pred);
+    let train = Supervision::build(d, &group, &v, &t.all, &t.train);
+    let val = Supervision::build(d, &group, &v, &t.all, &t.val);
+    assert!(train.ones() > 0 && train.zeros() > 0);
+    let cfg = if group.types.len() == 2 {
+        TrainConfig {
+            hidden: 64,
+            steps: 800,
+            ..TrainConfig::default()
+        }
+    } else {
+        TrainConfig::default()
+    };
+    let c = Classifier::train(&train, &val, &cfg).unwrap();
+    assert!(c.val_loss.is_finite());
+    agreement(d, &group, pred, &c, t)
+}
+
+/// `(predicate, argument types, binding)` of every predicate the learner must invent.
+fn check(name: &str, n_demos: u64, cases: &[(&str, &[&str], &[usize])]) {
+    let d = domain(name);
+    let t = Transitions::from_demos(&demos(&d, n_demos), 0);
+    let mut failures = Vec::new();
+    for (pred, types, binding) in cases {
+        let group = Group {
+            types: types.iter().map(|t| d.type_id(t).unwrap()).collect(),
+            binding: binding.to_vec(),
+        };
+        let a = learn(&d, &t, group, pred);
+        eprintln!(
+            "{name}: {pred}{types:?} binding {binding:?}: agreement {:.2}%",
+            100.0 * a
+        );
+        if a < 0.99 {
+            failures.push(format!("{pred}: {a:.4}"));
+        }
+    }
+    assert!(failures.is_empty(), "{failures:?}");
+}
+
+#[test]
+fn satellites_excluded_predicates_are_recovered_from_their_effect_vectors() {
+    check(
+        "satellites",
+        60,
+        &[
+            ("Sees", &["satellite", "object"], &[0, 0]),
+            ("IsCalibrated", &["satellite"], &[0]),
+            ("HasChemX", &["object"], &[0]),
+            ("HasChemY", &["object"], &[0]),
+        ],
+    );
+}
+
+#[test]
+fn blocks_excluded_predicates_are_recovered_from_their_effect_vectors() {
+    check(
+        "blocks",
+        25,
+        &[
+            ("OnTable", &["block"], &[0]),
+            ("GripperOpen", &["robot"], &[0]),
+            ("Holding", &["robot", "block"], &[0, 0]),
+        ],
+    );
+}
+
+#[test]
+fn training_is_deterministic_per_seed() {
+    let d = domain("satellites");
+    let t = Transitions::from_demos(&demos(&d, 10), 1);
+    let group = Group {
+        types: vec![d.type_id("satellite").unwrap()],
+        binding: vec![0],
+    };
+    let v = oracle_vector(&d, "IsCalibrated");
+    let (tr, va) = (
+        Supervision::build(&d, &group, &v, &t.all, &t.train),
+        Supervision::build(&d, &group, &v, &t.all, &t.val),
+    );
+    let cfg = TrainConfig {
+        steps: 50,
+        ..TrainConfig::default()
+    };
+    let a = Classifier::train(&tr, &va, &cfg).unwrap();
+    let b = Classifier::train(&tr, &va, &cfg).unwrap();
+    assert_eq!(a.val_loss.to_bits(), b.val_loss.to_bits());
+    let w = |c: &Classifier| {
+        c.layers[0]
+            .0
+            .flatten_all()
+            .unwrap()
+            .to_vec1::<f32>()
+            .unwrap()
+    };
+    assert_eq!(w(&a), w(&b));
+    let c = Classifier::train(&tr, &va, &TrainConfig { seed: 1, ..cfg }).unwrap();
+    assert_ne!(w(&a), w(&c));
+}
