@@ -27,8 +27,16 @@ impl Failure {
 }
 
 /// Writes a file atomically: a temporary file in the same directory, then a rename, so an
-/// interrupted run never leaves a half-written file behind.
+/// interrupted run never leaves a half-written file behind. A path that exists and is not a
+/// regular file (`/dev/stdout`, a pipe, a symlink to one) is written in place: renaming over it
+/// would replace the device or link itself.
 pub fn write_atomic(path: &std::path::Path, contents: &[u8]) -> Result<(), Failure> {
+    let err = |e: std::io::Error| Failure::user(format!("cannot write `{}`: {e}", path.display()));
+    if std::fs::metadata(path).is_ok_and(|m| !m.is_file())
+        || std::fs::symlink_metadata(path).is_ok_and(|m| m.file_type().is_symlink())
+    {
+        return std::fs::write(path, contents).map_err(err);
+    }
     let dir = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -38,7 +46,6 @@ pub fn write_atomic(path: &std::path::Path, contents: &[u8]) -> Result<(), Failu
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
     let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    let err = |e: std::io::Error| Failure::user(format!("cannot write `{}`: {e}", path.display()));
     std::fs::write(&tmp, contents).map_err(err)?;
     std::fs::rename(&tmp, path).map_err(|e| {
         let _ = std::fs::remove_file(&tmp);

@@ -236,3 +236,35 @@ fn layout_lists_every_column() {
     assert_eq!(v["types"][0]["width"], 9);
     assert_eq!(v["types"][1]["columns"][0], "id");
 }
+
+#[test]
+fn writing_to_a_device_or_symlink_writes_through_it() {
+    let dir = tmp("link");
+    let target = dir.join("real.json");
+    std::fs::write(&target, "").unwrap();
+    let link = dir.join("link.json");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    let out = ivntr(&[
+        "tasks",
+        "blocks",
+        "--dist",
+        "train",
+        "-n",
+        "1",
+        "-o",
+        link.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(0));
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink(),
+        "the link survives"
+    );
+    assert!(
+        std::fs::read_to_string(&target)
+            .unwrap()
+            .contains("ivntr.tasks/1")
+    );
+}

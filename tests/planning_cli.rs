@@ -167,3 +167,69 @@ fn demos_are_deterministic_and_replay_in_the_simulator() {
         }
     }
 }
+
+#[test]
+fn malformed_demonstrations_are_rejected_with_a_reason() {
+    let out = ivntr(&[
+        "demos",
+        "blocks",
+        "-n",
+        "1",
+        "--seed",
+        "0",
+        "-o",
+        "/dev/stdout",
+        "--quiet",
+    ]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout).into_owned();
+    let src = ivntr_domains::find("blocks").unwrap().source;
+    let domain = ivntr_compiler::compile(src, &ivntr_domains::natives())
+        .domain
+        .unwrap();
+    assert_eq!(
+        ivntr_planner::demos::parse(&domain, &text).unwrap().len(),
+        1
+    );
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let tamper = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut w = v.clone();
+        f(&mut w);
+        ivntr_planner::demos::parse(&domain, &w.to_string()).unwrap_err()
+    };
+    assert!(tamper(&|w| w["schema"] = "ivntr.demos/0".into()).contains("schema"));
+    assert!(
+        tamper(&|w| {
+            w["demos"][0]["states"].as_array_mut().unwrap().pop();
+        })
+        .contains("one more state")
+    );
+    assert!(
+        tamper(&|w| w["demos"][0]["actions"][0]["controller"] = "Fly".into())
+            .contains("unknown controller")
+    );
+    assert!(
+        tamper(&|w| {
+            w["demos"][0]["actions"][0]["objects"]
+                .as_array_mut()
+                .unwrap()
+                .pop();
+        })
+        .contains("takes")
+    );
+    assert!(
+        tamper(&|w| w["demos"][0]["goal"][0]["predicate"] = "On".into()).contains("goal predicate")
+    );
+    assert!(
+        tamper(&|w| {
+            w["demos"][0]["states"][0].as_array_mut().unwrap().pop();
+        })
+        .contains("floats")
+    );
+    v["domain"] = "satellites".into();
+    assert!(
+        ivntr_planner::demos::parse(&domain, &v.to_string())
+            .unwrap_err()
+            .contains("for domain")
+    );
+}

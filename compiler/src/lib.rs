@@ -25,4 +25,5 @@ pub mod types;
 pub mod value;
 
 pub use diagnostic::{Diagnostic, Severity, Style, render};
+pub use ivntr_grammar::ast::Role;
 pub use lower::{Compiled, codes, compile};

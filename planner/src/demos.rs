@@ -149,6 +149,9 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
         let t = domain
             .type_id(&o.ty)
             .ok_or_else(|| format!("object `{}` has unknown type `{}`", o.name, o.ty))?;
+        if named.iter().any(|(n, _): &(String, usize)| n == &o.name) {
+            return Err(format!("object `{}` appears twice", o.name));
+        }
         named.push((o.name.clone(), t));
     }
     let objects = Arc::new(Objects::named(domain, named));
@@ -200,6 +203,9 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
             .iter()
             .map(|n| obj(n))
             .collect::<Result<Vec<_>, _>>()?;
+        // Arity, object types and the parameter box, as the simulator checks them.
+        ivntr_compiler::simulator::check_step(domain, c, &objs, &a.params, &states[actions.len()])
+            .map_err(|e| format!("action {}: {e}", actions.len()))?;
         actions.push(Action {
             controller: c,
             objects: objs,
@@ -211,6 +217,14 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
         let pred = domain
             .pred_id(&g.predicate)
             .ok_or_else(|| format!("unknown predicate `{}`", g.predicate))?;
+        let p = &domain.predicates[pred];
+        if p.role != ivntr_compiler::Role::Goal || g.args.len() != p.params.len() {
+            return Err(format!(
+                "`{}` takes {} objects and must be a goal predicate",
+                p.name,
+                p.params.len()
+            ));
+        }
         goal.push(GroundAtom {
             pred,
             args: g

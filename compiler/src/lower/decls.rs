@@ -697,8 +697,18 @@ impl Lowerer<'_> {
                     None
                 }
             };
-            if let (Some(i), Some(j)) = (var(a), var(b)) {
-                distinct.push((i.min(j), i.max(j)));
+            match (var(a), var(b)) {
+                (Some(i), Some(j)) if i == j => {
+                    self.error(
+                        codes::UNBOUND,
+                        format!("`{} != {}` can never hold", a.name, b.name),
+                        a.span,
+                        "the same variable twice",
+                    )
+                    .help = Some("compare two different variables".into());
+                }
+                (Some(i), Some(j)) => distinct.push((i.min(j), i.max(j))),
+                _ => {}
             }
         }
         let add = lifted(self, &op.add, true);
