@@ -13,4 +13,5 @@
 pub mod classifier;
 pub mod group;
 pub mod labels;
+pub mod search;
 pub mod transitions;
