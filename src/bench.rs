@@ -61,6 +61,11 @@ pub fn bench(
     seed: u64,
     config: Config,
 ) -> Result<(), Failure> {
+    if !(timeout > 0.0 && timeout <= 1e6) {
+        return Err(Failure::user(
+            "--timeout must be a positive number of seconds (at most 1e6)",
+        ));
+    }
     let (kind, algorithm, fd_search, label) = match config {
         Config::Optimal => (
             HeuristicKind::LmCut,

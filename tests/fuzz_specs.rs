@@ -231,6 +231,8 @@ fn hostile_inputs_fail_cleanly() {
         "domain".into(),
         format!("domain d\n{}", "type t { x: real }\n".repeat(5000)),
         spec("fn f(a: real) -> real = sum i in range(0, 1000000). sum j in range(0, 1000000). i * j\ngiven P(a: t) = f(1) > 0"),
+        // Loops with empty bodies over huge lists: every iteration spends the budget.
+        "domain d\ntype t { x: real }\ngoal G(a: t) = a.x > 0\ntasks { train { t: 1 } test { t: 1 } init { let l = range(0, 1000000) for a in l { for c in l { } } } goal { for a: t { achieve G(a) } } }\n".into(),
         // Retry loops nested inside retry loops: the step budget stops them.
         "domain d\ntype t { x: real }\ngoal G(a: t) = a.x > 0\ntasks { train { t: 3 } test { t: 3 } init tries 100000000 { for a: t tries 100000000 { a.x = uniform(0, 1); require false } } goal { for a: t { achieve G(a) } } }\n".into(),
     ] {

@@ -177,6 +177,16 @@ impl<'d> Machine<'d> {
             ExprKind::Local(s) => self.stack[base + *s as usize].clone(),
             ExprKind::Feature(obj, slots) => {
                 let o = self.expr(obj, base, state, rng)?.obj();
+                // Large features (clouds) cost what they copy.
+                let width = slots
+                    .iter()
+                    .flatten()
+                    .map(|(_, k)| k.width())
+                    .max()
+                    .unwrap_or(1);
+                if width > 16 {
+                    self.burn(width as u64 / 16, e.span)?;
+                }
                 read_feature(state, o, slots).ok_or_else(|| RuntimeError {
                     message: "feature read on an object of the wrong type".into(),
                     span: e.span,
@@ -277,9 +287,13 @@ impl<'d> Machine<'d> {
                 Value::List(Arc::from(vals))
             }
             ExprKind::ObjectsOf(set) => {
+                self.burn(state.objects.len() as u64, e.span)?;
                 Value::List(objects_of(state, *set).map(Value::Obj).collect())
             }
-            ExprKind::NumOf(set) => Value::Num(objects_of(state, *set).count() as f64),
+            ExprKind::NumOf(set) => {
+                self.burn(state.objects.len() as u64, e.span)?;
+                Value::Num(objects_of(state, *set).count() as f64)
+            }
         })
     }
 
@@ -540,6 +554,8 @@ impl<'d> Machine<'d> {
                             .list()
                             .to_vec(),
                     };
+                    // Every iteration costs a step, even with an empty body.
+                    self.burn(items.len() as u64, s.span)?;
                     for (i, item) in items.into_iter().enumerate() {
                         let mut attempts = 0;
                         loop {
@@ -547,9 +563,12 @@ impl<'d> Machine<'d> {
                                 self.stack[base + *ix as usize] = Value::Num(i as f64);
                             }
                             self.stack[base + *var as usize] = item.clone();
+                            // A rejected attempt takes back the goal atoms it added.
+                            let goals = fx.goal.len();
                             match self.exec(body, base, fx, rng)? {
                                 Flow::Done => break,
                                 Flow::Reject => {
+                                    fx.goal.truncate(goals);
                                     attempts += 1;
                                     match tries {
                                         Some(t) if attempts < *t => continue,

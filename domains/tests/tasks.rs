@@ -67,3 +67,28 @@ fn tasks_are_deterministic_per_seed_and_independent_of_n() {
         assert_ne!(a, c);
     }
 }
+
+#[test]
+fn a_rejected_attempt_takes_back_its_goal_atoms() {
+    let src = "domain leak
+        type block { v: real }
+        goal Pair(a: block, b: block) = a.v > 0.5 && a != b
+        oracle P(a: block) = a.v > 0.5
+        controller Mark(a: block) { effect { a.v = 1 } oracle { add P(a) } }
+        tasks {
+          train { block: 3 } test { block: 3 }
+          init { for b: block { b.v = 0 } }
+          goal { for b: block tries 1000 { let c = choice(objects(block)); achieve Pair(b, c); require c != b } }
+        }";
+    let d = ivntr_compiler::compile(src, &ivntr_domains::natives())
+        .domain
+        .expect("compiles");
+    for t in generate(&d, Dist::Train, 30, 0).unwrap() {
+        assert_eq!(
+            t.goal.len(),
+            3,
+            "one atom per block, none left from rejected attempts"
+        );
+        assert!(t.goal.iter().all(|g| g.args[0] != g.args[1]));
+    }
+}

@@ -131,7 +131,10 @@ fn from_pest(source: &str, e: pest::error::Error<Rule>) -> SyntaxError {
         .find(|&(_, c)| c.is_whitespace())
         .map(|(i, _)| start + i)
         .unwrap_or(source.len());
-    let end = end.max(token_end.min(start + 40)).min(source.len());
+    let mut end = end.max(token_end.min(start + 40)).min(source.len());
+    while !source.is_char_boundary(end) {
+        end -= 1;
+    }
     let found = if start >= source.len() {
         "end of file".to_string()
     } else {

@@ -225,6 +225,17 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
                 p.params.len()
             ));
         }
+        for (n, (_, t)) in g.args.iter().zip(&p.params) {
+            if objects
+                .by_name(n)
+                .is_some_and(|o| objects.types[o as usize] != *t)
+            {
+                return Err(format!(
+                    "goal `{}`: `{n}` is not a `{}`",
+                    p.name, domain.types[*t].name
+                ));
+            }
+        }
         goal.push(GroundAtom {
             pred,
             args: g

@@ -166,22 +166,50 @@ pub fn solve(
         CALLS.fetch_add(1, Ordering::Relaxed)
     ));
     std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    let result = run_in(
+        &dir,
+        command,
+        search,
+        domain,
+        abstraction,
+        task,
+        objects,
+        deadline,
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}
+
+/// Fast Downward's driver exit codes (its documentation): 0 plan found, 10–12 proved unsolvable
+/// or search incomplete, 22–24 out of memory or time; anything else is an error.
+#[allow(clippy::too_many_arguments)]
+fn run_in(
+    dir: &std::path::Path,
+    command: &[String],
+    search: &str,
+    domain: &Domain,
+    abstraction: &dyn Abstraction,
+    task: &AbstractTask,
+    objects: &Objects,
+    deadline: Instant,
+) -> Result<Option<Vec<OpId>>, String> {
     let (dom, prob) = task_pddl(domain, abstraction, task, objects);
     let write = |name: &str, text: &str| {
         std::fs::write(dir.join(name), text).map_err(|e| format!("cannot write {name}: {e}"))
     };
     write("domain.pddl", &dom)?;
     write("problem.pddl", &prob)?;
-    let remaining = deadline
+    let left = deadline
         .saturating_duration_since(Instant::now())
-        .as_secs_f64()
-        .max(1.0)
-        .ceil() as u64;
+        .as_secs_f64();
+    if left <= 0.0 {
+        return Ok(None);
+    }
     let out = Command::new(&command[0])
         .args(&command[1..])
-        .current_dir(&dir)
+        .current_dir(dir)
         .arg("--overall-time-limit")
-        .arg(format!("{remaining}s"))
+        .arg(format!("{}s", left.ceil() as u64))
         .arg("--plan-file")
         .arg("plan")
         .arg("domain.pddl")
@@ -189,35 +217,48 @@ pub fn solve(
         .args(["--search", search])
         .output()
         .map_err(|e| format!("cannot run Fast Downward (`{}`): {e}", command.join(" ")))?;
-    let log = String::from_utf8_lossy(&out.stdout);
-    let result = if log.contains("Solution found") {
-        let text = std::fs::read_to_string(dir.join("plan"))
-            .map_err(|e| format!("Fast Downward wrote no plan: {e}"))?;
-        parse_plan(&text, task, objects).map(Some)
-    } else if log.contains("Search stopped without finding a solution")
-        || log.contains("time limit")
-        || log.contains("Time limit")
-    {
-        Ok(None)
-    } else {
-        let err = String::from_utf8_lossy(&out.stderr);
-        let tail: Vec<&str> = log
-            .lines()
-            .chain(err.lines())
-            .filter(|l| !l.trim().is_empty())
-            .rev()
-            .take(5)
-            .collect();
-        let code = out
-            .status
-            .code()
-            .map(|c| c.to_string())
-            .unwrap_or_else(|| "a signal".into());
-        Err(format!(
-            "Fast Downward failed (exit {code}): {}",
-            tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
-        ))
-    };
-    let _ = std::fs::remove_dir_all(&dir);
-    result
+    match out.status.code() {
+        Some(0) => {
+            // Anytime configurations write plan.1, plan.2, ...: the last is the best.
+            let mut plans: Vec<(u64, PathBuf)> = std::fs::read_dir(dir)
+                .map_err(|e| e.to_string())?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter_map(|p| {
+                    let name = p.file_name()?.to_str()?.to_string();
+                    let k = if name == "plan" {
+                        Some(0)
+                    } else {
+                        name.strip_prefix("plan.")?.parse().ok()
+                    }?;
+                    Some((k, p))
+                })
+                .collect();
+            plans.sort();
+            let (_, path) = plans
+                .pop()
+                .ok_or("Fast Downward reported success but wrote no plan")?;
+            let text = std::fs::read_to_string(&path)
+                .map_err(|e| format!("cannot read Fast Downward's plan: {e}"))?;
+            parse_plan(&text, task, objects).map(Some)
+        }
+        Some(10..=12) | Some(22..=24) => Ok(None),
+        code => {
+            let log = String::from_utf8_lossy(&out.stdout);
+            let err = String::from_utf8_lossy(&out.stderr);
+            let tail: Vec<&str> = log
+                .lines()
+                .chain(err.lines())
+                .filter(|l| !l.trim().is_empty())
+                .rev()
+                .take(5)
+                .collect();
+            let code = code
+                .map(|c| c.to_string())
+                .unwrap_or_else(|| "a signal".into());
+            Err(format!(
+                "Fast Downward failed (exit {code}): {}",
+                tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
+            ))
+        }
+    }
 }

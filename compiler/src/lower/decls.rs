@@ -560,6 +560,16 @@ impl Lowerer<'_> {
         // l - r (op) 0, i.e. coeffs · p + c (op) 0.
         let coeffs: Vec<f64> = l.0.iter().zip(&r.0).map(|(a, b)| a - b).collect();
         let c = l.1 - r.1;
+        if !c.is_finite() || coeffs.iter().any(|a| !a.is_finite()) {
+            self.error(
+                codes::NONLINEAR,
+                "this constraint has a coefficient that is not finite",
+                e.span,
+                "division by zero or overflow",
+            )
+            .help = Some("constraints need finite coefficients and bounds".into());
+            return Vec::new();
+        }
         let le = LinearConstraint {
             coeffs: coeffs.clone(),
             rhs: -c,

@@ -454,6 +454,22 @@ impl<'n> Lowerer<'n> {
                 _ => {}
             }
         }
+        // Objects are named `{type}{index}`: a type name that starts and ends with a letter makes
+        // those names unique (types `a` and `a1` would both give `a10`) and valid in PDDL.
+        for (name, _, span) in &kinds[0].1 {
+            let letter = |c: Option<char>| c.is_some_and(|c| c.is_ascii_alphabetic());
+            if !letter(name.chars().next()) || !letter(name.chars().last()) {
+                self.error(
+                    codes::PDDL_NAME,
+                    format!("type name `{name}` must start and end with a letter"),
+                    *span,
+                    "objects are named `{type}{index}`",
+                )
+                .help = Some(format!(
+                    "with a trailing digit or `_`, `{name}` objects could share names with another type's; rename it"
+                ));
+            }
+        }
         for (kind, names) in kinds {
             let mut seen: HashMap<String, (String, Span)> = HashMap::new();
             for (name, pddl, span) in names {
