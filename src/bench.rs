@@ -2,6 +2,7 @@
 //! `astar(lmcut())` on the same exported PDDL, Blocks problems of growing size.
 
 use crate::fail::Failure;
+use crate::planning::median;
 use ivntr_compiler::ir::Counts;
 use ivntr_compiler::{pddl, taskgen};
 use ivntr_planner::SpecAbstraction;
@@ -15,19 +16,6 @@ struct Row {
     blocks: u64,
     ours: Vec<(f64, u64, usize)>,
     fd: Vec<Option<(f64, f64, u64, usize)>>,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
 }
 
 /// The number right after `key` on the last line of FD's log that has one

@@ -293,9 +293,10 @@ pub fn plan_cmd(
     Ok(())
 }
 
-fn median(v: &mut [f64]) -> f64 {
+/// The median; NaN for no values.
+pub fn median(mut v: Vec<f64>) -> f64 {
     if v.is_empty() {
-        return 0.0;
+        return f64::NAN;
     }
     v.sort_by(|a, b| a.total_cmp(b));
     let n = v.len();
@@ -338,7 +339,11 @@ pub fn eval_cmd(
     }
     bar.finish_and_clear();
     let max = times.iter().copied().fold(0.0, f64::max);
-    let med = median(&mut times.clone());
+    let med = if times.is_empty() {
+        0.0
+    } else {
+        median(times.clone())
+    };
     let rate = if n == 0 {
         0.0
     } else {

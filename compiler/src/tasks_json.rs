@@ -234,22 +234,34 @@ fn from_json(domain: &Domain, t: &TaskJson) -> Result<Task, String> {
             state.data[start + f.offset..start + f.offset + vals.len()].copy_from_slice(&vals);
         }
     }
+    let goal = goal_atoms(domain, &objects, &t.goal)?;
+    Ok(Task { init: state, goal })
+}
+
+/// Validates goal atoms against the spec and the task's objects: goal predicates only, the right
+/// number of arguments, objects that exist and have the predicate's types.
+pub fn goal_atoms(
+    domain: &Domain,
+    objects: &Objects,
+    atoms: &[AtomJson],
+) -> Result<Vec<GroundAtom>, String> {
     let mut goal = Vec::new();
-    for a in &t.goal {
+    for a in atoms {
         let pred = domain
             .pred_id(&a.predicate)
             .ok_or_else(|| format!("unknown goal predicate `{}`", a.predicate))?;
         let p = &domain.predicates[pred];
         if p.role != ivntr_grammar::ast::Role::Goal {
             return Err(format!(
-                "`{}` is a {} predicate, not a goal predicate",
+                "`{}` is declared `{}`, not `goal`; goal atoms use goal predicates",
                 p.name,
                 p.role.keyword()
             ));
         }
         if a.args.len() != p.params.len() {
+            let s = if p.params.len() == 1 { "" } else { "s" };
             return Err(format!(
-                "`{}` takes {} argument(s), got {}",
+                "`{}` takes {} argument{s}, got {}",
                 p.name,
                 p.params.len(),
                 a.args.len()
@@ -270,5 +282,5 @@ fn from_json(domain: &Domain, t: &TaskJson) -> Result<Task, String> {
         }
         goal.push(GroundAtom { pred, args });
     }
-    Ok(Task { init: state, goal })
+    Ok(goal)
 }

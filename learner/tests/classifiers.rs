@@ -1,47 +1,13 @@
 //! A classifier trained on the supervision of an oracle predicate's true effect vector recovers
 //! that predicate on held-out states (≥ 99% of groundings).
 
-use ivntr_compiler::eval::Machine;
-use ivntr_compiler::ir::{Dist, Domain};
-use ivntr_compiler::taskgen::generate_one;
+mod common;
+use common::{agreement, demos, domain};
+use ivntr_compiler::ir::Domain;
 use ivntr_learner::classifier::{Classifier, TrainConfig};
 use ivntr_learner::group::Group;
-use ivntr_learner::labels::{Effect, Supervision, features, groundings};
+use ivntr_learner::labels::{Effect, Supervision};
 use ivntr_learner::transitions::Transitions;
-use ivntr_planner::demos::Demo;
-use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
-
-fn domain(name: &str) -> Domain {
-    ivntr_compiler::compile(
-        ivntr_domains::find(name).unwrap().source,
-        &ivntr_domains::natives(),
-    )
-    .domain
-    .unwrap()
-}
-
-fn demos(d: &Domain, n: u64) -> Vec<Demo> {
-    let ops = SpecAbstraction::oracle_operators(d);
-    (0..n)
-        .filter_map(|i| {
-            let task = generate_one(d, Dist::Train, 0, i).unwrap();
-            let r = plan(
-                d,
-                &mut SpecAbstraction::new(d),
-                &ops,
-                &mut OracleSampler::new(d),
-                &task,
-                &Settings::from_domain(d, 0),
-            )
-            .unwrap();
-            (r.outcome == Outcome::Solved).then_some(Demo {
-                task,
-                states: r.states,
-                actions: r.actions,
-            })
-        })
-        .collect()
-}
 
 /// The effect vector of an oracle predicate, read off the oracle operators.
 fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
@@ -58,29 +24,6 @@ fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
             }
         })
         .collect()
-}
-
-/// Agreement of the classifier with the oracle predicate on every grounding of the held-out
-/// transitions' states.
-fn agreement(d: &Domain, group: &Group, pred: &str, c: &Classifier, t: &Transitions) -> f64 {
-    let p = d.pred_id(pred).unwrap();
-    let mut m = Machine::new(d);
-    let (mut same, mut total) = (0usize, 0usize);
-    for &i in &t.val {
-        for s in [&t.all[i].before, &t.all[i].after] {
-            let gs = groundings(group, s);
-            let mut rows = Vec::new();
-            for g in &gs {
-                features(s, g, &mut rows);
-            }
-            let pred_vals = c.predict(&rows).unwrap();
-            for (g, v) in gs.iter().zip(pred_vals) {
-                total += 1;
-                same += (m.predicate(p, g, s).unwrap() == v) as usize;
-            }
-        }
-    }
-    same as f64 / total as f64
 }
 
 fn learn(d: &Domain, t: &Transitions, group: Group, pred: &str) -> f64 {

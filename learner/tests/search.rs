@@ -1,67 +1,11 @@
 //! The effect-vector search finds, without being told the vectors, candidates that agree with
 //! the excluded Satellites unary predicates on held-out states.
 
-use ivntr_compiler::eval::Machine;
-use ivntr_compiler::ir::{Dist, Domain};
-use ivntr_compiler::taskgen::generate_one;
+mod common;
+use common::{agreement, demos, domain};
 use ivntr_learner::group::Group;
-use ivntr_learner::labels::{features, groundings};
-use ivntr_learner::search::{Candidate, SearchConfig, allowed_rows, search_group};
+use ivntr_learner::search::{SearchConfig, allowed_rows, search_group};
 use ivntr_learner::transitions::Transitions;
-use ivntr_planner::demos::Demo;
-use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
-
-fn domain(name: &str) -> Domain {
-    ivntr_compiler::compile(
-        ivntr_domains::find(name).unwrap().source,
-        &ivntr_domains::natives(),
-    )
-    .domain
-    .unwrap()
-}
-
-fn demos(d: &Domain, n: u64) -> Vec<Demo> {
-    let ops = SpecAbstraction::oracle_operators(d);
-    (0..n)
-        .filter_map(|i| {
-            let task = generate_one(d, Dist::Train, 0, i).unwrap();
-            let r = plan(
-                d,
-                &mut SpecAbstraction::new(d),
-                &ops,
-                &mut OracleSampler::new(d),
-                &task,
-                &Settings::from_domain(d, 0),
-            )
-            .unwrap();
-            (r.outcome == Outcome::Solved).then_some(Demo {
-                task,
-                states: r.states,
-                actions: r.actions,
-            })
-        })
-        .collect()
-}
-
-fn agreement(d: &Domain, c: &Candidate, pred: &str, t: &Transitions) -> f64 {
-    let p = d.pred_id(pred).unwrap();
-    let mut m = Machine::new(d);
-    let (mut same, mut total) = (0usize, 0usize);
-    for &i in &t.val {
-        for s in [&t.all[i].before, &t.all[i].after] {
-            let gs = groundings(&c.group, s);
-            let mut rows = Vec::new();
-            for g in &gs {
-                features(s, g, &mut rows);
-            }
-            for (g, v) in gs.iter().zip(c.classifier.predict(&rows).unwrap()) {
-                total += 1;
-                same += (m.predicate(p, g, s).unwrap() == v) as usize;
-            }
-        }
-    }
-    same as f64 / total.max(1) as f64
-}
 
 #[test]
 fn satellites_unary_predicates_are_invented() {
@@ -106,7 +50,7 @@ fn satellites_unary_predicates_are_invented() {
             let best = pool
                 .iter()
                 .filter(|c| c.accepted)
-                .map(|c| agreement(&d, c, pred, &t))
+                .map(|c| agreement(&d, &c.group, pred, &c.classifier, &t))
                 .fold(0.0, f64::max);
             eprintln!("{ty}: best accepted match for {pred}: {:.2}%", 100.0 * best);
             assert!(best >= 0.99, "{pred}: {best}");

@@ -7,7 +7,7 @@
 
 use crate::refine::Action;
 use ivntr_compiler::ir::Domain;
-use ivntr_compiler::state::{GroundAtom, Objects, State, Task};
+use ivntr_compiler::state::{Objects, State, Task};
 use ivntr_compiler::tasks_json::AtomJson;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -212,39 +212,7 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
             params: a.params.clone(),
         });
     }
-    let mut goal = Vec::new();
-    for g in &d.goal {
-        let pred = domain
-            .pred_id(&g.predicate)
-            .ok_or_else(|| format!("unknown predicate `{}`", g.predicate))?;
-        let p = &domain.predicates[pred];
-        if p.role != ivntr_compiler::Role::Goal || g.args.len() != p.params.len() {
-            return Err(format!(
-                "`{}` takes {} objects and must be a goal predicate",
-                p.name,
-                p.params.len()
-            ));
-        }
-        for (n, (_, t)) in g.args.iter().zip(&p.params) {
-            if objects
-                .by_name(n)
-                .is_some_and(|o| objects.types[o as usize] != *t)
-            {
-                return Err(format!(
-                    "goal `{}`: `{n}` is not a `{}`",
-                    p.name, domain.types[*t].name
-                ));
-            }
-        }
-        goal.push(GroundAtom {
-            pred,
-            args: g
-                .args
-                .iter()
-                .map(|n| obj(n))
-                .collect::<Result<Vec<_>, _>>()?,
-        });
-    }
+    let goal = ivntr_compiler::tasks_json::goal_atoms(domain, &objects, &d.goal)?;
     Ok(Demo {
         task: Task {
             init: states[0].clone(),
