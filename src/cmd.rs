@@ -3,7 +3,7 @@
 use crate::fail::{Failure, write_atomic};
 use crate::load;
 use ivntr_compiler::ir::Dist;
-use ivntr_compiler::{Severity, Style, compile, pddl, render, taskgen, tasks_json};
+use ivntr_compiler::{Severity, compile, pddl, render, taskgen, tasks_json};
 use std::path::Path;
 use std::time::Instant;
 
@@ -214,6 +214,5 @@ pub fn layout(spec: &str, json: bool) -> Result<(), Failure> {
             );
         }
     }
-    let _ = Style::Plain;
     Ok(())
 }
