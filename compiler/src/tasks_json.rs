@@ -128,19 +128,32 @@ pub struct TasksFileError {
     pub message: String,
 }
 
+/// Checks the schema tag and domain name every ivntr file starts with; `what` names the
+/// file's content in the message ("the tasks are for domain ...").
+pub fn check_header(
+    schema: &str,
+    want: &str,
+    file_domain: &str,
+    domain: &Domain,
+    what: &str,
+) -> Result<(), String> {
+    if schema != want {
+        return Err(format!("schema `{schema}` is not `{want}`"));
+    }
+    if file_domain != domain.name {
+        return Err(format!(
+            "the {what} are for domain `{file_domain}`, the spec is `{}`",
+            domain.name
+        ));
+    }
+    Ok(())
+}
+
 /// Parses and validates a tasks file's text.
 pub fn parse(domain: &Domain, text: &str) -> Result<Vec<Task>, String> {
     let file: TasksFile =
         serde_json::from_str(text).map_err(|e| format!("not a tasks file: {e}"))?;
-    if file.schema != SCHEMA {
-        return Err(format!("schema `{}` is not `{SCHEMA}`", file.schema));
-    }
-    if file.domain != domain.name {
-        return Err(format!(
-            "the tasks are for domain `{}`, the spec is `{}`",
-            file.domain, domain.name
-        ));
-    }
+    check_header(&file.schema, SCHEMA, &file.domain, domain, "tasks")?;
     file.tasks
         .iter()
         .enumerate()

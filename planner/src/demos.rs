@@ -127,15 +127,13 @@ pub fn to_json(domain: &Domain, index: Option<u64>, demo: &Demo) -> DemoJson {
 pub fn parse(domain: &Domain, text: &str) -> Result<Vec<Demo>, String> {
     let file: DemoFile =
         serde_json::from_str(text).map_err(|e| format!("not a demonstrations file: {e}"))?;
-    if file.schema != SCHEMA {
-        return Err(format!("schema `{}` is not `{SCHEMA}`", file.schema));
-    }
-    if file.domain != domain.name {
-        return Err(format!(
-            "the demonstrations are for domain `{}`, the spec is `{}`",
-            file.domain, domain.name
-        ));
-    }
+    ivntr_compiler::tasks_json::check_header(
+        &file.schema,
+        SCHEMA,
+        &file.domain,
+        domain,
+        "demonstrations",
+    )?;
     file.demos
         .iter()
         .enumerate()
