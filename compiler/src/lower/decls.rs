@@ -327,13 +327,7 @@ impl Lowerer<'_> {
         let types = self.domain.predicates[id]
             .params
             .iter()
-            .map(|(_, t)| {
-                if *t == usize::MAX {
-                    Ty::Error
-                } else {
-                    Ty::Obj(TypeSet::one(*t))
-                }
-            })
+            .map(|(_, t)| super::object_ty(*t))
             .collect();
         self.bind_params(&p.params, types, &mut body);
         let (e, ty) = self.expr(&p.body, &mut body);
@@ -763,24 +757,7 @@ impl Lowerer<'_> {
         vars: &[(String, usize)],
         effect: bool,
     ) -> Option<LiftedAtom> {
-        let Some(&(Callee::Predicate(p), decl)) = self.callables.get(&a.pred.name) else {
-            let preds: Vec<String> = self
-                .domain
-                .predicates
-                .iter()
-                .map(|p| p.name.clone())
-                .collect();
-            let help = did_you_mean(&a.pred.name, preds.iter().map(|s| s.as_str()));
-            let d = self.error(
-                codes::UNKNOWN_PREDICATE,
-                format!("unknown predicate `{}`", a.pred.name),
-                a.pred.span,
-                "not a declared predicate",
-            );
-            d.help = help;
-            return None;
-        };
-        self.callee_used.insert(a.pred.name.clone(), true);
+        let (p, decl) = self.predicate_named(&a.pred, false)?;
         let pred = self.domain.predicates[p].clone();
         if effect && pred.role == Role::Static {
             self.diags.push(

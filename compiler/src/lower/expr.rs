@@ -628,13 +628,7 @@ impl Lowerer<'_> {
                 let params = pred
                     .params
                     .iter()
-                    .map(|(_, t)| {
-                        if *t == usize::MAX {
-                            Ty::Error
-                        } else {
-                            Ty::Obj(TypeSet::one(*t))
-                        }
-                    })
+                    .map(|(_, t)| super::object_ty(*t))
                     .collect();
                 (params, Ty::Bool, ExprKind::Pred(p, Vec::new()))
             }

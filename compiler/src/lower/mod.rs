@@ -148,6 +148,16 @@ pub fn compile(source: &str, natives: &Natives) -> Compiled {
     }
 }
 
+/// The value type of an object of type `t`; [`Ty::Error`] for a type that failed to resolve
+/// (recorded as `usize::MAX`).
+pub(crate) fn object_ty(t: TypeId) -> Ty {
+    if t == usize::MAX {
+        Ty::Error
+    } else {
+        Ty::Obj(TypeSet::one(t))
+    }
+}
+
 /// `1 argument`, `2 arguments`.
 pub(crate) fn plural(n: usize, word: &str) -> String {
     format!("{n} {word}{}", if n == 1 { "" } else { "s" })
@@ -221,12 +231,12 @@ impl Body {
         self.vars.iter().rev().find(|v| v.name == name)
     }
     /// Opens a scope; pass the mark to [`Body::close`].
-    fn mark(&self) -> (usize, Slot) {
-        (self.vars.len(), self.next)
+    fn mark(&self) -> usize {
+        self.vars.len()
     }
     /// Closes a scope. Slots are not reused, so a `let` inside a loop keeps its own slot.
-    fn close(&mut self, mark: (usize, Slot)) {
-        self.vars.truncate(mark.0);
+    fn close(&mut self, mark: usize) {
+        self.vars.truncate(mark);
     }
 }
 
@@ -305,6 +315,35 @@ impl<'n> Lowerer<'n> {
     ) -> &mut Diagnostic {
         self.diags.push(Diagnostic::error(code, msg, span, label));
         self.diags.last_mut().expect("just pushed")
+    }
+
+    /// Resolves a predicate named in an atom or `achieve`, marking it used; reports an unknown
+    /// name with the nearest candidate (among goal predicates only, when `goal_only`).
+    pub(crate) fn predicate_named(
+        &mut self,
+        name: &ast::Ident,
+        goal_only: bool,
+    ) -> Option<(PredId, Span)> {
+        if let Some(&(Callee::Predicate(p), decl)) = self.callables.get(&name.name) {
+            self.callee_used.insert(name.name.clone(), true);
+            return Some((p, decl));
+        }
+        let preds: Vec<String> = self
+            .domain
+            .predicates
+            .iter()
+            .filter(|p| !goal_only || p.role == ast::Role::Goal)
+            .map(|p| p.name.clone())
+            .collect();
+        let help = did_you_mean(&name.name, preds.iter().map(|s| s.as_str()));
+        let d = self.error(
+            codes::UNKNOWN_PREDICATE,
+            format!("unknown predicate `{}`", name.name),
+            name.span,
+            "not a declared predicate",
+        );
+        d.help = help;
+        None
     }
 
     pub(crate) fn show(&self, ty: &Ty) -> String {

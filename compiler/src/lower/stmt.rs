@@ -1,6 +1,6 @@
 //! Statement programs: oracle samplers and the task generators (`init`, `goal`).
 
-use super::{Body, BodyKind, Callee, Lowerer, codes};
+use super::{Body, BodyKind, Lowerer, codes};
 use crate::diagnostic::{Diagnostic, did_you_mean};
 use crate::ir::{GenProgram, ParamBound, Sampler, Stmt, StmtKind};
 use crate::types::{Ty, TypeSet};
@@ -18,12 +18,7 @@ impl Lowerer<'_> {
     ) -> Sampler {
         let mut body = Body::new(BodyKind::Sampler);
         for (name, t) in vars {
-            let ty = if *t == usize::MAX {
-                Ty::Error
-            } else {
-                Ty::Obj(TypeSet::one(*t))
-            };
-            body.bind(name, ty, s.body.span, false);
+            body.bind(name, super::object_ty(*t), s.body.span, false);
         }
         let first_param = body.next;
         for p in params {
@@ -167,25 +162,7 @@ impl Lowerer<'_> {
             );
             return None;
         }
-        let Some(&(Callee::Predicate(p), decl)) = self.callables.get(&pred.name) else {
-            let preds: Vec<String> = self
-                .domain
-                .predicates
-                .iter()
-                .filter(|p| p.role == Role::Goal)
-                .map(|p| p.name.clone())
-                .collect();
-            let help = did_you_mean(&pred.name, preds.iter().map(|s| s.as_str()));
-            let d = self.error(
-                codes::UNKNOWN_PREDICATE,
-                format!("unknown predicate `{}`", pred.name),
-                pred.span,
-                "not a declared predicate",
-            );
-            d.help = help;
-            return None;
-        };
-        self.callee_used.insert(pred.name.clone(), true);
+        let (p, decl) = self.predicate_named(pred, true)?;
         let p_ir = self.domain.predicates[p].clone();
         if p_ir.role != Role::Goal {
             self.diags.push(
