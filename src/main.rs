@@ -1,8 +1,10 @@
 //! `ivntr`: check, compile and generate tasks for `.ivn` domain specs.
 
 mod bench;
+mod bench_training;
 mod cmd;
 mod fail;
+mod invent;
 mod load;
 mod planning;
 
@@ -132,6 +134,20 @@ enum Command {
         #[command(flatten)]
         args: planning::PlanArgs,
     },
+    /// Invent neural predicates from demonstrations: write the candidate pool (pool.json +
+    /// pool.safetensors) and report what each candidate matches among the oracle predicates.
+    Invent {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// A demonstrations file (from `ivntr demos`).
+        #[arg(long)]
+        demos: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        args: invent::InventArgs,
+    },
     /// Benchmark task planning: our A* + LM-cut against Fast Downward on Blocks of growing size.
     Bench {
         /// Numbers of blocks.
@@ -149,6 +165,16 @@ enum Command {
         /// Optimal (A* + LM-cut) or satisficing (GBFS + hFF) planners.
         #[arg(long, value_enum, default_value_t = bench::Config::Optimal)]
         config: bench::Config,
+        /// Instead: classifier training throughput (samples per second of one step) per
+        /// configuration, side by side.
+        #[arg(long)]
+        training: bool,
+        /// With --training: steps per network.
+        #[arg(long, default_value_t = 300)]
+        steps: usize,
+        /// With --training: runs per configuration (the median is shown).
+        #[arg(long, default_value_t = 3)]
+        repeats: usize,
     },
     /// List the bundled domains.
     Domains,
@@ -248,13 +274,28 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             quiet,
             args,
         } => planning::demos_cmd(&spec, n, seed, &output, &args, quiet),
+        Command::Invent {
+            spec,
+            demos,
+            output,
+            args,
+        } => invent::invent_cmd(&spec, &demos, &output, &args),
         Command::Bench {
             blocks,
             problems,
             timeout,
             seed,
             config,
-        } => bench::bench(&blocks, problems, timeout, seed, config),
+            training,
+            steps,
+            repeats,
+        } => {
+            if training {
+                bench_training::bench_training(steps, repeats)
+            } else {
+                bench::bench(&blocks, problems, timeout, seed, config)
+            }
+        }
         Command::Domains => {
             for b in ivntr_domains::BUNDLED {
                 println!("{:<12} {}", b.name, b.summary);

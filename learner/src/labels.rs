@@ -1,4 +1,4 @@
-//! Effect vectors and the supervision they imply for a predicate's classifier.
+//! Effect vectors and the labels they imply for a predicate's classifier.
 //!
 //! For a transition of controller `a` and a candidate vector Δ, let δ = Δ[a] and `g` the
 //! grounding the step operates on ([`Group::operated`]):
@@ -9,7 +9,7 @@
 //! - δ = none: every grounding keeps its value.
 
 use crate::group::Group;
-use crate::transitions::Transition;
+use crate::pairs::{PairKind, Pairs};
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
 use ivntr_compiler::value::ObjId;
@@ -44,86 +44,90 @@ pub fn groundings(group: &Group, state: &State) -> Vec<Vec<ObjId>> {
     }
 }
 
-/// The classifier's input for a grounding: the flat features of its objects, concatenated.
-pub fn features(state: &State, grounding: &[ObjId], out: &mut Vec<f32>) {
-    for &o in grounding {
-        out.extend(state.object(o).iter().map(|&x| x as f32));
-    }
+/// The classifier input of a group's groundings: the flat features of its objects,
+/// concatenated, and for a binary group the differences `first − second` of every float of the
+/// features the two types share by name and kind (positions, say). A relational input, as the
+/// reference's `PosRelRot` encoders give the Climb domains; without it a binary MLP on raw
+/// features settles on shortcuts (Blocks `On` learned as "the first block is not lifted",
+/// 20–30% agreement; with the differences it is recovered).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Encoder {
+    /// Float offset of each argument's block within the input.
+    widths: Vec<usize>,
+    /// `(float of the first argument, float of the second)` whose difference is appended.
+    pub differences: Vec<(usize, usize)>,
 }
 
-/// Input width of a group's classifier.
-pub fn width(domain: &Domain, group: &Group) -> usize {
-    group.types.iter().map(|&t| domain.types[t].width).sum()
-}
-
-/// Supervision of one candidate: rows of `width` floats.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Supervision {
-    /// Input width.
-    pub width: usize,
-    /// L_one inputs, row-major.
-    pub one_x: Vec<f32>,
-    /// L_one targets (0 or 1).
-    pub one_y: Vec<f32>,
-    /// L_zero inputs before the step, row-major.
-    pub zero_before: Vec<f32>,
-    /// L_zero inputs after the step, aligned with `zero_before`.
-    pub zero_after: Vec<f32>,
-}
-
-impl Supervision {
-    /// Rows of L_one.
-    pub fn ones(&self) -> usize {
-        self.one_y.len()
-    }
-    /// Pairs of L_zero.
-    pub fn zeros(&self) -> usize {
-        self.zero_before.len() / self.width.max(1)
-    }
-
-    /// The supervision of `vector` for `group` over the chosen transitions.
-    pub fn build(
-        domain: &Domain,
-        group: &Group,
-        vector: &EffectVector,
-        transitions: &[Transition],
-        chosen: &[usize],
-    ) -> Self {
-        let mut s = Supervision {
-            width: width(domain, group),
-            ..Default::default()
-        };
-        for &i in chosen {
-            let t = &transitions[i];
-            let delta = vector.get(t.controller).copied().unwrap_or(Effect::None);
-            let operated = if delta == Effect::None {
-                None
-            } else {
-                group.operated(domain, t.controller, &t.objects)
-            };
-            if let Some(g) = &operated {
-                let (before, after) = if delta == Effect::Add {
-                    (0.0, 1.0)
-                } else {
-                    (1.0, 0.0)
-                };
-                features(&t.before, g, &mut s.one_x);
-                s.one_y.push(before);
-                features(&t.after, g, &mut s.one_x);
-                s.one_y.push(after);
-            }
-            for g in groundings(group, &t.before) {
-                if operated.as_ref() == Some(&g) {
-                    continue;
+impl Encoder {
+    /// The encoder of a group.
+    pub fn new(domain: &Domain, group: &Group) -> Self {
+        let widths: Vec<usize> = group.types.iter().map(|&t| domain.types[t].width).collect();
+        let mut differences = Vec::new();
+        if let [t1, t2] = group.types.as_slice() {
+            let (a, b) = (&domain.types[*t1], &domain.types[*t2]);
+            for f in &a.features {
+                if let Some(g) = b.feature(&f.name)
+                    && g.kind == f.kind
+                {
+                    let n = f.kind.width();
+                    differences.extend((0..n).map(|c| (f.offset + c, g.offset + c)));
                 }
-                // A unary add/delete says nothing about the step's other arguments of the type.
-                if operated.is_some() && group.types.len() == 1 && t.objects.contains(&g[0]) {
-                    continue;
-                }
-                features(&t.before, &g, &mut s.zero_before);
-                features(&t.after, &g, &mut s.zero_after);
             }
         }
-        s
+        Encoder {
+            widths,
+            differences,
+        }
+    }
+
+    /// Input width.
+    pub fn width(&self) -> usize {
+        self.widths.iter().sum::<usize>() + self.differences.len()
+    }
+
+    /// Appends the input of `grounding` in `state` to `out`.
+    pub fn encode(&self, state: &State, grounding: &[ObjId], out: &mut Vec<f32>) {
+        for &o in grounding {
+            out.extend(state.object(o).iter().map(|&x| x as f32));
+        }
+        if let [x, y] = grounding
+            && !self.differences.is_empty()
+        {
+            let (a, b) = (state.object(*x), state.object(*y));
+            out.extend(self.differences.iter().map(|&(i, j)| (a[i] - b[j]) as f32));
+        }
+    }
+}
+
+/// The labels an effect vector gives a group's [`Pairs`].
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Labels {
+    /// L_one: `(pair, added)`: the pair's grounding is false before and true after the step
+    /// when `added`, the reverse otherwise.
+    pub one: Vec<(usize, bool)>,
+    /// L_zero: pairs whose grounding keeps its value over the step (those whose input
+    /// changes; see [`Pairs::changed`]).
+    pub zero: Vec<usize>,
+}
+
+impl Labels {
+    /// The labels of `vector` on `pairs`.
+    pub fn new(pairs: &Pairs, vector: &EffectVector) -> Self {
+        let mut l = Labels::default();
+        for (i, (&c, &kind)) in pairs.controller.iter().zip(&pairs.kind).enumerate() {
+            match (vector.get(c).copied().unwrap_or(Effect::None), kind) {
+                // Only pairs whose input changes: the others' L_zero term is zero whatever
+                // the classifier, and sampling them would dilute the mini-batches (in Blocks
+                // most pairs of a step do not involve the moved block).
+                (Effect::None, _) | (_, PairKind::Other) => {
+                    if pairs.changed[i] {
+                        l.zero.push(i)
+                    }
+                }
+                (e, PairKind::Operated) => l.one.push((i, e == Effect::Add)),
+                (_, PairKind::OtherArgument) => {}
+            }
+        }
+        l
     }
 }

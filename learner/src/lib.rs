@@ -13,5 +13,10 @@
 pub mod classifier;
 pub mod group;
 pub mod labels;
+pub mod pairs;
+pub mod pool;
+pub mod pool_file;
 pub mod search;
+pub mod training;
 pub mod transitions;
+pub mod variants;

@@ -9,11 +9,15 @@
 //! types, or it has no object to bind) are never set. Structural constraints (at least one
 //! non-zero entry, one effect per row) hold by construction, so no SAT solver is needed.
 
-use crate::classifier::{Classifier, Error, TrainConfig};
+use crate::classifier::{Classifier, Error};
 use crate::group::Group;
-use crate::labels::{Effect, EffectVector, Supervision, features};
+use crate::labels::{Effect, EffectVector, Labels};
+use crate::pairs::{Normaliser, PairKind, Pairs};
+use crate::training::{Job, TrainConfig, train_parallel};
 use crate::transitions::Transitions;
+use ivntr_compiler::eval::Rng;
 use ivntr_compiler::ir::Domain;
+use rand::{RngExt, SeedableRng};
 use std::collections::HashSet;
 
 /// Search settings of a group.
@@ -21,7 +25,10 @@ use std::collections::HashSet;
 pub struct SearchConfig {
     /// Candidate vectors evaluated at most.
     pub budget: usize,
-    /// Frontier nodes have at most this many non-zero entries (proposals one more).
+    /// Candidate vectors proposed, then trained together, per iteration.
+    pub batch: usize,
+    /// Initial level cap: frontier nodes have at most this many non-zero entries (proposals one
+    /// more) until the level is exhausted and the cap deepens ([`Tree`]).
     pub max_level: usize,
     /// Acceptance: sum of per-row guidance below this.
     pub guidance_thresh: f64,
@@ -31,20 +38,31 @@ pub struct SearchConfig {
     pub entropy_w: f64,
     /// Weight of the cross-entropy term of the guidance.
     pub loss_w: f64,
+    /// Validation pairs of no operated grounding kept at most (a seeded sample; the validation
+    /// loss is an estimate, and the pairs of the operated groundings are always kept).
+    pub val_cap: usize,
     /// Classifier training.
     pub train: TrainConfig,
+    /// Seed of every network's initialisation and mini-batches, and of the validation sample.
+    pub seed: u64,
+    /// Worker threads training the candidates of an iteration (results do not depend on it).
+    pub threads: usize,
 }
 
 impl Default for SearchConfig {
     fn default() -> Self {
         SearchConfig {
             budget: 24,
+            batch: 8,
             max_level: 1,
             guidance_thresh: 0.1,
             loss_thresh: 0.2,
             entropy_w: 0.5,
             loss_w: 0.5,
+            val_cap: 4096,
             train: TrainConfig::default(),
+            seed: 0,
+            threads: 1,
         }
     }
 }
@@ -62,6 +80,55 @@ pub struct Candidate {
     pub guidance: Vec<f64>,
     /// Whether it passed acceptance.
     pub accepted: bool,
+}
+
+/// A group's data, built once for all of its candidates.
+#[derive(Clone, Debug)]
+pub struct GroupData {
+    /// The group.
+    pub group: Group,
+    /// Training pairs.
+    pub train: Pairs,
+    /// Validation pairs (every operated grounding, a sample of the rest).
+    pub val: Pairs,
+    /// The normaliser of the training inputs.
+    pub normaliser: Normaliser,
+    /// Rows the data allows to be non-zero ([`allowed_rows`]).
+    pub allowed: Vec<bool>,
+}
+
+impl GroupData {
+    /// Builds the pairs of `group` over the split transitions.
+    pub fn new(domain: &Domain, t: &Transitions, group: &Group, cfg: &SearchConfig) -> Self {
+        let train = Pairs::build(domain, group, t, &t.train);
+        let full = Pairs::build(domain, group, t, &t.val);
+        let mut keep: Vec<usize> = Vec::new();
+        let mut rest: Vec<usize> = Vec::new();
+        for (i, k) in full.kind.iter().enumerate() {
+            if *k == PairKind::Other {
+                rest.push(i)
+            } else {
+                keep.push(i)
+            }
+        }
+        // Partial Fisher–Yates: a seeded sample of `val_cap` of the other pairs.
+        let mut rng = Rng::seed_from_u64(cfg.seed ^ 0x5EED_0F_7A1);
+        let cap = cfg.val_cap.min(rest.len());
+        for i in 0..cap {
+            let j = rng.random_range(i..rest.len());
+            rest.swap(i, j);
+        }
+        keep.extend_from_slice(&rest[..cap]);
+        keep.sort_unstable();
+        let val = full.subset(&keep);
+        GroupData {
+            group: group.clone(),
+            normaliser: Normaliser::fit(&train),
+            allowed: allowed_rows(domain, t, group),
+            train,
+            val,
+        }
+    }
 }
 
 /// Rows the data allows to be non-zero for a group.
@@ -85,100 +152,120 @@ pub fn allowed_rows(domain: &Domain, t: &Transitions, group: &Group) -> Vec<bool
         .collect()
 }
 
-/// Per-row guidance: how far the classifier's behaviour at the operated grounding, on the
-/// validation transitions of each row, is from the row's proposed effect.
+/// The classifier's truth values at the operated grounding of every validation transition.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct OperatedTruth {
+    /// The controller of each transition.
+    pub controller: Vec<usize>,
+    /// Truth before the step.
+    pub before: Vec<bool>,
+    /// Truth after the step.
+    pub after: Vec<bool>,
+}
+
+impl OperatedTruth {
+    /// Evaluates `c` on the operated validation pairs of `data`.
+    pub fn new(data: &GroupData, c: &Classifier) -> Result<Self, Error> {
+        let d = data.val.width;
+        let mut rows = Vec::new();
+        let mut out = OperatedTruth::default();
+        for (i, k) in data.val.kind.iter().enumerate() {
+            if *k == PairKind::Operated {
+                rows.extend_from_slice(&data.val.before[i * d..(i + 1) * d]);
+                rows.extend_from_slice(&data.val.after[i * d..(i + 1) * d]);
+                out.controller.push(data.val.controller[i]);
+            }
+        }
+        let truth = c.predict(&rows)?;
+        for pair in truth.chunks(2) {
+            out.before.push(pair[0]);
+            out.after.push(pair[1]);
+        }
+        Ok(out)
+    }
+
+    /// Per controller, the fractions of its transitions that leave the truth unchanged, add it
+    /// and delete it; `None` for a controller with no transition.
+    pub fn distribution(&self, controllers: usize) -> Vec<Option<[f64; 3]>> {
+        let mut counts = vec![[0f64; 3]; controllers];
+        for ((&a, &b), &f) in self.controller.iter().zip(&self.before).zip(&self.after) {
+            let class = match (b, f) {
+                (false, true) => 1,
+                (true, false) => 2,
+                _ => 0,
+            };
+            counts[a][class] += 1.0;
+        }
+        counts
+            .into_iter()
+            .map(|c| {
+                let n: f64 = c.iter().sum();
+                (n > 0.0).then(|| [c[0] / n, c[1] / n, c[2] / n])
+            })
+            .collect()
+    }
+}
+
+/// Entropy (base 3, in [0, 1]) of a distribution over {none, add, delete}.
+pub fn entropy(p: &[f64; 3]) -> f64 {
+    let h: f64 = p
+        .iter()
+        .filter(|&&x| x > 0.0)
+        .map(|x| -x * x.log(3.0))
+        .sum();
+    h.clamp(0.0, 1.0)
+}
+
+/// Per-row guidance (reference `compute_guidance_vector`): how far the classifier's behaviour at
+/// the operated grounding, on the validation transitions of each row, is from the row's
+/// proposed effect — `entropy_w · H(p_a) + loss_w · CE(p_a, Δ_a)`, each clamped to [0, 1]; 0 for
+/// a row with no validation transition.
 pub fn guidance(
-    domain: &Domain,
-    t: &Transitions,
-    group: &Group,
+    truth: &OperatedTruth,
     vector: &EffectVector,
-    c: &Classifier,
     entropy_w: f64,
     loss_w: f64,
-) -> Result<Vec<f64>, Error> {
-    let m = domain.controllers.len();
-    let mut counts = vec![[0f64; 3]; m];
-    let mut rows = Vec::new();
-    let mut index = Vec::new();
-    for &i in &t.val {
-        let tr = &t.all[i];
-        let Some(g) = group.operated(domain, tr.controller, &tr.objects) else {
-            continue;
-        };
-        features(&tr.before, &g, &mut rows);
-        features(&tr.after, &g, &mut rows);
-        index.push(tr.controller);
-    }
-    let truth = c.predict(&rows)?;
-    for (k, &a) in index.iter().enumerate() {
-        let (before, after) = (truth[2 * k], truth[2 * k + 1]);
-        let class = match (before, after) {
-            (false, true) => 1,
-            (true, false) => 2,
-            _ => 0,
-        };
-        counts[a][class] += 1.0;
-    }
-    Ok((0..m)
-        .map(|a| {
-            let n: f64 = counts[a].iter().sum();
-            if n == 0.0 {
-                return 0.0;
-            }
-            let p: Vec<f64> = counts[a].iter().map(|c| c / n).collect();
-            let entropy: f64 = -p
-                .iter()
-                .filter(|&&x| x > 0.0)
-                .map(|x| x * x.log(3.0))
-                .sum::<f64>();
-            let target = match vector[a] {
+) -> Vec<f64> {
+    truth
+        .distribution(vector.len())
+        .iter()
+        .zip(vector)
+        .map(|(p, e)| {
+            let Some(p) = p else { return 0.0 };
+            let target = match e {
                 Effect::None => 0,
                 Effect::Add => 1,
                 Effect::Del => 2,
             };
             let ce = -(p[target].max(1e-12)).ln();
-            entropy_w * entropy.clamp(0.0, 1.0) + loss_w * ce.clamp(0.0, 1.0)
+            entropy_w * entropy(p) + loss_w * ce.clamp(0.0, 1.0)
         })
-        .collect())
+        .collect()
 }
 
 /// An add-only or delete-only predicate must be usable as a precondition: true before the step
-/// in ≥ 99.9% of the validation transitions of some row whose entry is zero.
-fn usable_as_precondition(
-    domain: &Domain,
-    t: &Transitions,
-    group: &Group,
-    vector: &EffectVector,
-    c: &Classifier,
-) -> Result<bool, Error> {
-    let adds = vector.contains(&Effect::Add);
-    let dels = vector.contains(&Effect::Del);
-    if adds && dels {
-        return Ok(true);
+/// in ≥ 99.9% of the validation transitions of some row whose entry is zero. Vectors with both
+/// adds and deletes pass.
+pub fn usable_as_precondition(truth: &OperatedTruth, vector: &EffectVector) -> bool {
+    if vector.contains(&Effect::Add) && vector.contains(&Effect::Del) {
+        return true;
     }
-    for (a, e) in vector.iter().enumerate() {
-        if *e != Effect::None {
-            continue;
-        }
-        let mut rows = Vec::new();
-        for &i in &t.val {
-            let tr = &t.all[i];
-            if tr.controller == a
-                && let Some(g) = group.operated(domain, a, &tr.objects)
-            {
-                features(&tr.before, &g, &mut rows);
-            }
-        }
-        let truth = c.predict(&rows)?;
-        if !truth.is_empty()
-            && truth.iter().filter(|&&x| x).count() as f64 >= 0.999 * truth.len() as f64
-        {
-            return Ok(true);
-        }
-    }
-    Ok(false)
+    vector.iter().enumerate().any(|(a, e)| {
+        let befores: Vec<bool> = truth
+            .controller
+            .iter()
+            .zip(&truth.before)
+            .filter(|(c, _)| **c == a)
+            .map(|(_, &b)| b)
+            .collect();
+        *e == Effect::None
+            && !befores.is_empty()
+            && befores.iter().filter(|&&x| x).count() as f64 >= 0.999 * befores.len() as f64
+    })
 }
 
+/// A node of the effect-vector tree.
+#[derive(Clone, Debug)]
 struct Node {
     vector: Vec<u8>,
     visits: f64,
@@ -186,6 +273,20 @@ struct Node {
     value: f64,
     tried: HashSet<Vec<u8>>,
     exhausted: bool,
+}
+
+impl Node {
+    fn new(vector: Vec<u8>) -> Self {
+        let m = vector.len();
+        Node {
+            vector,
+            visits: 0.0,
+            guidance: vec![-1.0; m],
+            value: 0.0,
+            tried: HashSet::new(),
+            exhausted: false,
+        }
+    }
 }
 
 fn effect(v: u8) -> Effect {
@@ -196,114 +297,156 @@ fn effect(v: u8) -> Effect {
     }
 }
 
-/// Searches a group's effect vectors; returns every evaluated candidate, accepted or not.
-pub fn search_group(
-    domain: &Domain,
-    t: &Transitions,
-    group: &Group,
-    cfg: &SearchConfig,
-) -> Result<Vec<Candidate>, Error> {
-    let m = domain.controllers.len();
-    let allowed = allowed_rows(domain, t, group);
-    let gth = (cfg.guidance_thresh * m as f64 / 2.0).min(0.5);
-    let c_uct = 14.1 * gth;
-    let mut nodes = vec![Node {
-        vector: vec![0; m],
-        visits: 0.0,
-        guidance: vec![-1.0; m],
-        value: 0.0,
-        tried: HashSet::new(),
-        exhausted: false,
-    }];
-    let mut frontier: Vec<usize> = vec![0];
-    let mut evaluated: HashSet<Vec<u8>> = HashSet::from([vec![0; m]]);
-    let mut r = vec![0f64; m];
-    let mut visits = 0f64;
-    let mut out = Vec::new();
-    while out.len() < cfg.budget {
-        // Propose.
-        let child = loop {
-            frontier.retain(|&n| !nodes[n].exhausted && nodes[n].value > f64::NEG_INFINITY);
-            if frontier.is_empty() {
-                break None;
+/// The effect-vector tree of one group (reference `HierachicalMCTSearcher`): proposes vectors
+/// and takes their guidance back. Independent of training, so it is tested on toy guidance.
+#[derive(Clone, Debug)]
+pub struct Tree {
+    nodes: Vec<Node>,
+    frontier: Vec<usize>,
+    evaluated: HashSet<Vec<u8>>,
+    allowed: Vec<bool>,
+    max_level: usize,
+    gth: f64,
+    /// The global value vector R: accumulated guidance of zero entries.
+    pub r: Vec<f64>,
+    /// Proposals made (the UCT visit count).
+    pub visits: f64,
+    /// Proposed node ids, by vector, awaiting their guidance.
+    pending: Vec<(Vec<u8>, usize)>,
+}
+
+impl Tree {
+    /// A tree over `allowed.len()` rows; rows not allowed stay zero.
+    pub fn new(allowed: Vec<bool>, max_level: usize, guidance_thresh: f64) -> Self {
+        let m = allowed.len();
+        let root = vec![0u8; m];
+        Tree {
+            nodes: vec![Node::new(root.clone())],
+            frontier: vec![0],
+            evaluated: HashSet::from([root]),
+            allowed,
+            max_level,
+            gth: (guidance_thresh * m as f64 / 2.0).min(0.5),
+            r: vec![0.0; m],
+            visits: 0.0,
+            pending: Vec::new(),
+        }
+    }
+
+    fn uct(&self, n: &Node) -> f64 {
+        n.value / n.visits.max(1e-5)
+            + 14.1 * self.gth * ((self.visits + 1.0).ln() / n.visits.max(1e-5)).sqrt()
+    }
+
+    /// The next vector to evaluate, or `None` once the frontier is empty.
+    pub fn propose(&mut self) -> Option<EffectVector> {
+        let m = self.r.len();
+        loop {
+            let nodes = &self.nodes;
+            self.frontier
+                .retain(|&n| !nodes[n].exhausted && nodes[n].value > f64::NEG_INFINITY);
+            if self.frontier.is_empty() && !self.deepen() {
+                return None;
             }
-            visits += 1.0;
-            let uct = |n: &Node| {
-                n.value / n.visits.max(1e-5)
-                    + c_uct * ((visits + 1.0).ln() / n.visits.max(1e-5)).sqrt()
-            };
-            let &pick = frontier
+            self.visits += 1.0;
+            let &pick = self
+                .frontier
                 .iter()
-                .max_by(|&&a, &&b| uct(&nodes[a]).total_cmp(&uct(&nodes[b])).then(b.cmp(&a)))
+                .max_by(|&&a, &&b| {
+                    self.uct(&self.nodes[a])
+                        .total_cmp(&self.uct(&self.nodes[b]))
+                        .then(b.cmp(&a))
+                })
                 .expect("non-empty");
-            nodes[pick].visits += 1.0;
+            self.nodes[pick].visits += 1.0;
+            // Expand the zero entry of greatest R, add before delete.
             let mut order: Vec<usize> = (0..m)
-                .filter(|&i| allowed[i] && nodes[pick].vector[i] == 0)
+                .filter(|&i| self.allowed[i] && self.nodes[pick].vector[i] == 0)
                 .collect();
-            order.sort_by(|&i, &j| r[j].total_cmp(&r[i]).then(i.cmp(&j)));
+            order.sort_by(|&i, &j| self.r[j].total_cmp(&self.r[i]).then(i.cmp(&j)));
             let mut next = None;
-            for i in order {
+            'find: for i in order {
                 for v in [1u8, 2] {
-                    let mut cand = nodes[pick].vector.clone();
+                    let mut cand = self.nodes[pick].vector.clone();
                     cand[i] = v;
-                    if nodes[pick].tried.insert(cand.clone()) {
+                    if self.nodes[pick].tried.insert(cand.clone()) {
                         next = Some(cand);
-                        break;
+                        break 'find;
                     }
-                }
-                if next.is_some() {
-                    break;
                 }
             }
             let Some(cand) = next else {
-                nodes[pick].exhausted = true;
+                self.nodes[pick].exhausted = true;
                 continue;
             };
-            if !evaluated.insert(cand.clone()) {
+            if !self.evaluated.insert(cand.clone()) {
                 continue;
             }
             let level = cand.iter().filter(|&&v| v != 0).count();
-            let id = nodes.len();
-            nodes.push(Node {
-                vector: cand,
-                visits: 0.0,
-                guidance: vec![-1.0; m],
-                value: 0.0,
-                tried: HashSet::new(),
-                exhausted: false,
-            });
-            if level <= cfg.max_level {
-                frontier.push(id);
+            let id = self.nodes.len();
+            self.nodes.push(Node::new(cand.clone()));
+            if level <= self.max_level {
+                self.frontier.push(id);
             }
-            break Some(id);
+            self.pending.push((cand.clone(), id));
+            return Some(cand.iter().map(|&v| effect(v)).collect());
+        }
+    }
+
+    /// Iterative deepening (our addition): once every vector up to one entry past the level
+    /// cap has been proposed, the cap rises by one and the unpruned nodes of the new level join
+    /// the frontier. Returns whether any did. The reference fixes the cap per group
+    /// (`search_tree_max_level`); deepening lets one default reach the four-entry vectors of
+    /// Blocks' GripperOpen and Holding after the shallow ones, within the budget.
+    fn deepen(&mut self) -> bool {
+        let allowed = self.allowed.iter().filter(|&&a| a).count();
+        while self.frontier.is_empty() && self.max_level < allowed {
+            self.max_level += 1;
+            let level = self.max_level;
+            self.frontier = (0..self.nodes.len())
+                .filter(|&n| {
+                    let node = &self.nodes[n];
+                    let nz: Vec<f64> = node
+                        .vector
+                        .iter()
+                        .zip(&node.guidance)
+                        .filter(|(v, _)| **v != 0)
+                        .map(|(_, g)| *g)
+                        .collect();
+                    nz.len() == level
+                        && !node.exhausted
+                        && nz.iter().sum::<f64>() / (nz.len() as f64) < 0.4
+                })
+                .collect();
+        }
+        !self.frontier.is_empty()
+    }
+
+    /// Takes the per-row guidance of a proposed vector: `R ← R + L ⊙ [Δ = 0]`, then every
+    /// frontier node's value is recomputed; a node whose assigned entries have mean guidance
+    /// ≥ 0.4 is pruned with its subtree.
+    pub fn update(&mut self, vector: &EffectVector, g: &[f64]) {
+        let key: Vec<u8> = vector
+            .iter()
+            .map(|e| match e {
+                Effect::None => 0,
+                Effect::Add => 1,
+                Effect::Del => 2,
+            })
+            .collect();
+        let Some(pos) = self.pending.iter().position(|(v, _)| *v == key) else {
+            return;
         };
-        let Some(id) = child else { break };
-        // Evaluate.
-        let vector: EffectVector = nodes[id].vector.iter().map(|&v| effect(v)).collect();
-        let train = Supervision::build(domain, group, &vector, &t.all, &t.train);
-        let val = Supervision::build(domain, group, &vector, &t.all, &t.val);
-        let classifier = Classifier::train(&train, &val, &cfg.train)?;
-        let g = guidance(
-            domain,
-            t,
-            group,
-            &vector,
-            &classifier,
-            cfg.entropy_w,
-            cfg.loss_w,
-        )?;
-        let accepted = g.iter().sum::<f64>() < cfg.guidance_thresh
-            && classifier.val_loss < cfg.loss_thresh
-            && usable_as_precondition(domain, t, group, &vector, &classifier)?;
-        // Update R and the frontier's values.
+        let (_, id) = self.pending.swap_remove(pos);
+        let m = self.r.len();
         for i in 0..m {
-            if nodes[id].vector[i] == 0 {
-                r[i] += g[i];
+            if key[i] == 0 {
+                self.r[i] += g[i];
             }
         }
-        nodes[id].guidance = g.clone();
-        for &n in &frontier {
-            let node = &nodes[n];
+        self.nodes[id].guidance = g.to_vec();
+        for &n in &self.frontier {
+            let node = &self.nodes[n];
             let nz: Vec<usize> = (0..m).filter(|&i| node.vector[i] != 0).collect();
             let mean_nz = if nz.is_empty() {
                 0.0
@@ -313,22 +456,116 @@ pub fn search_group(
             let value = if nz.is_empty() || mean_nz < 0.4 {
                 let zl: f64 = (0..m)
                     .filter(|i| !nz.contains(i))
-                    .map(|i| r[i] / visits.max(1.0))
+                    .map(|i| self.r[i] / self.visits.max(1.0))
                     .sum::<f64>()
                     / m as f64;
                 let mean_all = node.guidance.iter().sum::<f64>() / m as f64;
-                zl + if mean_all > gth { mean_all - gth } else { 0.0 }
+                zl + if mean_all > self.gth {
+                    mean_all - self.gth
+                } else {
+                    0.0
+                }
             } else {
                 f64::NEG_INFINITY
             };
-            nodes[n].value = value;
+            self.nodes[n].value = value;
         }
-        out.push(Candidate {
-            group: group.clone(),
-            vector,
-            classifier,
-            guidance: g,
-            accepted,
+    }
+
+    /// Frontier size (for tests and progress).
+    pub fn frontier_len(&self) -> usize {
+        self.frontier.len()
+    }
+}
+
+/// The seed of one candidate's network: the search seed mixed with the group and the vector
+/// (FNV-1a), so it does not depend on what the candidate is trained beside.
+pub fn job_seed(seed: u64, group: &Group, vector: &EffectVector) -> u64 {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325 ^ seed;
+    let mut mix = |x: u64| {
+        h ^= x;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    };
+    for (&t, &b) in group.types.iter().zip(&group.binding) {
+        mix(t as u64);
+        mix(b as u64 + 1000);
+    }
+    for e in vector {
+        mix(match e {
+            Effect::None => 7,
+            Effect::Add => 11,
+            Effect::Del => 13,
+        });
+    }
+    h
+}
+
+/// Progress of a group's search, reported after each trained batch.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SearchProgress {
+    /// Candidates evaluated so far.
+    pub evaluated: usize,
+    /// Of those, accepted.
+    pub accepted: usize,
+    /// The budget.
+    pub budget: usize,
+}
+
+/// Searches a group's effect vectors; returns every evaluated candidate, accepted or not.
+pub fn search_group(
+    data: &GroupData,
+    cfg: &SearchConfig,
+    progress: &(dyn Fn(SearchProgress) + Sync),
+) -> Result<Vec<Candidate>, Error> {
+    let mut tree = Tree::new(data.allowed.clone(), cfg.max_level, cfg.guidance_thresh);
+    let mut out: Vec<Candidate> = Vec::new();
+    while out.len() < cfg.budget {
+        // Propose a batch; no value updates happen within it (as in the reference).
+        let mut vectors = Vec::new();
+        while vectors.len() < cfg.batch.max(1) && out.len() + vectors.len() < cfg.budget {
+            match tree.propose() {
+                Some(v) => vectors.push(v),
+                None => break,
+            }
+        }
+        if vectors.is_empty() {
+            break;
+        }
+        let jobs: Vec<Job> = vectors
+            .iter()
+            .map(|v| Job {
+                train: Labels::new(&data.train, v),
+                val: Labels::new(&data.val, v),
+                seed: job_seed(cfg.seed, &data.group, v),
+            })
+            .collect();
+        let classifiers = train_parallel(
+            &data.train,
+            &data.val,
+            &data.normaliser,
+            &jobs,
+            &cfg.train,
+            cfg.threads,
+        )?;
+        for (vector, classifier) in vectors.into_iter().zip(classifiers) {
+            let truth = OperatedTruth::new(data, &classifier)?;
+            let g = guidance(&truth, &vector, cfg.entropy_w, cfg.loss_w);
+            let accepted = g.iter().sum::<f64>() < cfg.guidance_thresh
+                && classifier.val_loss < cfg.loss_thresh
+                && usable_as_precondition(&truth, &vector);
+            tree.update(&vector, &g);
+            out.push(Candidate {
+                group: data.group.clone(),
+                vector,
+                classifier,
+                guidance: g,
+                accepted,
+            });
+        }
+        progress(SearchProgress {
+            evaluated: out.len(),
+            accepted: out.iter().filter(|c| c.accepted).count(),
+            budget: cfg.budget,
         });
     }
     Ok(out)

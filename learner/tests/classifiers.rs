@@ -4,9 +4,11 @@
 mod common;
 use common::{agreement, demos, domain};
 use ivntr_compiler::ir::Domain;
-use ivntr_learner::classifier::{Classifier, TrainConfig};
+use ivntr_learner::classifier::Classifier;
 use ivntr_learner::group::Group;
-use ivntr_learner::labels::{Effect, Supervision};
+use ivntr_learner::labels::{Effect, Labels};
+use ivntr_learner::search::{GroupData, SearchConfig};
+use ivntr_learner::training::{Job, TrainConfig, train_stack};
 use ivntr_learner::transitions::Transitions;
 
 /// The effect vector of an oracle predicate, read off the oracle operators.
@@ -28,19 +30,27 @@ fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
 
 fn learn(d: &Domain, t: &Transitions, group: Group, pred: &str) -> f64 {
     let v = oracle_vector(d, pred);
-    let train = Supervision::build(d, &group, &v, &t.all, &t.train);
-    let val = Supervision::build(d, &group, &v, &t.all, &t.val);
-    assert!(train.ones() > 0 && train.zeros() > 0);
+    let data = GroupData::new(d, t, &group, &SearchConfig::default());
+    let job = Job {
+        train: Labels::new(&data.train, &v),
+        val: Labels::new(&data.val, &v),
+        seed: 0,
+    };
+    assert!(!job.train.one.is_empty() && !job.train.zero.is_empty());
     let cfg = if group.types.len() == 2 {
         TrainConfig {
             hidden: 64,
-            steps: 800,
+            steps: 3000,
             ..TrainConfig::default()
         }
     } else {
         TrainConfig::default()
     };
-    let c = Classifier::train(&train, &val, &cfg).unwrap();
+    let start = std::time::Instant::now();
+    let c = train_stack(&data.train, &data.val, &data.normaliser, &[job], &cfg)
+        .unwrap()
+        .remove(0);
+    eprintln!("  trained in {:.2} s", start.elapsed().as_secs_f64());
     assert!(c.val_loss.is_finite());
     agreement(d, &group, pred, &c, t)
 }
@@ -71,7 +81,7 @@ fn check(name: &str, n_demos: u64, cases: &[(&str, &[&str], &[usize])]) {
 fn satellites_excluded_predicates_are_recovered_from_their_effect_vectors() {
     check(
         "satellites",
-        60,
+        150,
         &[
             ("Sees", &["satellite", "object"], &[0, 0]),
             ("IsCalibrated", &["satellite"], &[0]),
@@ -94,35 +104,48 @@ fn blocks_excluded_predicates_are_recovered_from_their_effect_vectors() {
     );
 }
 
+fn weights(c: &Classifier) -> Vec<f32> {
+    c.layers
+        .iter()
+        .flat_map(|(w, b)| {
+            let mut v = w.flatten_all().unwrap().to_vec1::<f32>().unwrap();
+            v.extend(b.to_vec1::<f32>().unwrap());
+            v
+        })
+        .collect()
+}
+
 #[test]
-fn training_is_deterministic_per_seed() {
+fn training_is_deterministic_per_seed_and_independent_of_the_stack() {
     let d = domain("satellites");
     let t = Transitions::from_demos(&demos(&d, 10), 1);
     let group = Group {
         types: vec![d.type_id("satellite").unwrap()],
         binding: vec![0],
     };
-    let v = oracle_vector(&d, "IsCalibrated");
-    let (tr, va) = (
-        Supervision::build(&d, &group, &v, &t.all, &t.train),
-        Supervision::build(&d, &group, &v, &t.all, &t.val),
-    );
+    let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
+    let job = |pred: &str, seed: u64| {
+        let v = oracle_vector(&d, pred);
+        Job {
+            train: Labels::new(&data.train, &v),
+            val: Labels::new(&data.val, &v),
+            seed,
+        }
+    };
     let cfg = TrainConfig {
         steps: 50,
         ..TrainConfig::default()
     };
-    let a = Classifier::train(&tr, &va, &cfg).unwrap();
-    let b = Classifier::train(&tr, &va, &cfg).unwrap();
+    let train =
+        |jobs: &[Job]| train_stack(&data.train, &data.val, &data.normaliser, jobs, &cfg).unwrap();
+    let a = train(&[job("IsCalibrated", 0)]).remove(0);
+    let b = train(&[job("IsCalibrated", 0)]).remove(0);
     assert_eq!(a.val_loss.to_bits(), b.val_loss.to_bits());
-    let w = |c: &Classifier| {
-        c.layers[0]
-            .0
-            .flatten_all()
-            .unwrap()
-            .to_vec1::<f32>()
-            .unwrap()
-    };
-    assert_eq!(w(&a), w(&b));
-    let c = Classifier::train(&tr, &va, &TrainConfig { seed: 1, ..cfg }).unwrap();
-    assert_ne!(w(&a), w(&c));
+    assert_eq!(weights(&a), weights(&b));
+    let c = train(&[job("IsCalibrated", 1)]).remove(0);
+    assert_ne!(weights(&a), weights(&c));
+    // Stacked with other networks, a job trains to the same weights as alone.
+    let stack = train(&[job("ViewClear", 5), job("IsCalibrated", 0), job("Sees", 3)]);
+    assert_eq!(weights(&stack[1]), weights(&a));
+    assert_eq!(stack[1].val_loss.to_bits(), a.val_loss.to_bits());
 }

@@ -4,7 +4,7 @@
 mod common;
 use common::{agreement, demos, domain};
 use ivntr_learner::group::Group;
-use ivntr_learner::search::{SearchConfig, allowed_rows, search_group};
+use ivntr_learner::search::{GroupData, SearchConfig, search_group};
 use ivntr_learner::transitions::Transitions;
 
 #[test]
@@ -20,17 +20,19 @@ fn satellites_unary_predicates_are_invented() {
             types: vec![d.type_id(ty).unwrap()],
             binding: vec![0],
         };
-        let allowed = allowed_rows(&d, &t, &group);
+        let cfg = SearchConfig::default();
+        let data = GroupData::new(&d, &t, &group, &cfg);
+        let allowed = &data.allowed;
         eprintln!(
             "{ty}: rows allowed {:?}",
             names
                 .iter()
-                .zip(&allowed)
+                .zip(allowed)
                 .filter(|(_, a)| **a)
                 .map(|(n, _)| *n)
                 .collect::<Vec<_>>()
         );
-        let pool = search_group(&d, &t, &group, &SearchConfig::default()).unwrap();
+        let pool = search_group(&data, &cfg, &|_| {}).unwrap();
         for c in &pool {
             let v: Vec<String> = names
                 .iter()

@@ -6,7 +6,7 @@ use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::taskgen::generate_one;
 use ivntr_learner::classifier::Classifier;
 use ivntr_learner::group::Group;
-use ivntr_learner::labels::{features, groundings};
+use ivntr_learner::labels::{Encoder, groundings};
 use ivntr_learner::transitions::Transitions;
 use ivntr_planner::demos::Demo;
 use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
@@ -49,13 +49,14 @@ pub fn demos(d: &Domain, n: u64) -> Vec<Demo> {
 pub fn agreement(d: &Domain, group: &Group, pred: &str, c: &Classifier, t: &Transitions) -> f64 {
     let p = d.pred_id(pred).unwrap();
     let mut m = Machine::new(d);
+    let encoder = Encoder::new(d, group);
     let (mut same, mut total) = (0usize, 0usize);
     for &i in &t.val {
         for s in [&t.all[i].before, &t.all[i].after] {
             let gs = groundings(group, s);
             let mut rows = Vec::new();
             for g in &gs {
-                features(s, g, &mut rows);
+                encoder.encode(s, g, &mut rows);
             }
             for (g, v) in gs.iter().zip(c.predict(&rows).unwrap()) {
                 total += 1;

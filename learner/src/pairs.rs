@@ -1,0 +1,155 @@
+//! The grounding pairs of a typed group over a set of transitions: for every transition and
+//! every grounding of the group in its state, the classifier inputs before and after the step.
+//!
+//! Every candidate effect vector of a group is trained on the same pairs; only the labels
+//! ([`crate::labels::Labels`]) differ. Building the inputs once per group, not once per
+//! candidate, is what lets the candidates of a search iteration train stacked.
+
+use crate::group::Group;
+use crate::labels::{Encoder, groundings};
+use crate::transitions::Transitions;
+use ivntr_compiler::ir::Domain;
+
+/// How a grounding relates to the step of its transition.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PairKind {
+    /// The grounding the step operates on ([`Group::operated`]).
+    Operated,
+    /// A unary grounding whose object is one of the step's arguments but not the operated one:
+    /// an add or delete says nothing about it.
+    OtherArgument,
+    /// Any other grounding.
+    Other,
+}
+
+/// Grounding pairs of one group over chosen transitions.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Pairs {
+    /// Input width.
+    pub width: usize,
+    /// Inputs before the step, row-major, one row per pair.
+    pub before: Vec<f32>,
+    /// Inputs after the step, aligned with `before`.
+    pub after: Vec<f32>,
+    /// The controller of each pair's step.
+    pub controller: Vec<usize>,
+    /// The index (into [`Transitions::all`]) of each pair's transition.
+    pub transition: Vec<usize>,
+    /// How each pair's grounding relates to its step.
+    pub kind: Vec<PairKind>,
+    /// Whether the pair's input changes over the step. An unchanged input gives the same
+    /// prediction before and after, so its L_zero term is zero for every classifier.
+    pub changed: Vec<bool>,
+}
+
+impl Pairs {
+    /// The pairs of `group` over the transitions `chosen` (indices into `t.all`).
+    pub fn build(domain: &Domain, group: &Group, t: &Transitions, chosen: &[usize]) -> Self {
+        let encoder = Encoder::new(domain, group);
+        let mut p = Pairs {
+            width: encoder.width(),
+            ..Default::default()
+        };
+        for &i in chosen {
+            let tr = &t.all[i];
+            let operated = group.operated(domain, tr.controller, &tr.objects);
+            for g in groundings(group, &tr.before) {
+                let kind = if operated.as_ref() == Some(&g) {
+                    PairKind::Operated
+                } else if group.types.len() == 1 && tr.objects.contains(&g[0]) {
+                    PairKind::OtherArgument
+                } else {
+                    PairKind::Other
+                };
+                let start = p.before.len();
+                encoder.encode(&tr.before, &g, &mut p.before);
+                encoder.encode(&tr.after, &g, &mut p.after);
+                p.changed.push(p.before[start..] != p.after[start..]);
+                p.controller.push(tr.controller);
+                p.transition.push(i);
+                p.kind.push(kind);
+            }
+        }
+        p
+    }
+
+    /// Number of pairs.
+    pub fn len(&self) -> usize {
+        self.kind.len()
+    }
+
+    /// Whether there are no pairs.
+    pub fn is_empty(&self) -> bool {
+        self.kind.is_empty()
+    }
+}
+
+/// Min-max statistics of classifier inputs: `x ↦ (x − shift) / scale`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Normaliser {
+    /// Per-column minimum.
+    pub shift: Vec<f32>,
+    /// Per-column range (1 where the column is constant).
+    pub scale: Vec<f32>,
+}
+
+impl Normaliser {
+    /// Statistics over every row, before and after, of the training pairs.
+    pub fn fit(pairs: &Pairs) -> Self {
+        let d = pairs.width;
+        let mut lo = vec![f32::INFINITY; d];
+        let mut hi = vec![f32::NEG_INFINITY; d];
+        for rows in [&pairs.before, &pairs.after] {
+            for r in rows.chunks(d.max(1)) {
+                for (j, &x) in r.iter().enumerate() {
+                    lo[j] = lo[j].min(x);
+                    hi[j] = hi[j].max(x);
+                }
+            }
+        }
+        Normaliser {
+            shift: lo
+                .iter()
+                .map(|&l| if l.is_finite() { l } else { 0.0 })
+                .collect(),
+            scale: lo
+                .iter()
+                .zip(&hi)
+                .map(|(&l, &h)| if h - l > 1e-9 { h - l } else { 1.0 })
+                .collect(),
+        }
+    }
+
+    /// Normalised copy of rows.
+    pub fn apply(&self, rows: &[f32]) -> Vec<f32> {
+        let d = self.shift.len().max(1);
+        rows.chunks(d)
+            .flat_map(|r| {
+                r.iter()
+                    .zip(&self.shift)
+                    .zip(&self.scale)
+                    .map(|((x, a), b)| (x - a) / b)
+            })
+            .collect()
+    }
+}
+
+impl Pairs {
+    /// The pairs at `indices`, in that order.
+    pub fn subset(&self, indices: &[usize]) -> Pairs {
+        let d = self.width;
+        let mut p = Pairs {
+            width: d,
+            ..Default::default()
+        };
+        for &i in indices {
+            p.before.extend_from_slice(&self.before[i * d..(i + 1) * d]);
+            p.after.extend_from_slice(&self.after[i * d..(i + 1) * d]);
+            p.controller.push(self.controller[i]);
+            p.transition.push(self.transition[i]);
+            p.kind.push(self.kind[i]);
+            p.changed.push(self.changed[i]);
+        }
+        p
+    }
+}

@@ -1,0 +1,442 @@
+//! The candidate pool: every accepted basic predicate of every group's search, with the
+//! negated and quantified variants of the binary ones, minus candidates whose groundings are
+//! identical on the data to an earlier one's; and the agreement of each with the spec's oracle
+//! predicates on held-out states.
+
+use crate::classifier::{Classifier, Error};
+use crate::group::Group;
+use crate::labels::{Effect, EffectVector, Encoder, groundings};
+use crate::search::{GroupData, SearchConfig, SearchProgress, search_group};
+use crate::transitions::Transitions;
+use crate::variants::{Form, Table, distil, operated_free};
+use ivntr_compiler::Role;
+use ivntr_compiler::eval::Machine;
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::state::State;
+use ivntr_compiler::types::TypeId;
+use ivntr_compiler::value::ObjId;
+
+/// Settings of a whole invention run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InventConfig {
+    /// Search of unary groups.
+    pub unary: SearchConfig,
+    /// Search of binary groups.
+    pub binary: SearchConfig,
+    /// Acceptance of a variant: its summed entropy guidance below this.
+    pub variant_thresh: f64,
+    /// Whether to add negated and quantified variants.
+    pub variants: bool,
+}
+
+impl InventConfig {
+    /// The defaults, with every seed and the thread count set.
+    pub fn new(seed: u64, threads: usize) -> Self {
+        // The level cap starts at 1 and deepens once a level is exhausted (see `Tree`): the
+        // budget bounds the search, and the true vectors of GripperOpen and Holding have four
+        // entries.
+        let unary = SearchConfig {
+            budget: 96,
+            max_level: 1,
+            guidance_thresh: 0.1,
+            loss_thresh: 0.05,
+            seed,
+            threads,
+            ..SearchConfig::default()
+        };
+        let binary = SearchConfig {
+            budget: 128,
+            batch: 4,
+            max_level: 1,
+            guidance_thresh: 0.1,
+            loss_thresh: 0.05,
+            train: crate::training::TrainConfig {
+                hidden: 64,
+                steps: 1000,
+                ..crate::training::TrainConfig::default()
+            },
+            seed,
+            threads,
+            ..SearchConfig::default()
+        };
+        InventConfig {
+            unary,
+            binary,
+            variant_thresh: 0.1,
+            variants: true,
+        }
+    }
+}
+
+/// The best match of a candidate among the oracle predicates.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Agreement {
+    /// The oracle predicate.
+    pub predicate: String,
+    /// For each of the oracle predicate's arguments, which candidate argument it is.
+    pub order: Vec<usize>,
+    /// Fraction of held-out groundings on which the two agree.
+    pub fraction: f64,
+}
+
+/// A predicate of the pool.
+#[derive(Clone, Debug)]
+pub struct Invented {
+    /// Its name (`P1`, `P2`, …).
+    pub name: String,
+    /// The index of its base classifier in [`Pool::bases`].
+    pub base: usize,
+    /// How it is computed from the base.
+    pub form: Form,
+    /// Argument types (of the free arguments).
+    pub types: Vec<TypeId>,
+    /// Which controller argument of its type each argument binds to.
+    pub binding: Vec<usize>,
+    /// Its effect vector (searched for a basic predicate, distilled for a variant).
+    pub vector: EffectVector,
+    /// The summed guidance that accepted it.
+    pub guidance: f64,
+    /// Best agreement with an oracle predicate, if the spec has one of its types.
+    pub agreement: Option<Agreement>,
+}
+
+/// A trained base classifier with its group and search record.
+#[derive(Clone, Debug)]
+pub struct Base {
+    /// Its group.
+    pub group: Group,
+    /// Its effect vector.
+    pub vector: EffectVector,
+    /// The classifier.
+    pub classifier: Classifier,
+}
+
+/// The invented pool.
+#[derive(Clone, Debug, Default)]
+pub struct Pool {
+    /// Base classifiers (every accepted basic predicate).
+    pub bases: Vec<Base>,
+    /// The pool's predicates, bases first within each group, then their variants.
+    pub predicates: Vec<Invented>,
+    /// Per group searched: the group, candidates evaluated, accepted, and seconds.
+    pub groups: Vec<GroupReport>,
+}
+
+/// What the search of one group did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GroupReport {
+    /// The group.
+    pub group: Group,
+    /// Candidate vectors trained.
+    pub evaluated: usize,
+    /// Of those, accepted.
+    pub accepted: usize,
+    /// Wall time of its search.
+    pub seconds: f64,
+    /// Every vector trained, in order, with its summed guidance, validation loss and whether
+    /// it was accepted: what the search tried.
+    pub tried: Vec<(EffectVector, f64, f32, bool)>,
+}
+
+/// The groups searched: every group of [`Group::enumerate`] but the mirror images of binary
+/// ones (`(t2, t1)` with swapped bindings is the same predicate with its arguments swapped;
+/// the reference searches both), binary first as in the reference, and only groups with a
+/// row the data allows.
+pub fn searched_groups(domain: &Domain, t: &Transitions) -> Vec<Group> {
+    let mut out: Vec<Group> = Vec::new();
+    for g in Group::enumerate(domain) {
+        if g.types.len() == 2 {
+            let mirror = Group {
+                types: vec![g.types[1], g.types[0]],
+                binding: vec![g.binding[1], g.binding[0]],
+            };
+            if out.contains(&mirror) {
+                continue;
+            }
+        }
+        if crate::search::allowed_rows(domain, t, &g)
+            .iter()
+            .any(|&a| a)
+        {
+            out.push(g);
+        }
+    }
+    out.sort_by_key(|g| std::cmp::Reverse(g.types.len()));
+    out
+}
+
+/// The states a check runs on: before and after each of the chosen transitions.
+fn states<'a>(t: &'a Transitions, chosen: &'a [usize]) -> impl Iterator<Item = &'a State> {
+    chosen
+        .iter()
+        .flat_map(move |&i| [&t.all[i].before, &t.all[i].after])
+}
+
+/// The base classifier's tables over the given states.
+fn tables(domain: &Domain, base: &Base, states: &[&State]) -> Result<Vec<Table>, Error> {
+    let encoder = Encoder::new(domain, &base.group);
+    let mut rows = Vec::new();
+    let mut all = Vec::new();
+    for s in states {
+        let gs = groundings(&base.group, s);
+        for g in &gs {
+            encoder.encode(s, g, &mut rows);
+        }
+        all.push(gs);
+    }
+    let mut values = base.classifier.predict(&rows)?.into_iter();
+    Ok(all
+        .into_iter()
+        .map(|gs| {
+            let v: Vec<bool> = values.by_ref().take(gs.len()).collect();
+            Table::new(gs, v)
+        })
+        .collect())
+}
+
+/// Every grounding of argument types in a state (distinct objects).
+fn free_groundings(types: &[TypeId], state: &State) -> Vec<Vec<ObjId>> {
+    match types {
+        [] => vec![Vec::new()],
+        _ => groundings(
+            &Group {
+                types: types.to_vec(),
+                binding: vec![0; types.len()],
+            },
+            state,
+        ),
+    }
+}
+
+/// Runs the search of every group, then builds the pool. `progress` hears from each group
+/// (its index in [`searched_groups`]) after every trained batch.
+pub fn invent(
+    domain: &Domain,
+    t: &Transitions,
+    cfg: &InventConfig,
+    progress: &(dyn Fn(usize, &Group, SearchProgress) + Sync),
+) -> Result<Pool, Error> {
+    let mut pool = Pool::default();
+    for (gi, group) in searched_groups(domain, t).into_iter().enumerate() {
+        let start = std::time::Instant::now();
+        let scfg = if group.types.len() == 2 {
+            &cfg.binary
+        } else {
+            &cfg.unary
+        };
+        let data = GroupData::new(domain, t, &group, scfg);
+        let found = search_group(&data, scfg, &|p| progress(gi, &group, p))?;
+        pool.groups.push(GroupReport {
+            group: group.clone(),
+            evaluated: found.len(),
+            accepted: found.iter().filter(|c| c.accepted).count(),
+            seconds: start.elapsed().as_secs_f64(),
+            tried: found
+                .iter()
+                .map(|c| {
+                    (
+                        c.vector.clone(),
+                        c.guidance.iter().sum(),
+                        c.classifier.val_loss,
+                        c.accepted,
+                    )
+                })
+                .collect(),
+        });
+        for c in found.into_iter().filter(|c| c.accepted) {
+            let base = pool.bases.len();
+            pool.predicates.push(Invented {
+                name: String::new(),
+                base,
+                form: Form::BASIC,
+                types: group.types.clone(),
+                binding: group.binding.clone(),
+                vector: c.vector.clone(),
+                guidance: c.guidance.iter().sum(),
+                agreement: None,
+            });
+            pool.bases.push(Base {
+                group: group.clone(),
+                vector: c.vector,
+                classifier: c.classifier,
+            });
+            if cfg.variants && group.types.len() == 2 {
+                add_variants(domain, t, &mut pool, base, cfg.variant_thresh)?;
+            }
+        }
+    }
+    dedup(domain, t, &mut pool)?;
+    for (i, p) in pool.predicates.iter_mut().enumerate() {
+        p.name = format!("P{}", i + 1);
+    }
+    agreements(domain, t, &mut pool)?;
+    Ok(pool)
+}
+
+/// Most arguments of type `ty` any controller has.
+fn most_of(domain: &Domain, ty: TypeId) -> usize {
+    domain
+        .controllers
+        .iter()
+        .map(|c| c.args.iter().filter(|(_, u)| *u == ty).count())
+        .max()
+        .unwrap_or(0)
+}
+
+fn add_variants(
+    domain: &Domain,
+    t: &Transitions,
+    pool: &mut Pool,
+    base: usize,
+    thresh: f64,
+) -> Result<(), Error> {
+    let b = &pool.bases[base];
+    let every: Vec<usize> = (0..t.all.len()).collect();
+    let befores: Vec<&State> = t.all.iter().map(|tr| &tr.before).collect();
+    let afters: Vec<&State> = t.all.iter().map(|tr| &tr.after).collect();
+    let (tb, ta) = (tables(domain, b, &befores)?, tables(domain, b, &afters)?);
+    let m = domain.controllers.len();
+    let mut found = Vec::new();
+    for form in Form::variants() {
+        let free = form.free(2);
+        let types: Vec<TypeId> = free.iter().map(|&k| b.group.types[k]).collect();
+        // Free arguments keep the base binding when nothing is quantified; otherwise the one
+        // free argument is re-bound to each controller-argument index of its type.
+        let bindings: Vec<Vec<usize>> = match free.as_slice() {
+            [_, _] => vec![b.group.binding.clone()],
+            [k] => (0..most_of(domain, b.group.types[*k]).max(1))
+                .map(|i| vec![i])
+                .collect(),
+            _ => vec![Vec::new()],
+        };
+        for binding in bindings {
+            let mut steps = Vec::new();
+            for &i in &every {
+                let tr = &t.all[i];
+                let Some(g) = operated_free(domain, &types, &binding, tr.controller, &tr.objects)
+                else {
+                    continue;
+                };
+                steps.push((
+                    tr.controller,
+                    tb[i].value(&b.group, &form, &tr.before, &g),
+                    ta[i].value(&b.group, &form, &tr.after, &g),
+                ));
+            }
+            let d = distil(m, &steps);
+            if d.guidance < thresh && d.vector.iter().any(|e| *e != Effect::None) && d.precondition
+            {
+                found.push(Invented {
+                    name: String::new(),
+                    base,
+                    form,
+                    types: types.clone(),
+                    binding,
+                    vector: d.vector,
+                    guidance: d.guidance,
+                    agreement: None,
+                });
+            }
+        }
+    }
+    pool.predicates.extend(found);
+    Ok(())
+}
+
+/// Truth values of a pool predicate over every grounding of its types in each state.
+fn signature(
+    domain: &Domain,
+    pool: &Pool,
+    p: &Invented,
+    states: &[&State],
+    cache: &mut std::collections::HashMap<usize, Vec<Table>>,
+) -> Result<Vec<bool>, Error> {
+    let b = &pool.bases[p.base];
+    if !cache.contains_key(&p.base) {
+        cache.insert(p.base, tables(domain, b, states)?);
+    }
+    let tabs = &cache[&p.base];
+    let mut out = Vec::new();
+    for (s, tab) in states.iter().zip(tabs) {
+        for g in free_groundings(&p.types, s) {
+            out.push(tab.value(&b.group, &p.form, s, &g));
+        }
+    }
+    Ok(out)
+}
+
+/// Drops every predicate whose truth values over all groundings of the validation states equal
+/// an earlier predicate's with the same argument types (reference equivalence pruning).
+fn dedup(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error> {
+    let states: Vec<&State> = states(t, &t.val).collect();
+    let mut cache = std::collections::HashMap::new();
+    let mut seen: Vec<(Vec<TypeId>, Vec<bool>)> = Vec::new();
+    let mut keep = Vec::new();
+    for p in &pool.predicates {
+        let sig = signature(domain, pool, p, &states, &mut cache)?;
+        let key = (p.types.clone(), sig);
+        let dup = seen.contains(&key);
+        if !dup {
+            seen.push(key);
+        }
+        keep.push(!dup);
+    }
+    let mut k = keep.into_iter();
+    pool.predicates.retain(|_| k.next().unwrap_or(false));
+    Ok(())
+}
+
+/// Each predicate's best agreement with an oracle predicate on the validation states.
+fn agreements(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error> {
+    let states: Vec<&State> = states(t, &t.val).collect();
+    let mut cache = std::collections::HashMap::new();
+    let mut machine = Machine::new(domain);
+    let mut found = Vec::new();
+    for p in &pool.predicates {
+        let sig = signature(domain, pool, p, &states, &mut cache)?;
+        let mut best: Option<Agreement> = None;
+        for (pid, o) in domain.predicates.iter().enumerate() {
+            if o.role != Role::Oracle || o.params.len() != p.types.len() {
+                continue;
+            }
+            let orders: Vec<Vec<usize>> = match p.types.len() {
+                2 => vec![vec![0, 1], vec![1, 0]],
+                1 => vec![vec![0]],
+                _ => vec![Vec::new()],
+            };
+            for order in orders {
+                if order
+                    .iter()
+                    .zip(&o.params)
+                    .any(|(&k, (_, ty))| p.types[k] != *ty)
+                {
+                    continue;
+                }
+                let (mut same, mut total) = (0usize, 0usize);
+                let mut v = sig.iter();
+                for s in &states {
+                    for g in free_groundings(&p.types, s) {
+                        let args: Vec<ObjId> = order.iter().map(|&k| g[k]).collect();
+                        let ours = *v.next().unwrap_or(&false);
+                        let theirs = machine.predicate(pid, &args, s).unwrap_or(false);
+                        same += (ours == theirs) as usize;
+                        total += 1;
+                    }
+                }
+                let fraction = same as f64 / total.max(1) as f64;
+                if best.as_ref().is_none_or(|b| fraction > b.fraction) {
+                    best = Some(Agreement {
+                        predicate: o.name.clone(),
+                        order: order.clone(),
+                        fraction,
+                    });
+                }
+            }
+        }
+        found.push(best);
+    }
+    for (p, a) in pool.predicates.iter_mut().zip(found) {
+        p.agreement = a;
+    }
+    Ok(())
+}

@@ -1,0 +1,139 @@
+//! `ivntr bench --training`: throughput of one classifier training step, per configuration,
+//! measured side by side on the same Satellites data (medians of repeated runs).
+
+use crate::fail::Failure;
+use crate::planning::median;
+use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::taskgen;
+use ivntr_learner::classifier::Activation;
+use ivntr_learner::group::Group;
+use ivntr_learner::labels::{Effect, Labels};
+use ivntr_learner::search::{GroupData, SearchConfig};
+use ivntr_learner::training::{Job, TrainConfig, train_parallel, train_stack};
+use ivntr_learner::transitions::Transitions;
+use ivntr_planner::demos::Demo;
+use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
+use std::time::Instant;
+
+/// The effect vector of an oracle predicate, read off the oracle operators.
+fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
+    let p = d.pred_id(pred);
+    (0..d.controllers.len())
+        .map(|c| {
+            let ops: Vec<_> = d.operators.iter().filter(|o| o.controller == c).collect();
+            if ops.iter().any(|o| o.add.iter().any(|a| Some(a.pred) == p)) {
+                Effect::Add
+            } else if ops.iter().any(|o| o.del.iter().any(|a| Some(a.pred) == p)) {
+                Effect::Del
+            } else {
+                Effect::None
+            }
+        })
+        .collect()
+}
+
+/// Runs the training benchmark.
+pub fn bench_training(steps: usize, repeats: usize) -> Result<(), Failure> {
+    let src = crate::load::source("satellites")?;
+    let d = crate::load::domain_quiet_warnings(&src)?;
+    let ops = SpecAbstraction::oracle_operators(&d);
+    let mut demos = Vec::new();
+    for task in
+        taskgen::generate(&d, Dist::Train, 100, 0).map_err(|e| Failure::user(e.to_string()))?
+    {
+        let r = plan(
+            &d,
+            &mut SpecAbstraction::new(&d),
+            &ops,
+            &mut OracleSampler::new(&d),
+            &task,
+            &Settings::from_domain(&d, 0),
+        )
+        .map_err(|e| Failure::user(e.to_string()))?;
+        if r.outcome == Outcome::Solved {
+            demos.push(Demo {
+                task,
+                states: r.states,
+                actions: r.actions,
+            });
+        }
+    }
+    let t = Transitions::from_demos(&demos, 0);
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let k = 8;
+    println!(
+        "Training throughput: {k} networks × {steps} steps, Satellites ({} transitions), median of {repeats}",
+        t.all.len()
+    );
+    println!(
+        "{:<34} {:>7} {:>12} {:>14} {:>9}",
+        "configuration", "hidden", "wall (s)", "samples/s", "ms/step"
+    );
+    let sat = d.type_id("satellite").unwrap_or(0);
+    let obj = d.type_id("object").unwrap_or(0);
+    for (label, group, pred, hidden) in [
+        ("(satellite, object) Sees", vec![sat, obj], "Sees", 64),
+        ("(satellite) IsCalibrated", vec![sat], "IsCalibrated", 32),
+    ] {
+        let group = Group {
+            binding: vec![0; group.len()],
+            types: group,
+        };
+        let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
+        let v = oracle_vector(&d, pred);
+        let jobs: Vec<Job> = (0..k as u64)
+            .map(|seed| Job {
+                train: Labels::new(&data.train, &v),
+                val: Labels::new(&data.val, &v),
+                seed,
+            })
+            .collect();
+        println!("{label}:");
+        let base = TrainConfig {
+            hidden,
+            steps,
+            val_every: steps,
+            ..TrainConfig::default()
+        };
+        let gelu = TrainConfig {
+            activation: Activation::Gelu,
+            ..base.clone()
+        };
+        let rows = (2 * base.batch_one + 2 * base.batch_zero) as f64;
+        let configs: Vec<(String, &TrainConfig, usize)> = vec![
+            ("GELU, one network per call".into(), &gelu, 0),
+            ("ReLU, one network per call".into(), &base, 0),
+            (format!("ReLU, {k} stacked (batched matmul)"), &base, k),
+            (format!("ReLU, one per call, {threads} threads"), &base, 1),
+        ];
+        for (name, cfg, mode) in configs {
+            let mut walls = Vec::new();
+            for _ in 0..repeats.max(1) {
+                let start = Instant::now();
+                let r = match mode {
+                    0 => train_parallel(&data.train, &data.val, &data.normaliser, &jobs, cfg, 1),
+                    1 => train_parallel(
+                        &data.train,
+                        &data.val,
+                        &data.normaliser,
+                        &jobs,
+                        cfg,
+                        threads,
+                    ),
+                    _ => train_stack(&data.train, &data.val, &data.normaliser, &jobs, cfg),
+                };
+                r.map_err(|e| Failure::user(format!("training failed: {e}")))?;
+                walls.push(start.elapsed().as_secs_f64());
+            }
+            let wall = median(walls);
+            let samples = k as f64 * steps as f64 * rows;
+            println!(
+                "  {name:<32} {hidden:>7} {wall:>12.3} {:>14.0} {:>9.3}",
+                samples / wall,
+                1e3 * wall / (k * steps) as f64
+            );
+        }
+    }
+    println!("(samples = L_one and L_zero rows through forward and backward; ms/step per network)");
+    Ok(())
+}

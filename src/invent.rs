@@ -1,0 +1,232 @@
+//! `ivntr invent`: neural predicate invention from a demonstrations file, written as a pool
+//! (manifest + safetensors) with a report of what each candidate is.
+
+use crate::fail::{Failure, write_atomic};
+use crate::load;
+use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use ivntr_learner::labels::Effect;
+use ivntr_learner::pool::{InventConfig, Pool, invent, searched_groups};
+use ivntr_learner::pool_file::{self, RunInfo};
+use ivntr_learner::transitions::Transitions;
+use std::io::IsTerminal;
+use std::path::Path;
+use std::sync::Mutex;
+
+/// Settings of `ivntr invent` beyond the spec and files.
+#[derive(clap::Args, Debug, Clone)]
+pub struct InventArgs {
+    /// Seed of the train/validation split, the search and the training.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Use only the first N demonstrations of the file.
+    #[arg(long)]
+    pub max_demos: Option<usize>,
+    /// Candidate vectors per unary group.
+    #[arg(long)]
+    pub unary_budget: Option<usize>,
+    /// Candidate vectors per binary group.
+    #[arg(long)]
+    pub binary_budget: Option<usize>,
+    /// Training steps of a binary candidate.
+    #[arg(long)]
+    pub binary_steps: Option<usize>,
+    /// Worker threads (default: the machine's cores). The result does not depend on it.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print the report as one JSON object (the manifest) on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress bars.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// `ivntr invent`
+pub fn invent_cmd(
+    spec: &str,
+    demos: &Path,
+    output: &Path,
+    args: &InventArgs,
+) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    let text = std::fs::read_to_string(demos)
+        .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", demos.display())))?;
+    let mut parsed = ivntr_planner::demos::parse(&domain, &text)
+        .map_err(|e| Failure::user(format!("`{}`: {e}", demos.display())))?;
+    if let Some(n) = args.max_demos {
+        parsed.truncate(n);
+    }
+    if parsed.is_empty() {
+        return Err(Failure::user(format!(
+            "`{}` holds no demonstrations",
+            demos.display()
+        )));
+    }
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    if threads == 0 {
+        return Err(Failure::user("--threads must be at least 1"));
+    }
+    let mut cfg = InventConfig::new(args.seed, threads);
+    if let Some(b) = args.unary_budget {
+        cfg.unary.budget = b;
+    }
+    if let Some(b) = args.binary_budget {
+        cfg.binary.budget = b;
+    }
+    if let Some(s) = args.binary_steps {
+        cfg.binary.train.steps = s;
+    }
+    let t = Transitions::from_demos(&parsed, args.seed);
+    let groups = searched_groups(&domain, &t);
+    let quiet = args.quiet || !std::io::stderr().is_terminal();
+    let multi = MultiProgress::new();
+    let bars: Vec<ProgressBar> = groups
+        .iter()
+        .map(|g| {
+            if quiet {
+                return ProgressBar::hidden();
+            }
+            let budget = if g.types.len() == 2 {
+                cfg.binary.budget
+            } else {
+                cfg.unary.budget
+            };
+            let bar = multi.add(ProgressBar::new(budget as u64));
+            bar.set_style(
+                ProgressStyle::with_template(
+                    "{prefix:<28} [{bar:24}] {pos}/{len} {msg} ({elapsed})",
+                )
+                .unwrap_or_else(|_| ProgressStyle::default_bar())
+                .progress_chars("=> "),
+            );
+            let names: Vec<String> = g
+                .types
+                .iter()
+                .zip(&g.binding)
+                .map(|(t, b)| format!("{}#{b}", domain.types[*t].name))
+                .collect();
+            bar.set_prefix(format!("({})", names.join(", ")));
+            bar
+        })
+        .collect();
+    let bars = Mutex::new(bars);
+    let start = std::time::Instant::now();
+    let pool = invent(&domain, &t, &cfg, &|gi, _, p| {
+        if let Some(bar) = bars.lock().ok().as_ref().and_then(|b| b.get(gi).cloned()) {
+            bar.set_position(p.evaluated as u64);
+            bar.set_message(format!("{} accepted", p.accepted));
+            if p.evaluated >= p.budget {
+                bar.finish();
+            }
+        }
+    })
+    .map_err(|e| Failure::user(format!("training failed: {e}")))?;
+    for bar in bars.lock().map(|b| b.clone()).unwrap_or_default() {
+        bar.finish_and_clear();
+    }
+    let info = RunInfo {
+        seed: args.seed,
+        demos: parsed.len(),
+        transitions: t.all.len(),
+    };
+    let seconds = start.elapsed().as_secs_f64();
+    let manifest = pool_file::manifest(&domain, &pool, &info);
+    let weights = pool_file::weights(&pool)
+        .map_err(|e| Failure::user(format!("cannot encode the weights: {e}")))?;
+    std::fs::create_dir_all(output)
+        .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", output.display())))?;
+    let mut text = serde_json::to_string_pretty(&manifest)
+        .map_err(|e| Failure::user(format!("cannot encode the manifest: {e}")))?;
+    text.push('\n');
+    // Weights first: a manifest on disk always names weights that are there.
+    write_atomic(&output.join("pool.safetensors"), &weights)?;
+    write_atomic(&output.join("pool.json"), text.as_bytes())?;
+    if args.json {
+        let timed = pool_file::with_timings(manifest, &pool, seconds);
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&timed)
+                .map_err(|e| Failure::user(format!("cannot encode the report: {e}")))?
+        );
+    } else {
+        print!("{}", report(&domain, &pool, &info));
+    }
+    eprintln!(
+        "{}: {} candidates from {} groups in {:.1} s → {}",
+        domain.name,
+        pool.predicates.len(),
+        pool.groups.len(),
+        seconds,
+        output.display()
+    );
+    Ok(())
+}
+
+/// The human-readable report: one line per candidate.
+fn report(domain: &ivntr_compiler::ir::Domain, pool: &Pool, info: &RunInfo) -> String {
+    let mut out = format!(
+        "{} candidate predicates from {} demonstrations ({} transitions), seed {}:\n",
+        pool.predicates.len(),
+        info.demos,
+        info.transitions,
+        info.seed
+    );
+    let letters = ["?a", "?b"];
+    for p in &pool.predicates {
+        let args: Vec<String> = p
+            .types
+            .iter()
+            .enumerate()
+            .map(|(k, t)| format!("{} - {}", letters[k], domain.types[*t].name))
+            .collect();
+        let sig = format!("{}({})", p.name, args.join(" "));
+        let matched = match &p.agreement {
+            Some(a) => {
+                let oargs: Vec<&str> = a.order.iter().map(|&k| letters[k]).collect();
+                format!(
+                    "≈ {}({}) {:.1}%",
+                    a.predicate,
+                    oargs.join(" "),
+                    100.0 * a.fraction
+                )
+            }
+            None => "no oracle predicate of its types".to_string(),
+        };
+        let effects: Vec<String> = domain
+            .controllers
+            .iter()
+            .zip(&p.vector)
+            .filter(|(_, e)| **e != Effect::None)
+            .map(|(c, e)| format!("{}{}", c.name, if *e == Effect::Add { "+" } else { "−" }))
+            .collect();
+        let base = &pool.bases[p.base];
+        out.push_str(&format!(
+            "  {sig:<34} {matched:<30} loss {:.4}  {}  [{}]\n",
+            base.classifier.val_loss,
+            p.form
+                .describe(&format!("B{}", p.base + 1), base.group.types.len()),
+            effects.join(" ")
+        ));
+    }
+    out.push_str("groups searched:\n");
+    for g in &pool.groups {
+        let names: Vec<String> = g
+            .group
+            .types
+            .iter()
+            .zip(&g.group.binding)
+            .map(|(t, b)| format!("{}#{b}", domain.types[*t].name))
+            .collect();
+        out.push_str(&format!(
+            "  ({}): {} vectors trained, {} accepted, {:.1} s\n",
+            names.join(", "),
+            g.evaluated,
+            g.accepted,
+            g.seconds
+        ));
+    }
+    out
+}
