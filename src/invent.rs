@@ -69,7 +69,7 @@ pub fn invent_cmd(
     if threads == 0 {
         return Err(Failure::user("--threads must be at least 1"));
     }
-    let mut cfg = InventConfig::new(args.seed, threads);
+    let mut cfg = InventConfig::for_domain(&domain, args.seed, threads);
     if let Some(b) = args.unary_budget {
         cfg.unary.budget = b;
     }

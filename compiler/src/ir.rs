@@ -40,6 +40,8 @@ pub struct Domain {
     pub tasks: TaskGen,
     /// Planning defaults.
     pub plan: PlanSettings,
+    /// Learner settings from the `learn` block (`None`: the learner's default).
+    pub learn: LearnSettings,
 }
 
 impl Domain {
@@ -408,6 +410,43 @@ pub struct PlanSettings {
     /// Most controller steps in a plan.
     pub horizon: u64,
 }
+
+/// Settings of predicate invention given by a spec's `learn` block; each overrides the
+/// learner's default for every group of its arity.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LearnSettings {
+    /// Effect vectors trained per unary group.
+    pub unary_budget: Option<u64>,
+    /// Effect vectors trained per binary group.
+    pub binary_budget: Option<u64>,
+    /// Training steps of a unary candidate.
+    pub unary_steps: Option<u64>,
+    /// Training steps of a binary candidate.
+    pub binary_steps: Option<u64>,
+    /// Hidden width of unary classifiers.
+    pub unary_hidden: Option<u64>,
+    /// Hidden width of binary classifiers.
+    pub binary_hidden: Option<u64>,
+    /// Initial level cap of the effect-vector tree.
+    pub max_level: Option<u64>,
+    /// Acceptance: summed guidance below this.
+    pub guidance: Option<f64>,
+    /// Acceptance: validation loss below this.
+    pub loss: Option<f64>,
+}
+
+/// The keys of a `learn` block.
+pub const LEARN_KEYS: &[&str] = &[
+    "unary_budget",
+    "binary_budget",
+    "unary_steps",
+    "binary_steps",
+    "unary_hidden",
+    "binary_hidden",
+    "max_level",
+    "guidance",
+    "loss",
+];
 
 impl Default for PlanSettings {
     fn default() -> Self {

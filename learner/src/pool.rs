@@ -68,6 +68,37 @@ impl InventConfig {
     }
 }
 
+impl InventConfig {
+    /// The defaults with the spec's `learn` settings applied.
+    pub fn for_domain(domain: &Domain, seed: u64, threads: usize) -> Self {
+        let mut c = InventConfig::new(seed, threads);
+        let l = &domain.learn;
+        let set = |dst: &mut usize, v: Option<u64>| {
+            if let Some(v) = v {
+                *dst = v as usize;
+            }
+        };
+        set(&mut c.unary.budget, l.unary_budget);
+        set(&mut c.binary.budget, l.binary_budget);
+        set(&mut c.unary.train.steps, l.unary_steps);
+        set(&mut c.binary.train.steps, l.binary_steps);
+        set(&mut c.unary.train.hidden, l.unary_hidden);
+        set(&mut c.binary.train.hidden, l.binary_hidden);
+        set(&mut c.unary.max_level, l.max_level);
+        set(&mut c.binary.max_level, l.max_level);
+        if let Some(g) = l.guidance {
+            c.unary.guidance_thresh = g;
+            c.binary.guidance_thresh = g;
+            c.variant_thresh = g;
+        }
+        if let Some(x) = l.loss {
+            c.unary.loss_thresh = x as f32;
+            c.binary.loss_thresh = x as f32;
+        }
+        c
+    }
+}
+
 /// The best match of a candidate among the oracle predicates.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Agreement {
@@ -352,8 +383,8 @@ fn signature(
     cache: &mut std::collections::HashMap<usize, Vec<Table>>,
 ) -> Result<Vec<bool>, Error> {
     let b = &pool.bases[p.base];
-    if !cache.contains_key(&p.base) {
-        cache.insert(p.base, tables(domain, b, states)?);
+    if let std::collections::hash_map::Entry::Vacant(e) = cache.entry(p.base) {
+        e.insert(tables(domain, b, states)?);
     }
     let tabs = &cache[&p.base];
     let mut out = Vec::new();

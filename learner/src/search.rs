@@ -112,7 +112,7 @@ impl GroupData {
             }
         }
         // Partial Fisher–Yates: a seeded sample of `val_cap` of the other pairs.
-        let mut rng = Rng::seed_from_u64(cfg.seed ^ 0x5EED_0F_7A1);
+        let mut rng = Rng::seed_from_u64(cfg.seed ^ 0x0005_EED0_F7A1);
         let cap = cfg.val_cap.min(rest.len());
         for i in 0..cap {
             let j = rng.random_range(i..rest.len());

@@ -100,6 +100,9 @@ fn xavier(rng: &mut Rng, fan_in: usize, fan_out: usize) -> Vec<f32> {
         .collect()
 }
 
+/// One network's `(weight, bias)` per layer.
+type Layers = Vec<(Tensor, Tensor)>;
+
 /// Per-network validation masks over all validation pairs.
 struct ValMasks {
     rows: Tensor,
@@ -222,7 +225,7 @@ pub fn train_stack(
     let w0 = Tensor::from_vec(w0, k, &dev)?;
     let r = 2 * b1 + 2 * b0;
 
-    let mut best: Vec<(f32, Option<Vec<(Tensor, Tensor)>>)> = vec![(f32::INFINITY, None); k];
+    let mut best: Vec<(f32, Option<Layers>)> = vec![(f32::INFINITY, None); k];
     let mut idx = vec![0u32; k * r];
     for step in 0..=cfg.steps {
         if step % cfg.val_every.max(1) == 0 || step == cfg.steps {

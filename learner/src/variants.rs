@@ -75,10 +75,10 @@ impl Form {
         let mut prefix = String::new();
         let mut args = Vec::new();
         let mut next_free = 0;
-        for k in 0..arity {
-            match self.quantified[k] {
+        for (k, q) in self.quantified.iter().enumerate().take(arity) {
+            match q {
                 Some(q) => {
-                    let word = if q == Quantifier::Forall {
+                    let word = if *q == Quantifier::Forall {
                         "forall"
                     } else {
                         "exists"

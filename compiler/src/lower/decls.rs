@@ -930,14 +930,7 @@ impl Lowerer<'_> {
 
     pub(super) fn settings(&mut self, s: &ast::Settings) {
         if s.kind.name == "learn" {
-            for e in &s.entries {
-                self.diags.push(Diagnostic::warning(
-                    codes::SETTING,
-                    format!("learn setting `{}` is not used yet", e.key.name),
-                    e.key.span,
-                    "ignored",
-                ));
-            }
+            self.learn_settings(s);
             return;
         }
         const KEYS: &[&str] = &["timeout", "samples_per_step", "skeletons", "horizon"];
@@ -992,6 +985,77 @@ impl Lowerer<'_> {
                 self.error(
                     codes::SETTING,
                     format!("`{}` must be {want}", e.key.name),
+                    e.value_span,
+                    "invalid value",
+                );
+            }
+        }
+    }
+}
+
+impl Lowerer<'_> {
+    /// A `learn` block: whole numbers ≥ 1 for budgets, steps, widths and the level cap;
+    /// positive numbers for the thresholds.
+    fn learn_settings(&mut self, s: &ast::Settings) {
+        use crate::ir::LEARN_KEYS;
+        let mut seen: HashMap<String, Span> = HashMap::new();
+        for e in &s.entries {
+            if let Some(&first) = seen.get(&e.key.name) {
+                self.duplicate("setting", &e.key, first);
+                continue;
+            }
+            seen.insert(e.key.name.clone(), e.key.span);
+            let key = e.key.name.as_str();
+            if !LEARN_KEYS.contains(&key) {
+                let help = did_you_mean(key, LEARN_KEYS.iter().copied());
+                let d = self.error(
+                    codes::SETTING,
+                    format!("unknown learn setting `{key}`"),
+                    e.key.span,
+                    "unknown",
+                );
+                d.help = help.or(Some(format!("learn settings: {}", LEARN_KEYS.join(", "))));
+                continue;
+            }
+            let threshold = matches!(key, "guidance" | "loss");
+            let x = match e.value {
+                ast::SettingValue::Number(x) => Some(x),
+                _ => None,
+            };
+            let learn = &mut self.domain.learn;
+            let ok = match x {
+                Some(x) if threshold && x > 0.0 && x.is_finite() => {
+                    if key == "guidance" {
+                        learn.guidance = Some(x);
+                    } else {
+                        learn.loss = Some(x);
+                    }
+                    true
+                }
+                Some(x) if !threshold && x >= 1.0 && x.fract() == 0.0 && x <= 1e9 => {
+                    let v = Some(x as u64);
+                    match key {
+                        "unary_budget" => learn.unary_budget = v,
+                        "binary_budget" => learn.binary_budget = v,
+                        "unary_steps" => learn.unary_steps = v,
+                        "binary_steps" => learn.binary_steps = v,
+                        "unary_hidden" => learn.unary_hidden = v,
+                        "binary_hidden" => learn.binary_hidden = v,
+                        _ => learn.max_level = v,
+                    }
+                    true
+                }
+                _ => false,
+            };
+            if !ok {
+                let want = if threshold {
+                    "a positive number"
+                } else {
+                    "a positive whole number"
+                };
+                self.error(
+                    codes::SETTING,
+                    format!("`{key}` must be {want}"),
                     e.value_span,
                     "invalid value",
                 );

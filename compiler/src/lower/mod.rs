@@ -8,6 +8,9 @@ mod decls;
 mod expr;
 mod stmt;
 
+#[cfg(test)]
+mod learn_tests;
+
 use crate::diagnostic::{Diagnostic, did_you_mean};
 use crate::ir::*;
 use crate::natives::Natives;
@@ -290,6 +293,7 @@ impl<'n> Lowerer<'n> {
                 operators: Vec::new(),
                 tasks: TaskGen::default(),
                 plan: PlanSettings::default(),
+                learn: Default::default(),
             },
             diags: Vec::new(),
             types: HashMap::new(),
