@@ -2,11 +2,12 @@
 //! effect vectors they are meant to have.
 //!
 //! Built so far: transitions from demonstrations with a seeded train/validation split
-//! ([`transitions`]), typed predicate groups with their variable bindings ([`group`]), effect
-//! vectors and the supervision they imply ([`labels`]), and candle classifiers with our own
-//! seeded initialisation, min-max normalisation, the numerically stable BCE plus the
-//! Jensen–Shannon term, keeping the best validation weights ([`classifier`]). The effect-vector
-//! tree search that proposes the vectors is the next layer.
+//! ([`transitions`]), typed predicate groups with their variable bindings ([`group`]), a group's
+//! grounding pairs built once for all its candidates ([`pairs`]), effect vectors and the labels
+//! they give ([`labels`]), classifier training in candle ([`training`], [`classifier`]), the
+//! effect-vector tree search ([`search`]), negated and quantified variants ([`variants`]), and
+//! the whole run with its pool, equivalence pruning and oracle agreement ([`pool`]), written as
+//! a manifest and safetensors ([`pool_file`]). Selection, operators and samplers come next.
 //!
 //! This is the only crate that links candle.
 

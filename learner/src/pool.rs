@@ -27,6 +27,8 @@ pub struct InventConfig {
     pub variant_thresh: f64,
     /// Whether to add negated and quantified variants.
     pub variants: bool,
+    /// Search only these groups (`None`: every group of [`searched_groups`]).
+    pub groups: Option<Vec<Group>>,
 }
 
 impl InventConfig {
@@ -64,6 +66,7 @@ impl InventConfig {
             binary,
             variant_thresh: 0.1,
             variants: true,
+            groups: None,
         }
     }
 }
@@ -248,7 +251,11 @@ pub fn invent(
     progress: &(dyn Fn(usize, &Group, SearchProgress) + Sync),
 ) -> Result<Pool, Error> {
     let mut pool = Pool::default();
-    for (gi, group) in searched_groups(domain, t).into_iter().enumerate() {
+    let groups = match &cfg.groups {
+        Some(g) => g.clone(),
+        None => searched_groups(domain, t),
+    };
+    for (gi, group) in groups.into_iter().enumerate() {
         let start = std::time::Instant::now();
         let scfg = if group.types.len() == 2 {
             &cfg.binary

@@ -213,7 +213,8 @@ pub fn entropy(p: &[f64; 3]) -> f64 {
         .filter(|&&x| x > 0.0)
         .map(|x| -x * x.log(3.0))
         .sum();
-    h.clamp(0.0, 1.0)
+    // `+ 0.0` turns the −0 of a certain distribution into 0.
+    h.clamp(0.0, 1.0) + 0.0
 }
 
 /// Per-row guidance (reference `compute_guidance_vector`): how far the classifier's behaviour at

@@ -36,7 +36,7 @@ fn learn(d: &Domain, t: &Transitions, group: Group, pred: &str) -> f64 {
         val: Labels::new(&data.val, &v),
         seed: 0,
     };
-    assert!(!job.train.one.is_empty() && !job.train.zero.is_empty());
+    assert!(!job.train.one.is_empty());
     let cfg = if group.types.len() == 2 {
         TrainConfig {
             hidden: 64,

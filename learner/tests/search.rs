@@ -1,5 +1,6 @@
 //! The effect-vector search finds, without being told the vectors, candidates that agree with
-//! the excluded Satellites unary predicates on held-out states.
+//! the excluded predicates on held-out states: Satellites' unary ones, and Blocks' relational
+//! On with its quantified variant Clear.
 
 mod common;
 use common::{agreement, demos, domain};
@@ -58,4 +59,41 @@ fn satellites_unary_predicates_are_invented() {
             assert!(best >= 0.99, "{pred}: {best}");
         }
     }
+}
+
+#[test]
+fn blocks_on_and_its_quantified_variant_clear_are_invented() {
+    use ivntr_learner::pool::{InventConfig, invent};
+    let d = domain("blocks");
+    let t = Transitions::from_demos(&demos(&d, 100), 0);
+    let b = d.type_id("block").unwrap();
+    let mut cfg = InventConfig::new(0, 2);
+    cfg.groups = Some(vec![Group {
+        types: vec![b, b],
+        binding: vec![0, 1],
+    }]);
+    let pool = invent(&d, &t, &cfg, &|_, _, _| {}).unwrap();
+    for pred in ["On", "Clear"] {
+        let best = pool
+            .predicates
+            .iter()
+            .filter_map(|p| p.agreement.as_ref())
+            .filter(|a| a.predicate == pred)
+            .map(|a| a.fraction)
+            .fold(0.0, f64::max);
+        eprintln!("{pred}: {:.2}%", 100.0 * best);
+        assert!(best >= 0.99, "{pred}: {best}");
+    }
+    // Clear is a variant with one free block bound to the second block of Stack/Unstack.
+    let clear = pool
+        .predicates
+        .iter()
+        .find(|p| {
+            p.agreement
+                .as_ref()
+                .is_some_and(|a| a.predicate == "Clear" && a.fraction >= 0.99)
+        })
+        .unwrap();
+    assert_eq!(clear.types, vec![b]);
+    assert!(clear.form.quantified.iter().any(Option::is_some));
 }
