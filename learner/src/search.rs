@@ -38,8 +38,9 @@ pub struct SearchConfig {
     pub entropy_w: f64,
     /// Weight of the cross-entropy term of the guidance.
     pub loss_w: f64,
-    /// Validation pairs of no operated grounding kept at most (a seeded sample; the validation
-    /// loss is an estimate, and the pairs of the operated groundings are always kept).
+    /// Validation pairs of no operated grounding kept at most (a seeded sample of those whose
+    /// input changes; the validation loss is an estimate, and the pairs of the steps' own
+    /// arguments are always kept).
     pub val_cap: usize,
     /// Classifier training.
     pub train: TrainConfig,
@@ -105,10 +106,11 @@ impl GroupData {
         let mut keep: Vec<usize> = Vec::new();
         let mut rest: Vec<usize> = Vec::new();
         for (i, k) in full.kind.iter().enumerate() {
-            if *k == PairKind::Other {
-                rest.push(i)
-            } else {
+            if *k != PairKind::Other {
                 keep.push(i)
+            } else if full.changed[i] {
+                // Unchanged pairs never carry a label (see `Labels::new`).
+                rest.push(i)
             }
         }
         // Partial Fisher–Yates: a seeded sample of `val_cap` of the other pairs.
