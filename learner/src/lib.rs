@@ -14,6 +14,7 @@
 pub mod classifier;
 pub mod group;
 pub mod labels;
+pub mod operators;
 pub mod pairs;
 pub mod pool;
 pub mod pool_file;
