@@ -19,6 +19,7 @@ pub mod pairs;
 pub mod pool;
 pub mod pool_file;
 pub mod search;
+pub mod selection;
 pub mod training;
 pub mod transitions;
 pub mod variants;

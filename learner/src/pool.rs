@@ -478,3 +478,30 @@ fn agreements(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), E
     }
     Ok(())
 }
+
+impl Pool {
+    /// The true groundings of every pool predicate (by index) in each state.
+    pub fn atoms(
+        &self,
+        domain: &Domain,
+        states: &[&State],
+    ) -> Result<Vec<std::collections::BTreeSet<(usize, Vec<ObjId>)>>, Error> {
+        let mut out = vec![std::collections::BTreeSet::new(); states.len()];
+        let mut cache = std::collections::HashMap::new();
+        for (pi, p) in self.predicates.iter().enumerate() {
+            let b = &self.bases[p.base];
+            if let std::collections::hash_map::Entry::Vacant(e) = cache.entry(p.base) {
+                e.insert(tables(domain, b, states)?);
+            }
+            let tabs = &cache[&p.base];
+            for ((s, tab), set) in states.iter().zip(tabs).zip(out.iter_mut()) {
+                for g in free_groundings(&p.types, s) {
+                    if tab.value(&b.group, &p.form, s, &g) {
+                        set.insert((pi, g));
+                    }
+                }
+            }
+        }
+        Ok(out)
+    }
+}

@@ -1,0 +1,325 @@
+//! Predicate selection (reference §2.7.2–2.7.3): hill climbing over sets of pool predicates,
+//! each set scored by the planning objective J — the expected number of nodes our A* + LM-cut
+//! expands to find each demonstration's skeleton with operators learned from the set.
+//!
+//! For demo d and the k-th goal-reaching skeleton (up to `max_skeletons`):
+//! `ρ(Δ) = p (1 − p)^Δ` with `p = 1 − 10⁻⁵` and Δ the length difference to the demonstration;
+//! `p_k = P_notfound · ρ`; J gains `p_k · expanded` (plus `p_k · 10³` for k > 0) and
+//! `P_notfound ← P_notfound (1 − ρ)`; finally J gains `P_notfound · 10⁵`. A demo whose task
+//! cannot be grounded, or whose heuristic cannot be built, adds `10⁵` and is skipped (the
+//! reference keeps planning with a stale heuristic there).
+
+use crate::labels::EffectVector;
+use crate::operators::{AtomStep, GroundAtom, OperatorPredicate, learn_operators};
+use ivntr_compiler::Role;
+use ivntr_compiler::eval::{Machine, RuntimeError};
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::state::{GroundAtom as SpecAtom, State};
+use ivntr_compiler::types::TypeId;
+use ivntr_compiler::value::ObjId;
+use ivntr_planner::demos::Demo;
+use ivntr_planner::ground::AbstractTask;
+use ivntr_planner::heuristic::HeuristicKind;
+use ivntr_planner::search::{Algorithm, SkeletonSearch};
+use ivntr_planner::{Abstraction, LiftedOperator};
+use std::collections::BTreeSet;
+use std::time::{Duration, Instant};
+
+/// Expected nodes charged for a demonstration not solved (reference
+/// `neupi_aaai_expected_nodes_upper_bound`).
+pub const UPPER_BOUND: f64 = 1e5;
+
+/// A predicate selection may choose or must keep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Choice {
+    /// Its name.
+    pub name: String,
+    /// Argument types.
+    pub types: Vec<TypeId>,
+    /// Effect vector and binding (invented predicates), or `None` (the spec's given ones:
+    /// effects read off the data).
+    pub effects: Option<(EffectVector, Vec<usize>)>,
+}
+
+/// Selection settings.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SelectConfig {
+    /// Skeletons considered per demonstration.
+    pub max_skeletons: u64,
+    /// Task-planning time per demonstration.
+    pub timeout: Duration,
+    /// Stop once J is below this (reference `domain_aaai_thresh`).
+    pub good_enough: f64,
+    /// Seed of the search's tie-breaking.
+    pub seed: u64,
+}
+
+impl Default for SelectConfig {
+    fn default() -> Self {
+        SelectConfig {
+            max_skeletons: 8,
+            timeout: Duration::from_secs(1),
+            good_enough: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// The spec predicates given to the learner (goal, static, given), by id.
+pub fn given_predicates(domain: &Domain) -> Vec<usize> {
+    (0..domain.predicates.len())
+        .filter(|&p| domain.predicates[p].role != Role::Oracle)
+        .collect()
+}
+
+/// The true atoms of every state of every demonstration over a list of choices: the given
+/// spec predicates first (indices `0..given.len()`), then the pool's.
+#[derive(Clone, Debug)]
+pub struct AtomTable {
+    /// Per demonstration, per state.
+    pub atoms: Vec<Vec<BTreeSet<GroundAtom>>>,
+}
+
+impl AtomTable {
+    /// Evaluates the given spec predicates with the interpreter and appends `pool_atoms` (per
+    /// state of every demo, in order; pool index `i` becomes `given.len() + i`).
+    pub fn new(
+        domain: &Domain,
+        demos: &[Demo],
+        given: &[usize],
+        pool_atoms: Vec<BTreeSet<GroundAtom>>,
+    ) -> Result<Self, RuntimeError> {
+        let mut m = Machine::new(domain);
+        let mut pool = pool_atoms.into_iter();
+        let mut atoms = Vec::new();
+        for d in demos {
+            let mut per = Vec::new();
+            for s in &d.states {
+                let mut set = BTreeSet::new();
+                for (local, &p) in given.iter().enumerate() {
+                    for args in tuples(&domain.predicates[p].params, s) {
+                        if m.predicate(p, &args, s)? {
+                            set.insert((local, args));
+                        }
+                    }
+                }
+                for (i, args) in pool.next().unwrap_or_default() {
+                    set.insert((given.len() + i, args));
+                }
+                per.push(set);
+            }
+            atoms.push(per);
+        }
+        Ok(AtomTable { atoms })
+    }
+}
+
+/// Every tuple of objects of the parameters' types (repeats allowed, as in grounding).
+fn tuples(params: &[(String, TypeId)], s: &State) -> Vec<Vec<ObjId>> {
+    let mut out: Vec<Vec<ObjId>> = vec![Vec::new()];
+    for (_, t) in params {
+        let objs = s.objects.by_type.get(*t).cloned().unwrap_or_default();
+        out = out
+            .into_iter()
+            .flat_map(|pre| {
+                objs.iter().map(move |&o| {
+                    let mut v = pre.clone();
+                    v.push(o);
+                    v
+                })
+            })
+            .collect();
+    }
+    out
+}
+
+/// An abstraction that answers from a precomputed set of true atoms (one state's).
+struct TableAbstraction<'a> {
+    names: Vec<String>,
+    types: Vec<Vec<TypeId>>,
+    truth: &'a BTreeSet<GroundAtom>,
+}
+
+impl Abstraction for TableAbstraction<'_> {
+    fn len(&self) -> usize {
+        self.names.len()
+    }
+    fn name(&self, pred: usize) -> &str {
+        &self.names[pred]
+    }
+    fn arg_types(&self, pred: usize) -> &[TypeId] {
+        &self.types[pred]
+    }
+    fn holds(&mut self, pred: usize, args: &[ObjId], _: &State) -> Result<bool, RuntimeError> {
+        Ok(self.truth.contains(&(pred, args.to_vec())))
+    }
+}
+
+/// Restricts atoms to the chosen predicates, renumbered in the order of `chosen`.
+fn restrict(set: &BTreeSet<GroundAtom>, local: &[Option<usize>]) -> BTreeSet<GroundAtom> {
+    set.iter()
+        .filter_map(|(p, a)| local.get(*p).copied().flatten().map(|l| (l, a.clone())))
+        .collect()
+}
+
+/// The operators learned from the chosen predicates (indices into `choices`), and the table
+/// restricted to them.
+pub fn operators_for(
+    domain: &Domain,
+    demos: &[Demo],
+    choices: &[Choice],
+    table: &AtomTable,
+    chosen: &[usize],
+) -> (Vec<LiftedOperator>, Vec<Vec<BTreeSet<GroundAtom>>>) {
+    let mut local = vec![None; choices.len()];
+    for (l, &c) in chosen.iter().enumerate() {
+        local[c] = Some(l);
+    }
+    let atoms: Vec<Vec<BTreeSet<GroundAtom>>> = table
+        .atoms
+        .iter()
+        .map(|per| per.iter().map(|s| restrict(s, &local)).collect())
+        .collect();
+    let preds: Vec<OperatorPredicate> = chosen
+        .iter()
+        .map(|&c| OperatorPredicate {
+            types: choices[c].types.clone(),
+            effects: choices[c].effects.clone(),
+        })
+        .collect();
+    let steps: Vec<AtomStep> = demos
+        .iter()
+        .zip(&atoms)
+        .flat_map(|(d, per)| {
+            d.actions.iter().enumerate().map(move |(i, a)| AtomStep {
+                controller: a.controller,
+                objects: &a.objects,
+                before: &per[i],
+                after: &per[i + 1],
+            })
+        })
+        .collect();
+    (learn_operators(domain, &preds, &steps), atoms)
+}
+
+/// J of a set of chosen predicates. `goal_of` maps a spec goal atom to its choice index.
+pub fn score(
+    domain: &Domain,
+    demos: &[Demo],
+    choices: &[Choice],
+    table: &AtomTable,
+    chosen: &[usize],
+    goal_of: &dyn Fn(&SpecAtom) -> Option<usize>,
+    cfg: &SelectConfig,
+) -> f64 {
+    let (ops, atoms) = operators_for(domain, demos, choices, table, chosen);
+    let mut local = vec![None; choices.len()];
+    for (l, &c) in chosen.iter().enumerate() {
+        local[c] = Some(l);
+    }
+    let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
+    let types: Vec<Vec<TypeId>> = chosen.iter().map(|&c| choices[c].types.clone()).collect();
+    let p: f64 = 1.0 - 1e-5;
+    let mut total = 0.0;
+    for (d, per) in demos.iter().zip(&atoms) {
+        let goal: Option<Vec<SpecAtom>> = d
+            .task
+            .goal
+            .iter()
+            .map(|g| {
+                goal_of(g).and_then(|c| local[c]).map(|l| SpecAtom {
+                    pred: l,
+                    args: g.args.clone(),
+                })
+            })
+            .collect();
+        let Some(goal) = goal else {
+            total += UPPER_BOUND;
+            continue;
+        };
+        let mut abs = TableAbstraction {
+            names: names.clone(),
+            types: types.clone(),
+            truth: &per[0],
+        };
+        let Ok(task) = AbstractTask::new(&mut abs, &ops, &d.states[0], &goal) else {
+            total += UPPER_BOUND;
+            continue;
+        };
+        let mut search = SkeletonSearch::new(
+            &task,
+            HeuristicKind::LmCut,
+            Algorithm::Astar,
+            cfg.seed,
+            cfg.max_skeletons,
+            domain.plan.horizon,
+        );
+        let deadline = Instant::now() + cfg.timeout;
+        let mut not_found = 1.0;
+        let mut expected = 0.0;
+        let mut k = 0;
+        while let Ok(plan) = search.next_skeleton(deadline) {
+            let diff = (plan.len() as i64 - d.actions.len() as i64).unsigned_abs() as i32;
+            let rho = p * (1.0 - p).powi(diff);
+            let pk = not_found * rho;
+            expected += pk * search.stats.expanded as f64;
+            if k > 0 {
+                expected += pk * 1e3;
+            }
+            not_found *= 1.0 - rho;
+            k += 1;
+        }
+        total += expected + not_found * UPPER_BOUND;
+    }
+    total
+}
+
+/// One step of the hill climb, for a report.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Step {
+    /// The choice added.
+    pub added: usize,
+    /// J after adding it.
+    pub score: f64,
+}
+
+/// Hill climbing from `start` (always kept): at each level add the candidate that lowers J
+/// most; stop when none lowers it or J is good enough. Returns the chosen indices and the
+/// climb.
+#[allow(clippy::too_many_arguments)]
+pub fn select(
+    domain: &Domain,
+    demos: &[Demo],
+    choices: &[Choice],
+    table: &AtomTable,
+    start: &[usize],
+    candidates: &[usize],
+    goal_of: &dyn Fn(&SpecAtom) -> Option<usize>,
+    cfg: &SelectConfig,
+) -> (Vec<usize>, f64, Vec<Step>) {
+    let mut chosen = start.to_vec();
+    let mut best = score(domain, demos, choices, table, &chosen, goal_of, cfg);
+    let mut steps = Vec::new();
+    let mut left: Vec<usize> = candidates.to_vec();
+    while best > cfg.good_enough && !left.is_empty() {
+        let mut round: Option<(usize, f64)> = None;
+        for (i, &c) in left.iter().enumerate() {
+            let mut with = chosen.clone();
+            with.push(c);
+            let j = score(domain, demos, choices, table, &with, goal_of, cfg);
+            if round.is_none_or(|(_, b)| j < b) {
+                round = Some((i, j));
+            }
+        }
+        match round {
+            Some((i, j)) if j < best => {
+                let c = left.remove(i);
+                chosen.push(c);
+                best = j;
+                steps.push(Step { added: c, score: j });
+            }
+            _ => break,
+        }
+    }
+    (chosen, best, steps)
+}
