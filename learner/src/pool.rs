@@ -485,7 +485,7 @@ impl Pool {
         &self,
         domain: &Domain,
         states: &[&State],
-    ) -> Result<Vec<std::collections::BTreeSet<(usize, Vec<ObjId>)>>, Error> {
+    ) -> Result<Vec<std::collections::BTreeSet<crate::operators::GroundAtom>>, Error> {
         let mut out = vec![std::collections::BTreeSet::new(); states.len()];
         let mut cache = std::collections::HashMap::new();
         for (pi, p) in self.predicates.iter().enumerate() {
