@@ -14,10 +14,12 @@
 pub mod classifier;
 pub mod group;
 pub mod labels;
+pub mod model;
 pub mod operators;
 pub mod pairs;
 pub mod pool;
 pub mod pool_file;
+pub mod samplers;
 pub mod search;
 pub mod selection;
 pub mod training;

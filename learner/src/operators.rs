@@ -2,7 +2,7 @@
 //! per controller, over the controller's arguments as variables. Effects come from the effect
 //! vectors of the chosen predicates, bound to variables by their bindings; for predicates whose
 //! vector is not known (the spec's given ones) from the data. Preconditions are the lifted
-//! atoms true before the step in every transition of the controller.
+//! atoms true before the step in (nearly: [`PRE_FRACTION`]) every transition of the controller.
 
 use crate::labels::{Effect, EffectVector};
 use ivntr_compiler::ir::{Domain, LiftedAtom};
@@ -40,6 +40,12 @@ pub struct AtomStep<'a> {
 /// A data-read effect needs this fraction of the controller's steps to show it (reference
 /// `neupi_given_pred_effect_thresh`).
 pub const EFFECT_FRACTION: f64 = 0.8;
+
+/// A precondition must hold before this fraction of the controller's steps. The reference
+/// intersects over all of them; with learned classifiers one misclassified state in thousands
+/// would then drop a precondition for good (we saw Calibrate lose `Sees` that way), so we
+/// tolerate 1%.
+pub const PRE_FRACTION: f64 = 0.99;
 
 /// The variable a predicate argument of type `ty` with binding `b` names: the `b`-th controller
 /// argument of that type, or the first when there are fewer (as in the reference).
@@ -148,15 +154,18 @@ pub fn learn_operators(
                 .filter(|(_, k)| *k as f64 >= EFFECT_FRACTION * n)
                 .map(|(a, _)| a),
         );
-        // Preconditions: true before every step of the controller.
-        let mut pre: Option<BTreeSet<(usize, Vec<usize>)>> = None;
+        // Preconditions: true before (nearly) every step of the controller.
+        let mut count: std::collections::BTreeMap<(usize, Vec<usize>), usize> = Default::default();
         for s in &mine {
-            let here = lift(s.before, s.objects);
-            pre = Some(match pre {
-                None => here,
-                Some(p) => p.intersection(&here).cloned().collect(),
-            });
+            for a in lift(s.before, s.objects) {
+                *count.entry(a).or_default() += 1;
+            }
         }
+        let pre: Vec<(usize, Vec<usize>)> = count
+            .into_iter()
+            .filter(|(_, k)| *k as f64 >= PRE_FRACTION * n)
+            .map(|(a, _)| a)
+            .collect();
         let atom = |(pred, args): (usize, Vec<usize>)| LiftedAtom { pred, args };
         // Distinct objects: the controller was only ever applied to distinct objects of a type.
         let mut distinct = Vec::new();
@@ -171,7 +180,7 @@ pub fn learn_operators(
             name: format!("Op{}_{}", out.len(), ctrl.name),
             controller: c,
             vars,
-            pre: pre.unwrap_or_default().into_iter().map(atom).collect(),
+            pre: pre.into_iter().map(atom).collect(),
             distinct,
             add: add.into_iter().map(atom).collect(),
             del: del.into_iter().map(atom).collect(),

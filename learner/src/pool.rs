@@ -505,3 +505,32 @@ impl Pool {
         Ok(out)
     }
 }
+
+impl Pool {
+    /// Whether pool predicate `pi` holds at `args` in `state`.
+    pub fn holds(
+        &self,
+        domain: &Domain,
+        pi: usize,
+        args: &[ObjId],
+        state: &State,
+    ) -> Result<bool, Error> {
+        let p = &self.predicates[pi];
+        let b = &self.bases[p.base];
+        let arity = b.group.types.len();
+        let free = p.form.free(arity);
+        // The base groundings the value depends on: the free arguments fixed, the quantified
+        // ones ranging over their type.
+        let gs: Vec<Vec<ObjId>> = groundings(&b.group, state)
+            .into_iter()
+            .filter(|g| free.iter().zip(args).all(|(&k, &o)| g[k] == o))
+            .collect();
+        let encoder = Encoder::new(domain, &b.group);
+        let mut rows = Vec::new();
+        for g in &gs {
+            encoder.encode(state, g, &mut rows);
+        }
+        let values = b.classifier.predict(&rows)?;
+        Ok(Table::new(gs, values).value(&b.group, &p.form, state, args))
+    }
+}

@@ -3,7 +3,10 @@
 //! expands to find each demonstration's skeleton with operators learned from the set.
 //!
 //! For demo d and the k-th goal-reaching skeleton (up to `max_skeletons`):
-//! `ρ(Δ) = p (1 − p)^Δ` with `p = 1 − 10⁻⁵` and Δ the length difference to the demonstration;
+//! `ρ(Δ) = p (1 − p)^Δ` with `p = 1 − 10⁻⁵` and Δ its distance to the demonstrated skeleton —
+//! the steps whose controller or objects differ plus the difference in length (the reference
+//! compares lengths only, which a skeleton padded with a useless step satisfies: Satellites
+//! then scored HasChemY as not worth selecting, and its infrared readings failed);
 //! `p_k = P_notfound · ρ`; J gains `p_k · expanded` (plus `p_k · 10³` for k > 0) and
 //! `P_notfound ← P_notfound (1 − ρ)`; finally J gains `P_notfound · 10⁵`. A demo whose task
 //! cannot be grounded, or whose heuristic cannot be built, adds `10⁵` and is skipped (the
@@ -202,6 +205,27 @@ pub fn operators_for(
     (learn_operators(domain, &preds, &steps), atoms)
 }
 
+/// The objective of a predicate set, two ways: `by_steps` finds a demonstration when a skeleton
+/// has its steps (controllers and objects, in any order); `by_length`, the reference's, when a
+/// skeleton has its length. Sets compare by `by_steps` first: length alone is satisfied by a
+/// skeleton padded with a useless step, which made Satellites' selection skip HasChemY and its
+/// infrared readings fail; but early in the climb, when no set reproduces the demonstrations'
+/// steps, only `by_length` tells sets apart.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Score {
+    /// J with the steps distance.
+    pub by_steps: f64,
+    /// J with the length distance (the reference's).
+    pub by_length: f64,
+}
+
+impl Score {
+    /// Whether `self` is better than `other` (lexicographic, steps first).
+    pub fn better(&self, other: &Score) -> bool {
+        (self.by_steps, self.by_length) < (other.by_steps, other.by_length)
+    }
+}
+
 /// J of a set of chosen predicates. `goal_of` maps a spec goal atom to its choice index.
 pub fn score(
     domain: &Domain,
@@ -211,7 +235,7 @@ pub fn score(
     chosen: &[usize],
     goal_of: &dyn Fn(&SpecAtom) -> Option<usize>,
     cfg: &SelectConfig,
-) -> f64 {
+) -> Score {
     let (ops, atoms) = operators_for(domain, demos, choices, table, chosen);
     let mut local = vec![None; choices.len()];
     for (l, &c) in chosen.iter().enumerate() {
@@ -220,7 +244,7 @@ pub fn score(
     let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
     let types: Vec<Vec<TypeId>> = chosen.iter().map(|&c| choices[c].types.clone()).collect();
     let p: f64 = 1.0 - 1e-5;
-    let mut total = 0.0;
+    let mut total = Score::default();
     for (d, per) in demos.iter().zip(&atoms) {
         let goal: Option<Vec<SpecAtom>> = d
             .task
@@ -234,7 +258,8 @@ pub fn score(
             })
             .collect();
         let Some(goal) = goal else {
-            total += UPPER_BOUND;
+            total.by_steps += UPPER_BOUND;
+            total.by_length += UPPER_BOUND;
             continue;
         };
         let mut abs = TableAbstraction {
@@ -243,7 +268,8 @@ pub fn score(
             truth: &per[0],
         };
         let Ok(task) = AbstractTask::new(&mut abs, &ops, &d.states[0], &goal) else {
-            total += UPPER_BOUND;
+            total.by_steps += UPPER_BOUND;
+            total.by_length += UPPER_BOUND;
             continue;
         };
         let mut search = SkeletonSearch::new(
@@ -255,23 +281,68 @@ pub fn score(
             domain.plan.horizon,
         );
         let deadline = Instant::now() + cfg.timeout;
-        let mut not_found = 1.0;
-        let mut expected = 0.0;
+        // The demonstration's steps as a multiset of (controller, objects).
+        let mut demo: Vec<(usize, Vec<ObjId>)> = d
+            .actions
+            .iter()
+            .map(|a| (a.controller, a.objects.clone()))
+            .collect();
+        demo.sort();
+        let (mut miss_len, mut miss_set) = (1.0, 1.0);
+        let (mut exp_len, mut exp_set) = (0.0, 0.0);
         let mut k = 0;
         while let Ok(plan) = search.next_skeleton(deadline) {
-            let diff = (plan.len() as i64 - d.actions.len() as i64).unsigned_abs() as i32;
-            let rho = p * (1.0 - p).powi(diff);
-            let pk = not_found * rho;
-            expected += pk * search.stats.expanded as f64;
-            if k > 0 {
-                expected += pk * 1e3;
-            }
-            not_found *= 1.0 - rho;
+            let nodes = search.stats.expanded as f64;
+            let backtrack = if k > 0 { 1e3 } else { 0.0 };
+            // The reference's distance: the difference in length.
+            let rho = p * (1.0 - p).powi(plan.len().abs_diff(d.actions.len()) as i32);
+            let pk = miss_len * rho;
+            exp_len += pk * (nodes + backtrack);
+            miss_len *= 1.0 - rho;
+            // Ours: steps in one skeleton and not the other (as multisets, so a reordering of
+            // independent steps still matches).
+            let mut steps: Vec<(usize, Vec<ObjId>)> = plan
+                .iter()
+                .map(|&o| {
+                    let g = &task.ops[o];
+                    let c = task.lifted[g.lifted].controller;
+                    let n = domain.controllers[c].args.len().min(g.objects.len());
+                    (c, g.objects[..n].to_vec())
+                })
+                .collect();
+            steps.sort();
+            let rho = p * (1.0 - p).powi(multiset_distance(&steps, &demo) as i32);
+            let pk = miss_set * rho;
+            exp_set += pk * (nodes + backtrack);
+            miss_set *= 1.0 - rho;
             k += 1;
         }
-        total += expected + not_found * UPPER_BOUND;
+        total.by_length += exp_len + miss_len * UPPER_BOUND;
+        total.by_steps += exp_set + miss_set * UPPER_BOUND;
     }
     total
+}
+
+/// Elements in one sorted list and not the other, with multiplicity.
+fn multiset_distance<T: Ord>(a: &[T], b: &[T]) -> usize {
+    let (mut i, mut j, mut n) = (0, 0, 0);
+    while i < a.len() && j < b.len() {
+        match a[i].cmp(&b[j]) {
+            std::cmp::Ordering::Equal => {
+                i += 1;
+                j += 1;
+            }
+            std::cmp::Ordering::Less => {
+                n += 1;
+                i += 1;
+            }
+            std::cmp::Ordering::Greater => {
+                n += 1;
+                j += 1;
+            }
+        }
+    }
+    n + (a.len() - i) + (b.len() - j)
 }
 
 /// One step of the hill climb, for a report.
@@ -279,13 +350,13 @@ pub fn score(
 pub struct Step {
     /// The choice added.
     pub added: usize,
-    /// J after adding it.
-    pub score: f64,
+    /// The objective after adding it.
+    pub score: Score,
 }
 
-/// Hill climbing from `start` (always kept): at each level add the candidate that lowers J
-/// most; stop when none lowers it or J is good enough. Returns the chosen indices and the
-/// climb.
+/// Hill climbing from `start` (always kept): at each level add the candidate that improves the
+/// objective most ([`Score::better`]); stop when none improves it or `by_steps` is good
+/// enough. Returns the chosen indices, the final objective and the climb.
 #[allow(clippy::too_many_arguments)]
 pub fn select(
     domain: &Domain,
@@ -296,23 +367,23 @@ pub fn select(
     candidates: &[usize],
     goal_of: &dyn Fn(&SpecAtom) -> Option<usize>,
     cfg: &SelectConfig,
-) -> (Vec<usize>, f64, Vec<Step>) {
+) -> (Vec<usize>, Score, Vec<Step>) {
     let mut chosen = start.to_vec();
     let mut best = score(domain, demos, choices, table, &chosen, goal_of, cfg);
     let mut steps = Vec::new();
     let mut left: Vec<usize> = candidates.to_vec();
-    while best > cfg.good_enough && !left.is_empty() {
-        let mut round: Option<(usize, f64)> = None;
+    while best.by_steps > cfg.good_enough && !left.is_empty() {
+        let mut round: Option<(usize, Score)> = None;
         for (i, &c) in left.iter().enumerate() {
             let mut with = chosen.clone();
             with.push(c);
             let j = score(domain, demos, choices, table, &with, goal_of, cfg);
-            if round.is_none_or(|(_, b)| j < b) {
+            if round.is_none_or(|(_, b)| j.better(&b)) {
                 round = Some((i, j));
             }
         }
         match round {
-            Some((i, j)) if j < best => {
+            Some((i, j)) if j.better(&best) => {
                 let c = left.remove(i);
                 chosen.push(c);
                 best = j;

@@ -46,14 +46,14 @@ fn check(name: &str, n: u64) {
         .iter()
         .map(|s| choices[s.added].name.as_str())
         .collect();
-    eprintln!("{name}: J {base:.0} → {best:.0}, added {names:?}");
+    eprintln!("{name}: J {base:?} → {best:?}, added {names:?}");
     assert!(
-        base >= UPPER_BOUND * demos.len() as f64 * 0.5,
+        base.by_steps >= UPPER_BOUND * demos.len() as f64 * 0.5,
         "given alone cannot plan"
     );
     assert!(
-        best < UPPER_BOUND,
-        "every demo's skeleton is found: J {best} over {} demos",
+        best.by_steps < UPPER_BOUND,
+        "every demo's steps are found: J {best:?} over {} demos",
         demos.len()
     );
     assert!(chosen.len() > start.len());

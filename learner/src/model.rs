@@ -1,0 +1,242 @@
+//! A learned abstraction for planning: the spec's given predicates and the selected invented
+//! ones, the learned operators over them, and the learned samplers. It implements the planner's
+//! [`Abstraction`] and [`Sampler`], so SeSamE plans with it exactly as with the oracle.
+
+use crate::classifier::Error;
+use crate::pool::Pool;
+use crate::samplers::GaussianSampler;
+use crate::selection::{
+    AtomTable, Choice, Score, SelectConfig, Step, given_predicates, operators_for, select,
+};
+use crate::training::TrainConfig;
+use ivntr_compiler::eval::{Machine, Rng, RuntimeError};
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::state::State;
+use ivntr_compiler::types::TypeId;
+use ivntr_compiler::value::ObjId;
+use ivntr_planner::demos::Demo;
+use ivntr_planner::{Abstraction, LiftedOperator, Sampler};
+
+/// Where a model predicate's truth comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// A spec predicate given to the learner (goal, static, given), by id.
+    Spec(usize),
+    /// A pool predicate, by index.
+    Invented(usize),
+}
+
+/// A learned model.
+#[derive(Clone, Debug)]
+pub struct Model {
+    /// Its predicates: where each comes from, its name and argument types.
+    pub predicates: Vec<(Source, String, Vec<TypeId>)>,
+    /// Learned operators over them (one per demonstrated controller).
+    pub operators: Vec<LiftedOperator>,
+    /// The sampler of each operator (`None`: no parameters).
+    pub samplers: Vec<Option<GaussianSampler>>,
+    /// The pool the invented predicates come from.
+    pub pool: Pool,
+    /// The selection's final objective and its climb.
+    pub selection: (Score, Vec<Step>),
+}
+
+/// Settings of model learning after invention.
+#[derive(Clone, Debug, PartialEq)]
+pub struct LearnConfig {
+    /// Selection.
+    pub select: SelectConfig,
+    /// Sampler training.
+    pub sampler: TrainConfig,
+    /// Seed of the samplers' initialisation and mini-batches.
+    pub seed: u64,
+}
+
+impl LearnConfig {
+    /// Defaults for a domain: its planning settings' skeleton budget for selection.
+    pub fn for_domain(domain: &Domain, seed: u64) -> Self {
+        LearnConfig {
+            select: SelectConfig {
+                max_skeletons: domain.plan.skeletons.max(1),
+                seed,
+                ..SelectConfig::default()
+            },
+            sampler: TrainConfig {
+                hidden: 64,
+                steps: 2000,
+                batch_zero: 256,
+                ..TrainConfig::default()
+            },
+            seed,
+        }
+    }
+}
+
+/// Selects predicates from the pool, learns operators over them and a sampler per operator.
+pub fn learn(
+    domain: &Domain,
+    demos: &[Demo],
+    pool: Pool,
+    cfg: &LearnConfig,
+) -> Result<Model, Error> {
+    let given = given_predicates(domain);
+    let states: Vec<&State> = demos.iter().flat_map(|d| d.states.iter()).collect();
+    let pool_atoms = pool.atoms(domain, &states)?;
+    let table = AtomTable::new(domain, demos, &given, pool_atoms)
+        .map_err(|e| Error::Msg(format!("evaluating the given predicates: {e}")))?;
+    let mut choices: Vec<Choice> = given
+        .iter()
+        .map(|&p| Choice {
+            name: domain.predicates[p].name.clone(),
+            types: domain.predicates[p]
+                .params
+                .iter()
+                .map(|(_, t)| *t)
+                .collect(),
+            effects: None,
+        })
+        .collect();
+    for p in &pool.predicates {
+        choices.push(Choice {
+            name: p.name.clone(),
+            types: p.types.clone(),
+            effects: Some((p.vector.clone(), p.binding.clone())),
+        });
+    }
+    let start: Vec<usize> = (0..given.len()).collect();
+    let candidates: Vec<usize> = (given.len()..choices.len()).collect();
+    let goal_of = |g: &ivntr_compiler::state::GroundAtom| given.iter().position(|&p| p == g.pred);
+    let (chosen, best, climb) = select(
+        domain,
+        demos,
+        &choices,
+        &table,
+        &start,
+        &candidates,
+        &goal_of,
+        &cfg.select,
+    );
+    let (operators, _) = operators_for(domain, demos, &choices, &table, &chosen);
+    let mut samplers = Vec::new();
+    for op in &operators {
+        let steps: Vec<(&State, &[ObjId], &[f64])> = demos
+            .iter()
+            .flat_map(|d| {
+                d.actions
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, a)| a.controller == op.controller)
+                    .map(|(i, a)| (&d.states[i], a.objects.as_slice(), a.params.as_slice()))
+            })
+            .collect();
+        samplers.push(GaussianSampler::train(
+            domain,
+            op.controller,
+            &steps,
+            &cfg.sampler,
+            cfg.seed ^ (op.controller as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        )?);
+    }
+    let predicates = chosen
+        .iter()
+        .map(|&c| {
+            let source = if c < given.len() {
+                Source::Spec(given[c])
+            } else {
+                Source::Invented(c - given.len())
+            };
+            (source, choices[c].name.clone(), choices[c].types.clone())
+        })
+        .collect();
+    Ok(Model {
+        predicates,
+        operators,
+        samplers,
+        pool,
+        selection: (best, climb),
+    })
+}
+
+impl Model {
+    /// The model's predicate id of a spec predicate, if it has it.
+    pub fn spec_pred(&self, pred: usize) -> Option<usize> {
+        self.predicates
+            .iter()
+            .position(|(s, _, _)| *s == Source::Spec(pred))
+    }
+}
+
+/// The model's predicates as the planner's abstraction.
+pub struct LearnedAbstraction<'a> {
+    model: &'a Model,
+    domain: &'a Domain,
+    machine: Machine<'a>,
+}
+
+impl<'a> LearnedAbstraction<'a> {
+    /// The abstraction of `model` over `domain`.
+    pub fn new(domain: &'a Domain, model: &'a Model) -> Self {
+        LearnedAbstraction {
+            model,
+            domain,
+            machine: Machine::new(domain),
+        }
+    }
+}
+
+impl Abstraction for LearnedAbstraction<'_> {
+    fn len(&self) -> usize {
+        self.model.predicates.len()
+    }
+    fn name(&self, pred: usize) -> &str {
+        &self.model.predicates[pred].1
+    }
+    fn arg_types(&self, pred: usize) -> &[TypeId] {
+        &self.model.predicates[pred].2
+    }
+    fn holds(&mut self, pred: usize, args: &[ObjId], state: &State) -> Result<bool, RuntimeError> {
+        match self.model.predicates[pred].0 {
+            Source::Spec(p) => self.machine.predicate(p, args, state),
+            Source::Invented(i) => {
+                self.model
+                    .pool
+                    .holds(self.domain, i, args, state)
+                    .map_err(|e| RuntimeError {
+                        message: format!("classifier: {e}"),
+                        span: Default::default(),
+                    })
+            }
+        }
+    }
+}
+
+/// The model's samplers as the planner's sampler (operators indexed like `model.operators`).
+pub struct LearnedSampler<'a> {
+    model: &'a Model,
+}
+
+impl<'a> LearnedSampler<'a> {
+    /// The samplers of `model`.
+    pub fn new(model: &'a Model) -> Self {
+        LearnedSampler { model }
+    }
+}
+
+impl Sampler for LearnedSampler<'_> {
+    fn propose(
+        &mut self,
+        op: usize,
+        objects: &[ObjId],
+        state: &State,
+        rng: &mut Rng,
+    ) -> Result<Vec<f64>, String> {
+        match self.model.samplers.get(op).and_then(Option::as_ref) {
+            Some(s) => {
+                let k = self.model.operators[op].vars.len().min(objects.len());
+                s.propose(state, &objects[..k], rng)
+                    .map_err(|e| e.to_string())
+            }
+            None => Ok(Vec::new()),
+        }
+    }
+}

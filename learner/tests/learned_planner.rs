@@ -1,0 +1,162 @@
+//! A learned model plans and solves tasks: classifiers trained on the oracle predicates'
+//! effect vectors form a pool, selection picks from it, operators and Gaussian samplers are
+//! learned from the demonstrations, and SeSamE plans with them on held-out train tasks; every
+//! plan is executed in the simulator and the goal checked.
+
+mod common;
+use common::{demos, domain};
+use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::taskgen::generate_one;
+use ivntr_learner::group::Group;
+use ivntr_learner::labels::{Effect, Labels};
+use ivntr_learner::model::{LearnConfig, LearnedAbstraction, LearnedSampler, learn};
+use ivntr_learner::pool::{Base, Invented, Pool};
+use ivntr_learner::search::{GroupData, SearchConfig};
+use ivntr_learner::training::{Job, TrainConfig, train_stack};
+use ivntr_learner::transitions::Transitions;
+use ivntr_learner::variants::{Form, Quantifier};
+use ivntr_planner::execute::execute;
+use ivntr_planner::{Outcome, Settings, plan};
+use rand::SeedableRng;
+
+fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
+    let p = d.pred_id(pred).unwrap();
+    (0..d.controllers.len())
+        .map(|c| {
+            let ops: Vec<_> = d.operators.iter().filter(|o| o.controller == c).collect();
+            if ops.iter().any(|o| o.add.iter().any(|a| a.pred == p)) {
+                Effect::Add
+            } else if ops.iter().any(|o| o.del.iter().any(|a| a.pred == p)) {
+                Effect::Del
+            } else {
+                Effect::None
+            }
+        })
+        .collect()
+}
+
+#[test]
+fn a_learned_satellites_model_solves_train_tasks() {
+    let d = domain("satellites");
+    let demos = demos(&d, 100);
+    let t = Transitions::from_demos(&demos, 0);
+    let (sat, obj) = (
+        d.type_id("satellite").unwrap(),
+        d.type_id("object").unwrap(),
+    );
+    let mut pool = Pool::default();
+    for (pred, types, hidden, steps) in [
+        ("Sees", vec![sat, obj], 64, 1000),
+        ("IsCalibrated", vec![sat], 32, 400),
+        ("HasChemX", vec![obj], 32, 400),
+        ("HasChemY", vec![obj], 32, 400),
+    ] {
+        let group = Group {
+            binding: vec![0; types.len()],
+            types,
+        };
+        let v = oracle_vector(&d, pred);
+        let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
+        let job = Job {
+            train: Labels::new(&data.train, &v),
+            val: Labels::new(&data.val, &v),
+            seed: 0,
+        };
+        let cfg = TrainConfig {
+            hidden,
+            steps,
+            ..TrainConfig::default()
+        };
+        let classifier = train_stack(&data.train, &data.val, &data.normaliser, &[job], &cfg)
+            .unwrap()
+            .remove(0);
+        let base = pool.bases.len();
+        pool.predicates.push(Invented {
+            name: format!("P{}", pool.predicates.len() + 1),
+            base,
+            form: Form::BASIC,
+            types: group.types.clone(),
+            binding: group.binding.clone(),
+            vector: v.clone(),
+            guidance: 0.0,
+            agreement: None,
+        });
+        if pred == "Sees" {
+            // ViewClear as the variant ∀o ¬Sees(s, o).
+            pool.predicates.push(Invented {
+                name: format!("P{}", pool.predicates.len() + 1),
+                base,
+                form: Form {
+                    negated: true,
+                    quantified: [None, Some(Quantifier::Forall)],
+                },
+                types: vec![sat],
+                binding: vec![0],
+                vector: oracle_vector(&d, "ViewClear"),
+                guidance: 0.0,
+                agreement: None,
+            });
+        }
+        pool.bases.push(Base {
+            group,
+            vector: v,
+            classifier,
+        });
+    }
+    let model = learn(&d, &demos, pool, &LearnConfig::for_domain(&d, 0)).unwrap();
+    let names: Vec<&str> = model.predicates.iter().map(|p| p.1.as_str()).collect();
+    for op in &model.operators {
+        let show = |v: &[ivntr_compiler::ir::LiftedAtom]| -> Vec<String> {
+            v.iter()
+                .map(|a| format!("{}{:?}", model.predicates[a.pred].1, a.args))
+                .collect()
+        };
+        eprintln!(
+            "{}: pre {:?} add {:?} del {:?} sampler {:?}",
+            op.name,
+            show(&op.pre),
+            show(&op.add),
+            show(&op.del),
+            model.samplers[model
+                .operators
+                .iter()
+                .position(|o| o.name == op.name)
+                .unwrap()]
+            .as_ref()
+            .map(|s| s.loss)
+        );
+    }
+    eprintln!("selected {names:?}, J {:?}", model.selection.0);
+    assert!(
+        model.selection.0.by_steps < 3e5,
+        "at most 3 of 100 demos not reproduced"
+    );
+
+    let mut machine = Machine::new(&d);
+    let mut solved = 0;
+    let n = 10;
+    for i in 0..n {
+        let task = generate_one(&d, Dist::Train, 10_000, i).unwrap();
+        let r = plan(
+            &d,
+            &mut LearnedAbstraction::new(&d, &model),
+            &model.operators,
+            &mut LearnedSampler::new(&model),
+            &task,
+            &Settings::from_domain(&d, 0),
+        )
+        .unwrap();
+        eprintln!("task {i}: {:?} {:?}", r.outcome, r.detail);
+        if r.outcome == Outcome::Solved {
+            let mut rng = Rng::seed_from_u64(0);
+            let (_, reached) = execute(&mut machine, &task, &r.actions, &mut rng).unwrap();
+            solved += reached as usize;
+        }
+    }
+    eprintln!("solved {solved}/{n}");
+    // A floor, not the target (Table I: 99.2% train): the Gaussian samplers have no
+    // rejection classifier yet, and a MoveTo proposal the Sees classifier misjudges fails
+    // Calibrate's guard (8/10 when written).
+    assert!(solved >= 7, "{solved}/{n}");
+}
