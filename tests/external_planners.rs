@@ -34,7 +34,9 @@ fn fast_downward_solves_exported_problems_and_val_accepts_the_plans() {
         return;
     };
     let root = std::env::temp_dir().join(format!("ivntr-fd-{}", std::process::id()));
-    for domain in ["satellites", "blocks"] {
+    // Every bundled domain: the exported oracle PDDL must pass Fast Downward's translator and
+    // search, and VAL must accept the plans.
+    for domain in ivntr_domains::BUNDLED.iter().map(|b| b.name) {
         let dir = root.join(domain);
         std::fs::create_dir_all(&dir).unwrap();
         let tasks = dir.join("tasks.json");

@@ -40,6 +40,7 @@ builtins! {
     Normalize = "normalize", InTriangle = "in_triangle", AngleBetween = "angle_between",
     MakePose2 = "pose2", MakePose3 = "pose3", Compose = "compose", Inverse = "inverse",
     Transform = "transform", Position = "position", Yaw = "yaw", QuatFromRpy = "quat_from_rpy",
+    XAxis = "x_axis", ZAxis = "z_axis", Planar = "planar", Lift = "lift", LookAt = "look_at",
     Centroid = "centroid",
     Index = "index", Len = "len", Range = "range", Take = "take", Drop = "drop",
     Concat = "concat", Chunk = "chunk", Shuffle = "shuffle",
@@ -160,6 +161,35 @@ impl Builtin {
                 match &args[0] {
                     Ty::Pose2 | Ty::Pose3 | Ty::Error => Ok(Ty::Real),
                     _ => Err("`yaw` takes a pose".into()),
+                }
+            }
+            XAxis | ZAxis => {
+                expect_n(self, args, 1)?;
+                match &args[0] {
+                    Ty::Pose3 | Ty::Error => Ok(Ty::Vec(3)),
+                    _ => Err(format!("`{}` takes a pose3", self.name())),
+                }
+            }
+            Planar => {
+                expect_n(self, args, 1)?;
+                match &args[0] {
+                    Ty::Pose3 | Ty::Error => Ok(Ty::Pose2),
+                    _ => Err("`planar` takes a pose3".into()),
+                }
+            }
+            Lift => {
+                expect_n(self, args, 2)?;
+                match (&args[0], &args[1]) {
+                    (Ty::Pose2 | Ty::Error, z) if z.is_real() => Ok(Ty::Pose3),
+                    _ => Err("`lift(pose, z)` takes a pose2 and a real".into()),
+                }
+            }
+            LookAt => {
+                expect_n(self, args, 3)?;
+                if args.iter().all(|a| a.fits(&Ty::Vec(3))) {
+                    Ok(Ty::Pose3)
+                } else {
+                    Err("`look_at(eye, target, up)` takes three vec[3]".into())
                 }
             }
             Centroid => {
@@ -338,6 +368,37 @@ impl Builtin {
                 Value::Pose3(p) => Value::Num(iso3(p).rotation.euler_angles().2),
                 _ => return Err("yaw of a non-pose".into()),
             },
+            XAxis | ZAxis => match &a[0] {
+                Value::Pose3(p) => {
+                    let axis = if self == XAxis {
+                        Vector3::x()
+                    } else {
+                        Vector3::z()
+                    };
+                    let v = iso3(p).rotation * axis;
+                    Value::Vec(VecVal::from_slice(&[v.x, v.y, v.z]))
+                }
+                _ => return Err(format!("`{}` of a non-pose3", self.name())),
+            },
+            Planar => match &a[0] {
+                Value::Pose3(p) => Value::Pose2([p[0], p[1], iso3(p).rotation.euler_angles().2]),
+                _ => return Err("`planar` of a non-pose3".into()),
+            },
+            Lift => match &a[0] {
+                Value::Pose2(p) => {
+                    let q = UnitQuaternion::from_euler_angles(0.0, 0.0, p[2]);
+                    Value::Pose3([p[0], p[1], n(1), q.w, q.i, q.j, q.k])
+                }
+                _ => return Err("`lift` of a non-pose2".into()),
+            },
+            LookAt => {
+                let (e, t, u) = (a[0].floats(), a[1].floats(), a[2].floats());
+                look_at(
+                    Vector3::new(e[0], e[1], e[2]),
+                    Vector3::new(t[0], t[1], t[2]),
+                    Vector3::new(u[0], u[1], u[2]),
+                )?
+            }
             Centroid => {
                 let c = a[0].floats();
                 let k = (c.len() / 3).max(1) as f64;
@@ -463,6 +524,32 @@ pub fn in_triangle(p: [f64; 2], a: [f64; 2], b: [f64; 2], c: [f64; 2]) -> bool {
     s1 == s2 && s2 == s3
 }
 
+/// The pose at `eye` whose x-axis points at `target` and whose z-axis is `up` with its
+/// component along x removed: a camera looking at a point, kept upright. An error when `eye`
+/// and `target` coincide, where no view direction is defined.
+fn look_at(eye: Vector3<f64>, target: Vector3<f64>, up: Vector3<f64>) -> Result<Value, String> {
+    let x = target - eye;
+    if x.norm() < 1e-12 {
+        return Err("`look_at` needs an eye apart from its target".into());
+    }
+    let x = x.normalize();
+    let mut z = up - x * up.dot(&x);
+    if z.norm() < 1e-9 {
+        // Looking along `up`: any upright is as good as another, so take the world axis least
+        // aligned with the view (deterministic, and a learned sampler may propose this pose).
+        let axis = (0..3)
+            .min_by(|&i, &j| x[i].abs().total_cmp(&x[j].abs()))
+            .unwrap_or(2);
+        let w = Vector3::ith(axis, 1.0);
+        z = w - x * w.dot(&x);
+    }
+    let z = z.normalize();
+    let y = z.cross(&x);
+    let r = nalgebra::Rotation3::from_basis_unchecked(&[x, y, z]);
+    let q = UnitQuaternion::from_rotation_matrix(&r);
+    Ok(Value::Pose3([eye.x, eye.y, eye.z, q.w, q.i, q.j, q.k]))
+}
+
 fn iso2(p: &[f64; 3]) -> Isometry2<f64> {
     Isometry2::from_parts(Vector2::new(p[0], p[1]).into(), UnitComplex::new(p[2]))
 }
@@ -480,4 +567,112 @@ fn pose3_value(i: Isometry3<f64>) -> Value {
     let t = i.translation.vector;
     let q = i.rotation;
     Value::Pose3([t.x, t.y, t.z, q.w, q.i, q.j, q.k])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn v3(x: f64, y: f64, z: f64) -> Value {
+        Value::Vec(VecVal::from_slice(&[x, y, z]))
+    }
+
+    fn pose3(x: f64, y: f64, z: f64, roll: f64, pitch: f64, yaw: f64) -> Value {
+        let q = UnitQuaternion::from_euler_angles(roll, pitch, yaw);
+        Value::Pose3([x, y, z, q.w, q.i, q.j, q.k])
+    }
+
+    fn close(a: &Value, b: &[f64]) {
+        let a = a.floats();
+        assert_eq!(a.len(), b.len());
+        for (x, y) in a.iter().zip(b) {
+            assert!((x - y).abs() < 1e-9, "{a:?} vs {b:?}");
+        }
+    }
+
+    #[test]
+    fn compose_and_inverse_cancel() {
+        let p = pose3(1.0, 2.0, 0.5, 0.2, -0.4, 2.5);
+        let q = pose3(-0.3, 0.7, 1.1, -1.0, 0.3, -2.0);
+        let pq = Builtin::Compose.eval(&[p.clone(), q.clone()]).unwrap();
+        let inv = Builtin::Inverse.eval(&[p]).unwrap();
+        let back = Builtin::Compose.eval(&[inv, pq]).unwrap();
+        let (b, q) = (back.floats(), q.floats());
+        // Quaternions double-cover rotations: compare up to sign.
+        let s = if b[3] * q[3] + b[4] * q[4] + b[5] * q[5] + b[6] * q[6] < 0.0 {
+            -1.0
+        } else {
+            1.0
+        };
+        for i in 0..7 {
+            let f = if i < 3 { 1.0 } else { s };
+            assert!((b[i] - f * q[i]).abs() < 1e-9, "{b:?} vs {q:?}");
+        }
+    }
+
+    #[test]
+    fn axes_of_a_rotated_pose() {
+        let p = pose3(0.0, 0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2);
+        close(
+            &Builtin::XAxis.eval(std::slice::from_ref(&p)).unwrap(),
+            &[0.0, 1.0, 0.0],
+        );
+        close(&Builtin::ZAxis.eval(&[p]).unwrap(), &[0.0, 0.0, 1.0]);
+        let pitched = pose3(0.0, 0.0, 0.0, 0.0, std::f64::consts::FRAC_PI_2, 0.0);
+        close(&Builtin::XAxis.eval(&[pitched]).unwrap(), &[0.0, 0.0, -1.0]);
+    }
+
+    #[test]
+    fn planar_and_lift_round_trip_the_se2_part() {
+        let p = pose3(1.0, -2.0, 0.9, 0.0, 0.0, -2.8);
+        let s = Builtin::Planar.eval(std::slice::from_ref(&p)).unwrap();
+        close(&s, &[1.0, -2.0, -2.8]);
+        let l = Builtin::Lift.eval(&[s, Value::Num(0.9)]).unwrap();
+        close(&l, p.floats());
+        // Roll and pitch are dropped by `planar`; yaw survives.
+        let tilted = pose3(0.0, 0.0, 0.0, 0.3, 0.2, 1.0);
+        let y = Builtin::Planar.eval(&[tilted]).unwrap().floats()[2];
+        assert!((y - 1.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn look_at_points_x_at_the_target_and_keeps_z_up() {
+        let eye = v3(1.0, 0.0, 1.0);
+        let p = Builtin::LookAt
+            .eval(&[eye, v3(0.0, 0.0, 1.0), v3(0.0, 0.0, 1.0)])
+            .unwrap();
+        close(
+            &Builtin::XAxis.eval(std::slice::from_ref(&p)).unwrap(),
+            &[-1.0, 0.0, 0.0],
+        );
+        close(
+            &Builtin::ZAxis.eval(std::slice::from_ref(&p)).unwrap(),
+            &[0.0, 0.0, 1.0],
+        );
+        close(&Builtin::Position.eval(&[p]).unwrap(), &[1.0, 0.0, 1.0]);
+        // Looking straight down still gives a frame; looking at itself does not.
+        let down = Builtin::LookAt
+            .eval(&[v3(0.0, 0.0, 1.0), v3(0.0, 0.0, 0.0), v3(0.0, 0.0, 1.0)])
+            .unwrap();
+        close(&Builtin::XAxis.eval(&[down]).unwrap(), &[0.0, 0.0, -1.0]);
+        assert!(
+            Builtin::LookAt
+                .eval(&[v3(1.0, 1.0, 1.0), v3(1.0, 1.0, 1.0), v3(0.0, 0.0, 1.0)])
+                .is_err()
+        );
+    }
+
+    #[test]
+    fn new_pose_builtins_check_their_types() {
+        assert_eq!(Builtin::XAxis.check(&[Ty::Pose3]), Ok(Ty::Vec(3)));
+        assert!(Builtin::XAxis.check(&[Ty::Pose2]).is_err());
+        assert_eq!(Builtin::Lift.check(&[Ty::Pose2, Ty::Real]), Ok(Ty::Pose3));
+        assert!(Builtin::Lift.check(&[Ty::Pose3, Ty::Real]).is_err());
+        assert_eq!(Builtin::Planar.check(&[Ty::Pose3]), Ok(Ty::Pose2));
+        assert!(
+            Builtin::LookAt
+                .check(&[Ty::Vec(3), Ty::Vec(2), Ty::Vec(3)])
+                .is_err()
+        );
+    }
 }

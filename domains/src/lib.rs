@@ -2,6 +2,8 @@
 //! builtins those specs may call.
 
 mod natives;
+pub mod region;
+pub mod spot_arm;
 
 pub use natives::natives;
 
@@ -31,6 +33,12 @@ pub const BUNDLED: &[Bundled] = &[
         file: "blocks.ivn",
         source: include_str!("../specs/blocks.ivn"),
         summary: "a gripper packs pairs of cubes into two-level towers",
+    },
+    Bundled {
+        name: "measure-mul",
+        file: "measure-mul.ivn",
+        source: include_str!("../specs/measure-mul.ivn"),
+        summary: "a Spot calibrates its hand camera on one target, then measures every target",
     },
 ];
 

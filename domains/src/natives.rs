@@ -1,9 +1,12 @@
 //! Native builtins: geometry that is clearer, faster or more robust in Rust than in the
 //! expression language. Each is registered with its signature; the compiler type-checks calls.
 
+use crate::region::ConvexRegion;
+use crate::spot_arm;
 use ivntr_compiler::natives::{NativeSpec, Natives};
 use ivntr_compiler::types::Ty;
-use ivntr_compiler::value::Value;
+use ivntr_compiler::value::{Value, VecVal};
+use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
 /// The natives every bundled spec may declare.
 pub fn natives() -> Natives {
@@ -22,7 +25,97 @@ pub fn natives() -> Natives {
         func: box_cloud,
         doc: "the 8 corners of an axis-aligned cube of edge `size` centred at `c`, as a point cloud",
     });
+    n.register(NativeSpec {
+        name: "spot_fk",
+        params: vec![Ty::Pose3, Ty::Vec(6)],
+        ret: Ty::Pose3,
+        func: spot_fk,
+        doc: "the Spot hand pose (world) for a body pose (world) and six arm joint angles; error outside the joint limits",
+    });
+    n.register(NativeSpec {
+        name: "spot_reachable",
+        params: vec![Ty::Pose3, Ty::Pose3],
+        ret: Ty::Bool,
+        func: spot_reachable,
+        doc: "whether the Spot arm's IK reaches the hand pose (world) from the body pose (world) within tolerance",
+    });
+    n.register(NativeSpec {
+        name: "in_region4",
+        params: vec![Ty::Vec(2), Ty::Vec(8)],
+        ret: Ty::Bool,
+        func: in_region4,
+        doc: "whether point p lies in the convex hull of four corners `x0 y0 ... x3 y3` (any order)",
+    });
+    n.register(NativeSpec {
+        name: "project_region4",
+        params: vec![Ty::Vec(2), Ty::Vec(8), Ty::Real],
+        ret: Ty::Vec(2),
+        func: project_region4,
+        doc: "the point nearest to p at least `margin` inside the convex hull of four corners",
+    });
     n
+}
+
+/// A pose3 value as an isometry (the compiler normalises quaternions when it builds poses).
+fn isometry(v: &Value) -> Result<Isometry3<f64>, String> {
+    let p = v.floats();
+    if p.len() != 7 || p.iter().any(|x| !x.is_finite()) {
+        return Err(format!("{p:?} is not a finite pose3"));
+    }
+    let q = Quaternion::new(p[3], p[4], p[5], p[6]);
+    if q.norm() < 1e-12 {
+        return Err("pose3 with a zero quaternion".into());
+    }
+    Ok(Isometry3::from_parts(
+        Translation3::new(p[0], p[1], p[2]),
+        UnitQuaternion::from_quaternion(q),
+    ))
+}
+
+fn pose3_value(i: &Isometry3<f64>) -> Value {
+    let (t, q) = (i.translation.vector, i.rotation);
+    Value::Pose3([t.x, t.y, t.z, q.w, q.i, q.j, q.k])
+}
+
+fn spot_fk(a: &[Value]) -> Result<Value, String> {
+    let body = isometry(&a[0])?;
+    let q: [f64; spot_arm::JOINTS] = a[1]
+        .floats()
+        .try_into()
+        .map_err(|_| "spot_fk takes six joint angles".to_string())?;
+    if !spot_arm::within_limits(&q) {
+        return Err(format!(
+            "arm joints {q:?} lie outside the Spot joint limits"
+        ));
+    }
+    Ok(pose3_value(&spot_arm::hand_in_world(&body, &q)))
+}
+
+fn spot_reachable(a: &[Value]) -> Result<Value, String> {
+    Ok(Value::Bool(spot_arm::reachable(
+        &isometry(&a[0])?,
+        &isometry(&a[1])?,
+    )))
+}
+
+/// A planar point argument.
+fn point(v: &Value) -> Result<[f64; 2], String> {
+    v.floats()
+        .try_into()
+        .map_err(|_| "a region point is a vec[2]".to_string())
+}
+
+fn in_region4(a: &[Value]) -> Result<Value, String> {
+    let p = point(&a[0])?;
+    Ok(Value::Bool(
+        ConvexRegion::from_flat(a[1].floats())?.contains(p),
+    ))
+}
+
+fn project_region4(a: &[Value]) -> Result<Value, String> {
+    let p = point(&a[0])?;
+    let q = ConvexRegion::from_flat(a[1].floats())?.project(p, a[2].num())?;
+    Ok(Value::Vec(VecVal::from_slice(&q)))
 }
 
 fn segment_distance(a: &[Value]) -> Result<Value, String> {
@@ -56,7 +149,6 @@ fn box_cloud(a: &[Value]) -> Result<Value, String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use ivntr_compiler::value::VecVal;
 
     fn v2(x: f64, y: f64) -> Value {
         Value::Vec(VecVal::from_slice(&[x, y]))

@@ -68,3 +68,31 @@ pub fn holds(d: &Domain, s: &State, pred: &str, args: &[&str]) -> bool {
     let args: Vec<ObjId> = args.iter().map(|a| obj(s, a)).collect();
     m.predicate(p, &args, s).expect("evaluates")
 }
+
+/// Writes a structured feature (a pose, a vector) component by component.
+pub fn set_floats(d: &Domain, s: &mut State, o: &str, f: &str, v: &[f64]) {
+    let i = offset(d, s, o, f);
+    s.data[i..i + v.len()].copy_from_slice(v);
+}
+
+/// Reads `n` floats of a structured feature.
+pub fn get_floats(d: &Domain, s: &State, o: &str, f: &str, n: usize) -> Vec<f64> {
+    let i = offset(d, s, o, f);
+    s.data[i..i + n].to_vec()
+}
+
+/// A pose3 `[x y z qw qx qy qz]` with yaw `yaw` and pitch `pitch` (radians).
+pub fn pose3(x: f64, y: f64, z: f64, pitch: f64, yaw: f64) -> [f64; 7] {
+    let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, pitch, yaw);
+    [x, y, z, q.w, q.i, q.j, q.k]
+}
+
+/// A pose3 as an isometry.
+pub fn iso(p: &[f64]) -> nalgebra::Isometry3<f64> {
+    nalgebra::Isometry3::from_parts(
+        nalgebra::Translation3::new(p[0], p[1], p[2]),
+        nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            p[3], p[4], p[5], p[6],
+        )),
+    )
+}
