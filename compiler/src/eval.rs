@@ -134,6 +134,11 @@ impl<'d> Machine<'d> {
         self.stack.truncate(base);
     }
 
+    /// Writes a slot of the frame at `base`.
+    pub fn set_local(&mut self, base: usize, slot: u32, v: Value) {
+        self.stack[base + slot as usize] = v;
+    }
+
     /// Reads a slot of the frame at `base`.
     pub fn local(&self, base: usize, slot: u32) -> &Value {
         &self.stack[base + slot as usize]

@@ -257,6 +257,9 @@ pub struct Controller {
     pub constraints: Vec<LinearConstraint>,
     /// When false the step is a no-op.
     pub guard: Option<Expr>,
+    /// The effect block's `let` bindings, evaluated in order on the pre-state before the
+    /// assignments (which may read them).
+    pub lets: Vec<(Slot, Expr)>,
     /// Simultaneous assignments.
     pub effects: Vec<Effect>,
     /// Frame size for the guard and effects.

@@ -147,6 +147,10 @@ pub fn step(
                 applied: false,
             });
         }
+        for (slot, v) in &c.lets {
+            let v = machine.expr(v, base, state, &mut Some(&mut *rng))?;
+            machine.set_local(base, *slot, v);
+        }
         let mut values = Vec::with_capacity(c.effects.len());
         for e in &c.effects {
             values.push(machine.expr(&e.value, base, state, &mut Some(&mut *rng))?);
@@ -166,4 +170,61 @@ pub fn step(
     })();
     machine.pop_frame(base);
     result.map_err(SimError::Runtime)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ir::Dist;
+    use crate::natives::Natives;
+    use rand::SeedableRng;
+
+    const SPEC: &str = "domain d
+type ball { x: real, y: real, z: real }
+goal Far(b: ball) = b.x > 2
+controller Kick(b: ball) {
+  effect {
+    let n = uniform(0, 1)
+    b.x = b.x + n
+    let m = n * 2
+    b.y = b.y + n
+    b.z = m
+  }
+}
+tasks {
+  train { ball: 1 }
+  test { ball: 1 }
+  init { for b: ball { b.x = 0; b.y = 0; b.z = 0 } }
+  goal { for b: ball { achieve Far(b) } }
+}";
+
+    #[test]
+    fn an_effect_let_is_one_draw_shared_by_its_assignments() {
+        let domain = crate::compile(SPEC, &Natives::new())
+            .domain
+            .expect("compiles");
+        let task = crate::taskgen::generate(&domain, Dist::Train, 1, 0)
+            .unwrap()
+            .remove(0);
+        let mut m = Machine::new(&domain);
+        let draw = |seed| {
+            let r = step(
+                &mut Machine::new(&domain),
+                &task.init,
+                0,
+                &[0],
+                &[],
+                &mut Rng::seed_from_u64(seed),
+            )
+            .unwrap();
+            r.state.data.clone()
+        };
+        let s = step(&mut m, &task.init, 0, &[0], &[], &mut Rng::seed_from_u64(1)).unwrap();
+        let (x, y, z) = (s.state.data[0], s.state.data[1], s.state.data[2]);
+        assert!(x > 0.0 && x < 1.0);
+        assert_eq!(x, y, "both assignments read the same draw");
+        assert_eq!(z, 2.0 * x, "a later let sees an earlier one");
+        assert_eq!(draw(1), s.state.data);
+        assert_ne!(draw(2), s.state.data);
+    }
 }

@@ -40,6 +40,12 @@ pub const BUNDLED: &[Bundled] = &[
         source: include_str!("../specs/measure-mul.ivn"),
         summary: "a Spot calibrates its hand camera on one target, then measures every target",
     },
+    Bundled {
+        name: "climb-measure",
+        file: "climb-measure.ivn",
+        source: include_str!("../specs/climb-measure.ivn"),
+        summary: "a Spot measures low targets from the ground and high ones from a stair it carries there",
+    },
 ];
 
 /// Looks a bundled domain up by name.

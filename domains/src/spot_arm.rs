@@ -319,4 +319,44 @@ mod tests {
             }
         }
     }
+
+    /// Prints which hand positions (body frame) the IK reaches, looking forward and looking
+    /// down: the map the Climb specs' standing distances and heights were chosen from.
+    /// `cargo test --release -p ivntr-domains workspace_map -- --ignored --nocapture`
+    #[test]
+    #[ignore]
+    fn workspace_map() {
+        let h = fk(&[0.0; JOINTS]);
+        println!(
+            "q=0: p {:?} x-axis {:?}",
+            h.translation.vector,
+            h.rotation * Vector3::x()
+        );
+        let s = fk(&[0.0, -3.0, 3.0, 0.0, 0.0, 0.0]);
+        println!(
+            "stowish: p {:?} x-axis {:?}",
+            s.translation.vector,
+            s.rotation * Vector3::x()
+        );
+        for z in [-0.3, -0.2, -0.1, 0.0] {
+            let mut row = String::new();
+            for x in [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2] {
+                let t = Isometry3::from_parts(
+                    Translation3::new(x, 0.0, z),
+                    UnitQuaternion::from_euler_angles(0.0, FRAC_PI_2, 0.0),
+                );
+                row.push(if ik(&t).is_some() { '#' } else { '.' });
+            }
+            println!("down z {z:.1}: {row}");
+        }
+        for z in [0.0, 0.2, 0.4, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1] {
+            let mut row = String::new();
+            for x in [0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0, 1.1, 1.2] {
+                let t =
+                    Isometry3::from_parts(Translation3::new(x, 0.0, z), UnitQuaternion::identity());
+                row.push(if ik(&t).is_some() { '#' } else { '.' });
+            }
+            println!("z {z:.1}: {row}");
+        }
+    }
 }

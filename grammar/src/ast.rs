@@ -197,8 +197,23 @@ pub struct Controller {
     pub guard: Option<Expr>,
     /// Simultaneous feature assignments, evaluated on the pre-state.
     pub effects: Vec<Assign>,
+    /// `let` bindings of the effect block, in order, each with the number of assignments
+    /// written before it (it is in scope for the assignments after it).
+    pub effect_lets: Vec<EffectLet>,
     /// Oracle operators explaining this controller.
     pub oracles: Vec<OracleOp>,
+}
+
+/// `let x = e` inside an `effect` block: a value (often a random draw) shared by the
+/// assignments after it, so one noise sample can move a body and the hand it carries.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EffectLet {
+    /// The bound name.
+    pub name: Ident,
+    /// Its value, evaluated on the pre-state.
+    pub value: Expr,
+    /// How many assignments precede it in the block.
+    pub after: usize,
 }
 
 /// `x in [lo, hi]`

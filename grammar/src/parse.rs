@@ -470,6 +470,7 @@ impl Builder {
             constraints: Vec::new(),
             guard: None,
             effects: Vec::new(),
+            effect_lets: Vec::new(),
             oracles: Vec::new(),
         };
         for q in i {
@@ -504,7 +505,18 @@ impl Builder {
                 }
                 Rule::effect => {
                     for a in q.into_inner() {
+                        let rule = a.as_rule();
                         let mut ai = a.into_inner();
+                        if rule == Rule::let_stmt {
+                            let name = ident(ai.next().expect("name"));
+                            let value = self.expr(ai.next().expect("v"))?;
+                            c.effect_lets.push(EffectLet {
+                                name,
+                                value,
+                                after: c.effects.len(),
+                            });
+                            continue;
+                        }
                         let target = self.lvalue(ai.next().expect("lv"));
                         let value = self.expr(ai.next().expect("v"))?;
                         c.effects.push(Assign { target, value });

@@ -435,7 +435,13 @@ impl Lowerer<'_> {
         body.kind = BodyKind::Effect;
         let mut effects = Vec::new();
         let mut assigned: HashMap<(usize, usize), Span> = HashMap::new();
-        for a in &c.effects {
+        let mut lets = Vec::new();
+        let mut pending = c.effect_lets.iter().peekable();
+        for (i, a) in c.effects.iter().enumerate() {
+            while let Some(l) = pending.next_if(|l| l.after <= i) {
+                let (v, vt) = self.expr(&l.value, &mut body);
+                lets.push((body.bind(&l.name.name, vt, l.name.span, false), v));
+            }
             let (value, vty) = self.expr(&a.value, &mut body);
             let Some(field) = &a.target.field else {
                 self.error(
@@ -521,6 +527,11 @@ impl Lowerer<'_> {
                 value,
             });
         }
+        // Bindings after the last assignment are still evaluated (they may draw), in order.
+        for l in pending {
+            let (v, vt) = self.expr(&l.value, &mut body);
+            lets.push((body.bind(&l.name.name, vt, l.name.span, false), v));
+        }
         let id = self.domain.controllers.len();
         self.domain.controllers.push(Controller {
             name: c.name.name.clone(),
@@ -528,6 +539,7 @@ impl Lowerer<'_> {
             params: params.clone(),
             constraints,
             guard,
+            lets,
             effects,
             slots: body.max,
         });
