@@ -5,6 +5,7 @@ mod cmd;
 mod fail;
 mod load;
 mod planning;
+mod render;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -89,6 +90,9 @@ enum Command {
         /// Print as JSON.
         #[arg(long)]
         json: bool,
+        /// Write a top view (SVG) of every executed state to this folder.
+        #[arg(long)]
+        render: Option<PathBuf>,
         #[command(flatten)]
         args: planning::PlanArgs,
     },
@@ -230,8 +234,9 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             task,
             seed,
             json,
+            render,
             args,
-        } => planning::plan_cmd(&spec, &tasks, task, &args, seed, json),
+        } => planning::plan_cmd(&spec, &tasks, task, &args, seed, json, render.as_deref()),
         Command::Eval {
             spec,
             dist,

@@ -206,6 +206,7 @@ pub fn plan_cmd(
     args: &PlanArgs,
     seed: u64,
     json: bool,
+    render: Option<&Path>,
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
@@ -229,6 +230,9 @@ pub fn plan_cmd(
     for i in chosen {
         let (r, reached) =
             solve_one(&domain, &all[i], &settings, seed).map_err(|e| plan_failure(&src, e))?;
+        if let Some(dir) = render {
+            crate::render::render_plan(&domain, dir, i, &all[i], &r.actions, seed)?;
+        }
         let names = &all[i].init.objects.names;
         if json {
             out.push(serde_json::json!({

@@ -233,3 +233,50 @@ fn malformed_demonstrations_are_rejected_with_a_reason() {
             .contains("for domain")
     );
 }
+
+#[test]
+fn render_draws_every_executed_state_of_a_spot_plan() {
+    let dir = std::env::temp_dir().join(format!("ivntr-render-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let tasks = dir.join("t.json");
+    let out = ivntr(&[
+        "tasks",
+        "climb-measure",
+        "--dist",
+        "test",
+        "-n",
+        "1",
+        "-o",
+        tasks.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let views = dir.join("views");
+    let plans = json(&ivntr(&[
+        "plan",
+        "climb-measure",
+        "--tasks",
+        tasks.to_str().unwrap(),
+        "--json",
+        "--render",
+        views.to_str().unwrap(),
+    ]));
+    let steps = plans[0]["actions"].as_array().unwrap().len();
+    let mut files: Vec<_> = std::fs::read_dir(&views)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().into_string().unwrap())
+        .collect();
+    files.sort();
+    assert_eq!(files.len(), steps + 1, "{files:?}");
+    assert_eq!(files[0], "task-000-00.svg");
+    let first = std::fs::read_to_string(views.join(&files[0])).unwrap();
+    assert!(first.starts_with("<svg") && first.trim_end().ends_with("</svg>"));
+    // The map's two hulls, the robot, both targets and every stair are drawn and labelled.
+    assert_eq!(first.matches("fill=\"#eef5ea\"").count(), 2);
+    for name in ["robot0", "target0", "target1", "stair0"] {
+        assert!(first.contains(name), "{name} missing");
+    }
+    let last = std::fs::read_to_string(views.join(files.last().unwrap())).unwrap();
+    assert!(last.contains("Measure("), "the caption names the last step");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -46,6 +46,12 @@ pub const BUNDLED: &[Bundled] = &[
         source: include_str!("../specs/climb-measure.ivn"),
         summary: "a Spot measures low targets from the ground and high ones from a stair it carries there",
     },
+    Bundled {
+        name: "climb-transport",
+        file: "climb-transport.ivn",
+        source: include_str!("../specs/climb-transport.ivn"),
+        summary: "a Spot picks its target and puts it onto the other, climbing stairs to high ones",
+    },
 ];
 
 /// Looks a bundled domain up by name.

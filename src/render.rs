@@ -1,0 +1,332 @@
+//! `ivntr plan --render DIR`: a top view of each state of an executed plan as SVG.
+//!
+//! The view is generic over specs: every object with a pose feature is drawn at its pose, with
+//! its x-axis as a heading line and its name and height as a label. A few spec conventions add
+//! detail: a type with `body` and `hand` poses is a legged robot (its 0.85 × 0.25 m footprint
+//! and its hand, joined to the body), a type named `stair` is a square platform of side
+//! `STAIR_SIZE` (0.55 m if the spec has no such constant), an object whose `measured` or
+//! `achieved` feature is set is filled, and one whose `held` feature is set is dashed.
+//! Constants named `MAP` or `HULL_*` holding four corners (`vec[8]`) are the allowed regions.
+
+use crate::fail::{Failure, write_atomic};
+use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::simulator::step;
+use ivntr_compiler::state::{State, Task};
+use ivntr_compiler::types::FeatureKind;
+use ivntr_compiler::value::Value;
+use ivntr_planner::refine::Action;
+use rand::SeedableRng;
+use std::fmt::Write;
+use std::path::Path;
+
+/// Pixels per metre.
+const SCALE: f64 = 80.0;
+/// The robot footprint (length, width) in metres, as in the reference.
+const FOOTPRINT: (f64, f64) = (0.85, 0.25);
+
+/// A planar pose read from a state: x, y, yaw, and z when the pose is 3-D.
+#[derive(Clone, Copy)]
+struct Planar {
+    x: f64,
+    y: f64,
+    yaw: f64,
+    z: Option<f64>,
+}
+
+fn planar(kind: FeatureKind, f: &[f64]) -> Option<Planar> {
+    match kind {
+        FeatureKind::Pose2 => Some(Planar {
+            x: f[0],
+            y: f[1],
+            yaw: f[2],
+            z: None,
+        }),
+        FeatureKind::Pose3 => {
+            let (w, i, j, k) = (f[3], f[4], f[5], f[6]);
+            Some(Planar {
+                x: f[0],
+                y: f[1],
+                yaw: (2.0 * (w * k + i * j)).atan2(1.0 - 2.0 * (j * j + k * k)),
+                z: Some(f[2]),
+            })
+        }
+        _ => None,
+    }
+}
+
+/// The allowed regions the spec declares, each as corners in counter-clockwise order.
+fn regions(domain: &Domain) -> Vec<Vec<[f64; 2]>> {
+    domain
+        .constants
+        .iter()
+        .filter(|(name, _)| name == "MAP" || name.starts_with("HULL"))
+        .filter_map(|(_, v)| match v {
+            Value::Vec(c) if c.len() == 8 => {
+                let mut pts: Vec<[f64; 2]> = c.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
+                let cx = pts.iter().map(|p| p[0]).sum::<f64>() / 4.0;
+                let cy = pts.iter().map(|p| p[1]).sum::<f64>() / 4.0;
+                pts.sort_by(|a, b| {
+                    (a[1] - cy)
+                        .atan2(a[0] - cx)
+                        .total_cmp(&(b[1] - cy).atan2(b[0] - cx))
+                });
+                Some(pts)
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+fn constant(domain: &Domain, name: &str) -> Option<f64> {
+    domain.constants.iter().find_map(|(n, v)| match v {
+        Value::Num(x) if n == name => Some(*x),
+        _ => None,
+    })
+}
+
+/// One object's drawable facts.
+struct Drawn {
+    name: String,
+    kind: &'static str,
+    pose: Planar,
+    hand: Option<Planar>,
+    done: bool,
+    held: bool,
+}
+
+fn objects(domain: &Domain, state: &State) -> Vec<Drawn> {
+    let o = &state.objects;
+    (0..o.names.len())
+        .filter_map(|i| {
+            let ty = &domain.types[o.types[i]];
+            let at = |name: &str| {
+                ty.feature(name).and_then(|f| {
+                    let s = o.offsets[i] + f.offset;
+                    planar(f.kind, &state.data[s..s + f.kind.width()])
+                })
+            };
+            let flag = |name: &str| {
+                ty.feature(name)
+                    .is_some_and(|f| state.data[o.offsets[i] + f.offset] > 0.5)
+            };
+            let (pose, hand, kind) = match (at("body"), at("hand")) {
+                (Some(b), h @ Some(_)) => (b, h, "robot"),
+                _ => {
+                    let first = ty.features.iter().find_map(|f| {
+                        let s = o.offsets[i] + f.offset;
+                        planar(f.kind, &state.data[s..s + f.kind.width()])
+                    })?;
+                    let kind = if ty.name == "stair" {
+                        "stair"
+                    } else {
+                        "object"
+                    };
+                    (first, None, kind)
+                }
+            };
+            Some(Drawn {
+                name: o.names[i].clone(),
+                kind,
+                pose,
+                hand,
+                done: flag("measured") || flag("achieved"),
+                held: flag("held"),
+            })
+        })
+        .collect()
+}
+
+/// The SVG of one state, with `caption` under the drawing.
+pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
+    let regions = regions(domain);
+    let drawn = objects(domain, state);
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    let pts = regions
+        .iter()
+        .flatten()
+        .copied()
+        .chain(drawn.iter().map(|d| [d.pose.x, d.pose.y]));
+    for p in pts {
+        for k in 0..2 {
+            lo[k] = lo[k].min(p[k]);
+            hi[k] = hi[k].max(p[k]);
+        }
+    }
+    if !lo[0].is_finite() {
+        (lo, hi) = ([0.0, 0.0], [1.0, 1.0]);
+    }
+    let pad = 0.8;
+    let (w, h) = (
+        (hi[0] - lo[0] + 2.0 * pad) * SCALE,
+        (hi[1] - lo[1] + 2.0 * pad) * SCALE,
+    );
+    // World y grows up, SVG y grows down.
+    let px = |x: f64| (x - lo[0] + pad) * SCALE;
+    let py = |y: f64| (hi[1] + pad - y) * SCALE;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="11">"#,
+        w,
+        h + 24.0
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    for r in &regions {
+        let p: Vec<String> = r
+            .iter()
+            .map(|q| format!("{:.1},{:.1}", px(q[0]), py(q[1])))
+            .collect();
+        let _ = writeln!(
+            s,
+            r##"<polygon points="{}" fill="#eef5ea" stroke="#8a8" stroke-width="1"/>"##,
+            p.join(" ")
+        );
+    }
+    let rotated_rect = |s: &mut String, c: Planar, len: f64, wid: f64, style: &str| {
+        let (cs, sn) = (c.yaw.cos(), c.yaw.sin());
+        let corners: Vec<String> = [(1.0, 1.0), (1.0, -1.0), (-1.0, -1.0), (-1.0, 1.0)]
+            .iter()
+            .map(|(a, b)| {
+                let (dx, dy) = (a * len / 2.0, b * wid / 2.0);
+                format!(
+                    "{:.1},{:.1}",
+                    px(c.x + dx * cs - dy * sn),
+                    py(c.y + dx * sn + dy * cs)
+                )
+            })
+            .collect();
+        let _ = writeln!(s, r#"<polygon points="{}" {style}/>"#, corners.join(" "));
+    };
+    let heading = |s: &mut String, c: Planar, len: f64, color: &str| {
+        let _ = writeln!(
+            s,
+            r#"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="{color}" stroke-width="2"/>"#,
+            px(c.x),
+            py(c.y),
+            px(c.x + len * c.yaw.cos()),
+            py(c.y + len * c.yaw.sin())
+        );
+    };
+    let stair = constant(domain, "STAIR_SIZE").unwrap_or(0.55);
+    // Stairs first, so robots standing on them stay visible.
+    let mut order: Vec<&Drawn> = drawn.iter().collect();
+    order.sort_by_key(|d| match d.kind {
+        "stair" => 0,
+        "object" => 1,
+        _ => 2,
+    });
+    for d in order {
+        let dash = if d.held {
+            r#" stroke-dasharray="4 3""#
+        } else {
+            ""
+        };
+        match d.kind {
+            "robot" => {
+                rotated_rect(
+                    &mut s,
+                    d.pose,
+                    FOOTPRINT.0,
+                    FOOTPRINT.1,
+                    r##"fill="#fde7b0" stroke="#b07a00" stroke-width="1.5""##,
+                );
+                heading(&mut s, d.pose, 0.5, "#b07a00");
+                if let Some(hd) = d.hand {
+                    let _ = writeln!(
+                        s,
+                        r##"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#777" stroke-dasharray="3 2"/><circle cx="{:.1}" cy="{:.1}" r="4" fill="#444"/>"##,
+                        px(d.pose.x),
+                        py(d.pose.y),
+                        px(hd.x),
+                        py(hd.y),
+                        px(hd.x),
+                        py(hd.y)
+                    );
+                    heading(&mut s, hd, 0.25, "#444");
+                }
+            }
+            "stair" => rotated_rect(
+                &mut s,
+                d.pose,
+                stair,
+                stair,
+                &format!(r##"fill="#d9d9e8" stroke="#557" stroke-width="1.5"{dash}"##),
+            ),
+            _ => {
+                let fill = if d.done { "#5b5" } else { "white" };
+                let _ = writeln!(
+                    s,
+                    r##"<circle cx="{:.1}" cy="{:.1}" r="7" fill="{fill}" stroke="#c33" stroke-width="2"{dash}/>"##,
+                    px(d.pose.x),
+                    py(d.pose.y)
+                );
+                heading(&mut s, d.pose, 0.35, "#c33");
+            }
+        }
+        let z = d.pose.z.map(|z| format!(" z={z:.2}")).unwrap_or_default();
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}">{}{z}</text>"#,
+            px(d.pose.x) + 9.0,
+            py(d.pose.y) - 9.0,
+            d.name
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="8" y="{:.0}">{}</text>"#,
+        h + 16.0,
+        caption.replace('&', "&amp;").replace('<', "&lt;")
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
+/// Writes `DIR/task-III-KK.svg` for the initial state (KK = 00) and the state after each
+/// executed step, replaying the plan with the same execution seed as the success check.
+pub fn render_plan(
+    domain: &Domain,
+    dir: &Path,
+    index: usize,
+    task: &Task,
+    actions: &[Action],
+    exec_seed: u64,
+) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", dir.display())))?;
+    let mut machine = Machine::new(domain);
+    let mut rng = Rng::seed_from_u64(exec_seed);
+    let mut state = task.init.clone();
+    let names = &task.init.objects.names;
+    let write = |k: usize, state: &State, caption: String| {
+        let path = dir.join(format!("task-{index:03}-{k:02}.svg"));
+        write_atomic(&path, svg(domain, state, &caption).as_bytes())
+    };
+    write(0, &state, format!("task {index}: initial state"))?;
+    for (k, a) in actions.iter().enumerate() {
+        let next = step(
+            &mut machine,
+            &state,
+            a.controller,
+            &a.objects,
+            &a.params,
+            &mut rng,
+        )
+        .map_err(|e| Failure::user(format!("task {index}, step {k}: {e}")))?;
+        state = next.state;
+        let objs: Vec<&str> = a
+            .objects
+            .iter()
+            .map(|&o| names[o as usize].as_str())
+            .collect();
+        let caption = format!(
+            "task {index}, after step {k}: {}({}){}",
+            domain.controllers[a.controller].name,
+            objs.join(", "),
+            if next.applied { "" } else { " — not applied" }
+        );
+        write(k + 1, &state, caption)?;
+    }
+    Ok(())
+}
