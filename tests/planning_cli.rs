@@ -280,3 +280,34 @@ fn render_draws_every_executed_state_of_a_spot_plan() {
     assert!(last.contains("Measure("), "the caption names the last step");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn noisy_demonstrations_are_deterministic_per_seed() {
+    // Climb-Measure's moves add pose noise: the same seed must give the same demonstrations
+    // (states included), byte for byte, and another seed other ones.
+    let dir = std::env::temp_dir().join(format!("ivntr-noisy-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let run = |seed: &str, name: &str| {
+        let path = dir.join(name);
+        let out = ivntr(&[
+            "demos",
+            "climb-measure",
+            "-n",
+            "3",
+            "--seed",
+            seed,
+            "-o",
+            path.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        std::fs::read_to_string(path).unwrap()
+    };
+    let (a, b, c) = (run("5", "a.json"), run("5", "b.json"), run("6", "c.json"));
+    assert_eq!(a, b);
+    assert_ne!(a, c);
+    let _ = std::fs::remove_dir_all(&dir);
+}

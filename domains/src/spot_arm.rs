@@ -8,8 +8,11 @@
 //! The reference solves IK with scipy's SLSQP from two initial guesses and calls it a success
 //! when ‖Δp‖ + ‖ΔR‖_F < 1e-2. We keep the guesses and the acceptance test but solve with damped
 //! least squares (Levenberg–Marquardt on the geometric Jacobian) with the joints projected onto
-//! their limits after every step: deterministic, allocation-free and a few microseconds per call,
-//! where SLSQP is slow and one of the reference's sources of nondeterminism (its §6, item 16).
+//! their limits after every step and a trust region on the step: deterministic and
+//! allocation-free, where SLSQP is slow and one of the reference's sources of nondeterminism
+//! (its §6, item 16). A pose out of the arm's range is rejected in nanoseconds, a reachable one
+//! solved in tens of microseconds, and an in-range unreachable one (every start fails) takes
+//! some hundreds (`ik_timing` below prints the figures).
 
 use nalgebra::{Isometry3, Matrix6, Rotation3, Translation3, UnitQuaternion, Vector3, Vector6};
 use std::f64::consts::{FRAC_PI_2, PI};
@@ -40,14 +43,24 @@ pub const LIMITS: [(f64, f64); JOINTS] = [
 /// Success threshold on ‖Δp‖ + ‖ΔR‖_F, as in the reference.
 pub const IK_TOLERANCE: f64 = 1e-2;
 
+/// An upper bound on the hand's distance from the arm base: the sum of every link's length
+/// (triangle inequality over the chain), the wrist-to-hand offset included.
+const MAX_REACH: f64 = 0.3385 + 0.073 + 0.4033 + 0.11745 + 0.07557;
+
+/// The longest joint step of one iteration, in radians.
+const MAX_STEP: f64 = 1.0;
+
+/// Steps over which a descent must gain 10% of its error to go on.
+const STALL_WINDOW: usize = 10;
+
 /// Iterations per initial guess. Converging solves take 5–20; the cap bounds unreachable poses.
 const MAX_ITERS: usize = 100;
 
-/// Elbow postures `(shoulder pitch, elbow)` to start from: the reference's two (stretched and
-/// folded), then two in between.
+/// Elbow postures `(shoulder pitch, elbow)` to start from: the reference's two (folded, then
+/// stretched, which is singular and so the worse start), then two in between.
 const ELBOWS: [(f64, f64); 4] = [
-    (0.0, 0.0),
     (-3.0 * PI / 4.0, 3.0 * PI / 4.0),
+    (0.0, 0.0),
     (-PI / 4.0, PI / 2.0),
     (-PI / 2.0, PI / 4.0),
 ];
@@ -145,9 +158,19 @@ fn descend(target: &Isometry3<f64>, q0: [f64; JOINTS]) -> ([f64; JOINTS], f64) {
     let (mut hand, mut jac) = fk_jacobian(&q);
     let mut err = pose_error(&hand, target);
     let mut lambda = 1e-2;
-    for _ in 0..MAX_ITERS {
+    let mut window_err = err;
+    for it in 0..MAX_ITERS {
         if err < IK_TOLERANCE * 0.1 {
             break;
+        }
+        // A descent that is converging halves its error within a few steps; one that has not
+        // gained 10% over the last STALL_WINDOW steps sits in a local minimum (or the pose is
+        // out of reach), and another start is the better use of time.
+        if it > 0 && it % STALL_WINDOW == 0 {
+            if err > 0.9 * window_err {
+                break;
+            }
+            window_err = err;
         }
         let e = twist(&hand, target);
         let jt = jac.transpose();
@@ -156,7 +179,13 @@ fn descend(target: &Isometry3<f64>, q0: [f64; JOINTS]) -> ([f64; JOINTS], f64) {
             lambda *= 10.0;
             continue;
         };
-        let dq = jt * y;
+        let mut dq = jt * y;
+        // A trust region on the joints: a linearisation is good for about a radian, and longer
+        // steps overshoot into the limits and get rejected.
+        let longest = dq.amax();
+        if longest > MAX_STEP {
+            dq *= MAX_STEP / longest;
+        }
         let mut trial = q;
         for (v, d) in trial.iter_mut().zip(dq.iter()) {
             *v += d;
@@ -185,10 +214,16 @@ fn descend(target: &Isometry3<f64>, q0: [f64; JOINTS]) -> ([f64; JOINTS], f64) {
 /// when no initial guess converges below [`IK_TOLERANCE`].
 pub fn ik(target: &Isometry3<f64>) -> Option<[f64; JOINTS]> {
     let t = target.translation.vector - body_to_base().translation.vector;
+    // Beyond the summed link lengths no posture reaches: most poses classifiers ask about (a
+    // target across the room) are rejected here without a descent.
+    if t.norm() > MAX_REACH + IK_TOLERANCE {
+        return None;
+    }
     let azimuth = t.y.atan2(t.x);
-    // The reference's two guesses come first; then the same postures turned towards the
-    // target, and wrist rolls of ±π/2, which local descent cannot cross from zero.
-    for turn in [0.0, azimuth] {
+    // The base turned towards the target first (three in four random reachable poses succeed
+    // from the first start), then the reference's own guesses unturned; wrist rolls of ±π/2
+    // cover what local descent cannot cross from zero roll.
+    for turn in [azimuth, 0.0] {
         for roll in [0.0, FRAC_PI_2, -FRAC_PI_2] {
             for (pitch, elbow) in ELBOWS {
                 let q0 = [turn, pitch, elbow, roll, 0.0, -roll];
@@ -288,8 +323,25 @@ mod tests {
         let start = std::time::Instant::now();
         assert!(far.iter().all(|t| ik(t).is_none()));
         println!(
-            "unreachable poses: {:?} per call",
+            "out-of-range poses: {:?} per call",
             start.elapsed() / far.len() as u32
+        );
+        // Within range of the base but behind the body, where no posture reaches: the full
+        // descent from every start runs.
+        let behind: Vec<_> = (0..200)
+            .map(|i| {
+                Isometry3::from_parts(
+                    Translation3::new(-0.3 - 0.001 * i as f64, 0.0, -0.1),
+                    UnitQuaternion::identity(),
+                )
+            })
+            .collect();
+        let start = std::time::Instant::now();
+        let n = behind.iter().filter(|t| ik(t).is_none()).count();
+        println!(
+            "in-range unreachable poses: {n}/{} rejected, {:?} per call",
+            behind.len(),
+            start.elapsed() / behind.len() as u32
         );
     }
 

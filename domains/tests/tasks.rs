@@ -57,7 +57,7 @@ fn blocks_sizes_piles_and_goals() {
 
 #[test]
 fn tasks_are_deterministic_per_seed_and_independent_of_n() {
-    for name in ["satellites", "blocks"] {
+    for name in ivntr_domains::BUNDLED.iter().map(|b| b.name) {
         let d = domain(name);
         let a = generate(&d, Dist::Test, 10, 42).unwrap();
         let b = generate(&d, Dist::Test, 10, 42).unwrap();
