@@ -45,7 +45,7 @@ fn scene() -> (Domain, State) {
         &mut s,
         "target1",
         "pose",
-        &pose3(1.0, 3.5, 0.5, 0.0, 0.0),
+        &pose3(1.0, 3.5, 1.0, 0.0, 0.0),
     );
     set(
         &d,
@@ -121,7 +121,16 @@ fn put_achieves_the_goal_only_with_the_held_target_over_a_seen_one() {
     assert!(!run(&d, &g.state, "Put", &[R, "target0", "target1"], &[]).applied);
     // Putting target0 onto itself is refused (and, held, it is not seen either).
     assert!(!run(&d, &g.state, "Put", &[R, "target0", "target0"], &[]).applied);
-    // Bring the high target into view from its stair: carry the stair 1.75 m in front of it.
+    // The high target is out of the arm's reach from the ground in front of it.
+    let low = run(
+        &d,
+        &g.state,
+        "MoveToHandViewObject",
+        &[R, "target1"],
+        &[0.9, 0.0, 0.0],
+    );
+    assert!(!holds(&d, &low.state, "ViewableArm", &[R, "target1"]));
+    // Bring it into view from its stair: carry the stair 1.4 m in front of it.
     let m = run(
         &d,
         &g.state,
@@ -147,7 +156,7 @@ fn put_achieves_the_goal_only_with_the_held_target_over_a_seen_one() {
         &p.state,
         "MoveToPlaceStair",
         &[R, "stair0", "target1"],
-        &[1.75, 0.0, 0.0],
+        &[1.4, 0.0, 0.0],
     );
     assert!(pl.applied);
     for (pred, args) in [
@@ -166,7 +175,7 @@ fn put_achieves_the_goal_only_with_the_held_target_over_a_seen_one() {
         "the stair is on the ground"
     );
     assert!(
-        (sp[0] - 1.95).abs() < 0.03 && (sp[1] - 3.5).abs() < 0.03,
+        (sp[0] - 1.6).abs() < 0.03 && (sp[1] - 3.5).abs() < 0.03,
         "{sp:?}"
     );
     // Grasp target0 (low) from the ground, then climb and put it onto target1.
@@ -247,7 +256,7 @@ fn stair_placement_noise_is_deterministic_per_seed() {
             &p.state,
             ctrl,
             &[0, 3, 2],
-            &[1.75, 0.0, 0.0],
+            &[1.4, 0.0, 0.0],
             &mut Rng::seed_from_u64(seed),
         )
         .unwrap()
@@ -273,7 +282,7 @@ fn tasks_pick_the_assigned_target_onto_the_other() {
             assert!(holds(&d, &t.init, "GraspingTgt", &[R, a]));
             for i in 0..2 {
                 let z = get_floats(&d, &t.init, &format!("target{i}"), "pose", 7)[2];
-                let (zlo, zhi) = if i < stairs { (0.9, 1.2) } else { (0.5, 0.7) };
+                let (zlo, zhi) = if i < stairs { (1.5, 1.75) } else { (0.5, 0.7) };
                 assert!(
                     (GROUND_Z + zlo..=GROUND_Z + zhi).contains(&z),
                     "target{i} at {z}"
