@@ -261,8 +261,9 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             config,
         } => bench::bench(&blocks, problems, timeout, seed, config),
         Command::Domains => {
+            let width = ivntr_domains::BUNDLED.iter().map(|b| b.name.len()).max();
             for b in ivntr_domains::BUNDLED {
-                println!("{:<12} {}", b.name, b.summary);
+                println!("{:<w$} {}", b.name, b.summary, w = width.unwrap_or(0));
             }
             Ok(())
         }

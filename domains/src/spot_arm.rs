@@ -282,8 +282,8 @@ mod tests {
                 solved += 1;
             }
         }
-        // Random joint draws include folded postures far from both guesses; local descent
-        // from four starts must still find most of them.
+        // Random joint draws include folded postures far from every start; local descent from
+        // the starts must still find nine in ten of them.
         assert!(solved * 10 >= n * 9, "solved {solved} of {n}");
     }
 
@@ -305,12 +305,24 @@ mod tests {
     fn ik_timing() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
         let targets: Vec<_> = (0..2000).map(|_| fk(&random_joints(&mut rng))).collect();
-        let start = std::time::Instant::now();
-        let solved = targets.iter().filter(|t| ik(t).is_some()).count();
-        let per = start.elapsed() / targets.len() as u32;
+        let (mut ok, mut missed) = (Vec::new(), Vec::new());
+        for t in &targets {
+            let start = std::time::Instant::now();
+            let solved = ik(t).is_some();
+            let dt = start.elapsed();
+            if solved { ok.push(dt) } else { missed.push(dt) }
+        }
+        let median = |v: &mut Vec<std::time::Duration>| {
+            v.sort();
+            v.get(v.len() / 2).copied().unwrap_or_default()
+        };
         println!(
-            "reachable poses: {solved}/{} solved, {per:?} per call",
-            targets.len()
+            "poses drawn by FK: {} of {} solved, median {:?} per solve; {} missed, median {:?}",
+            ok.len(),
+            targets.len(),
+            median(&mut ok),
+            missed.len(),
+            median(&mut missed)
         );
         let far: Vec<_> = (0..200)
             .map(|i| {
