@@ -7,6 +7,7 @@ mod fail;
 mod invent;
 mod load;
 mod planning;
+mod render;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -91,6 +92,9 @@ enum Command {
         /// Print as JSON.
         #[arg(long)]
         json: bool,
+        /// Write a top view (SVG) of every executed state to this folder.
+        #[arg(long)]
+        render: Option<PathBuf>,
         #[command(flatten)]
         args: planning::PlanArgs,
     },
@@ -256,8 +260,9 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             task,
             seed,
             json,
+            render,
             args,
-        } => planning::plan_cmd(&spec, &tasks, task, &args, seed, json),
+        } => planning::plan_cmd(&spec, &tasks, task, &args, seed, json, render.as_deref()),
         Command::Eval {
             spec,
             dist,
@@ -297,8 +302,9 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             }
         }
         Command::Domains => {
+            let width = ivntr_domains::BUNDLED.iter().map(|b| b.name.len()).max();
             for b in ivntr_domains::BUNDLED {
-                println!("{:<12} {}", b.name, b.summary);
+                println!("{:<w$} {}", b.name, b.summary, w = width.unwrap_or(0));
             }
             Ok(())
         }

@@ -2,6 +2,8 @@
 //! builtins those specs may call.
 
 mod natives;
+pub mod region;
+pub mod spot_arm;
 
 pub use natives::natives;
 
@@ -31,6 +33,24 @@ pub const BUNDLED: &[Bundled] = &[
         file: "blocks.ivn",
         source: include_str!("../specs/blocks.ivn"),
         summary: "a gripper packs pairs of cubes into two-level towers",
+    },
+    Bundled {
+        name: "measure-mul",
+        file: "measure-mul.ivn",
+        source: include_str!("../specs/measure-mul.ivn"),
+        summary: "a Spot calibrates its hand camera on one target, then measures every target",
+    },
+    Bundled {
+        name: "climb-measure",
+        file: "climb-measure.ivn",
+        source: include_str!("../specs/climb-measure.ivn"),
+        summary: "a Spot measures low targets from the ground and high ones from a stair it carries there",
+    },
+    Bundled {
+        name: "climb-transport",
+        file: "climb-transport.ivn",
+        source: include_str!("../specs/climb-transport.ivn"),
+        summary: "a Spot picks its target and puts it onto the other, climbing stairs to high ones",
     },
 ];
 
