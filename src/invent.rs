@@ -41,20 +41,17 @@ pub struct InventArgs {
     pub quiet: bool,
 }
 
-/// `ivntr invent`
-pub fn invent_cmd(
-    spec: &str,
+/// Reads and validates a demonstrations file, keeping the first `max` if given.
+pub fn read_demos(
+    domain: &ivntr_compiler::ir::Domain,
     demos: &Path,
-    output: &Path,
-    args: &InventArgs,
-) -> Result<(), Failure> {
-    let src = load::source(spec)?;
-    let domain = load::domain_quiet_warnings(&src)?;
+    max: Option<usize>,
+) -> Result<Vec<ivntr_planner::demos::Demo>, Failure> {
     let text = std::fs::read_to_string(demos)
         .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", demos.display())))?;
-    let mut parsed = ivntr_planner::demos::parse(&domain, &text)
+    let mut parsed = ivntr_planner::demos::parse(domain, &text)
         .map_err(|e| Failure::user(format!("`{}`: {e}", demos.display())))?;
-    if let Some(n) = args.max_demos {
+    if let Some(n) = max {
         parsed.truncate(n);
     }
     if parsed.is_empty() {
@@ -63,13 +60,22 @@ pub fn invent_cmd(
             demos.display()
         )));
     }
+    Ok(parsed)
+}
+
+/// Runs invention with a progress bar per group: the pool, the transitions and the seconds.
+pub fn run_invention(
+    domain: &ivntr_compiler::ir::Domain,
+    parsed: &[ivntr_planner::demos::Demo],
+    args: &InventArgs,
+) -> Result<(Pool, Transitions, f64), Failure> {
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if threads == 0 {
         return Err(Failure::user("--threads must be at least 1"));
     }
-    let mut cfg = InventConfig::for_domain(&domain, args.seed, threads);
+    let mut cfg = InventConfig::for_domain(domain, args.seed, threads);
     if let Some(b) = args.unary_budget {
         cfg.unary.budget = b;
     }
@@ -79,8 +85,8 @@ pub fn invent_cmd(
     if let Some(s) = args.binary_steps {
         cfg.binary.train.steps = s;
     }
-    let t = Transitions::from_demos(&parsed, args.seed);
-    let groups = searched_groups(&domain, &t);
+    let t = Transitions::from_demos(parsed, args.seed);
+    let groups = searched_groups(domain, &t);
     let quiet = args.quiet || !std::io::stderr().is_terminal();
     let multi = MultiProgress::new();
     let bars: Vec<ProgressBar> = groups
@@ -114,7 +120,7 @@ pub fn invent_cmd(
         .collect();
     let bars = Mutex::new(bars);
     let start = std::time::Instant::now();
-    let pool = invent(&domain, &t, &cfg, &|gi, _, p| {
+    let pool = invent(domain, &t, &cfg, &|gi, _, p| {
         if let Some(bar) = bars.lock().ok().as_ref().and_then(|b| b.get(gi).cloned()) {
             bar.set_position(p.evaluated as u64);
             bar.set_message(format!("{} accepted", p.accepted));
@@ -127,12 +133,25 @@ pub fn invent_cmd(
     for bar in bars.lock().map(|b| b.clone()).unwrap_or_default() {
         bar.finish_and_clear();
     }
+    Ok((pool, t, start.elapsed().as_secs_f64()))
+}
+
+/// `ivntr invent`
+pub fn invent_cmd(
+    spec: &str,
+    demos: &Path,
+    output: &Path,
+    args: &InventArgs,
+) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    let parsed = read_demos(&domain, demos, args.max_demos)?;
+    let (pool, t, seconds) = run_invention(&domain, &parsed, args)?;
     let info = RunInfo {
         seed: args.seed,
         demos: parsed.len(),
         transitions: t.all.len(),
     };
-    let seconds = start.elapsed().as_secs_f64();
     let manifest = pool_file::manifest(&domain, &pool, &info);
     let weights = pool_file::weights(&pool)
         .map_err(|e| Failure::user(format!("cannot encode the weights: {e}")))?;

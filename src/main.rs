@@ -5,6 +5,7 @@ mod bench_training;
 mod cmd;
 mod fail;
 mod invent;
+mod learning;
 mod load;
 mod planning;
 mod render;
@@ -152,6 +153,21 @@ enum Command {
         #[command(flatten)]
         args: invent::InventArgs,
     },
+    /// Learn a model from demonstrations: invention, selection by the planning objective,
+    /// operators and samplers; writes DIR/model.json, classifiers.safetensors,
+    /// samplers.safetensors and domain.pddl. Plan with it: `ivntr eval --approach ivntr --model DIR`.
+    Learn {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// A demonstrations file (from `ivntr demos`).
+        #[arg(long)]
+        demos: PathBuf,
+        /// Output directory (replaced atomically).
+        #[arg(short, long)]
+        output: PathBuf,
+        #[command(flatten)]
+        args: invent::InventArgs,
+    },
     /// Benchmark task planning: our A* + LM-cut against Fast Downward on Blocks of growing size.
     Bench {
         /// Numbers of blocks.
@@ -285,6 +301,12 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             output,
             args,
         } => invent::invent_cmd(&spec, &demos, &output, &args),
+        Command::Learn {
+            spec,
+            demos,
+            output,
+            args,
+        } => learning::learn_cmd(&spec, &demos, &output, &args),
         Command::Bench {
             blocks,
             problems,

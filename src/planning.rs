@@ -35,9 +35,13 @@ pub fn eval_seed(seed: u64) -> Result<u64, Failure> {
 /// Planning options shared by the commands.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PlanArgs {
-    /// The approach: only `oracle` (the spec's reference abstraction) so far.
+    /// The approach: `oracle` (the spec's reference abstraction) or `ivntr` (a learned model,
+    /// with --model).
     #[arg(long, default_value = "oracle")]
     pub approach: String,
+    /// With `--approach ivntr`: the model directory written by `ivntr learn`.
+    #[arg(long)]
+    pub model: Option<std::path::PathBuf>,
     /// Seconds per task (default: the spec's `plan { timeout }`).
     #[arg(long)]
     pub timeout: Option<f64>,
@@ -95,10 +99,26 @@ pub enum TaskPlannerArg {
 }
 
 impl PlanArgs {
+    /// The learned model the approach needs, if any.
+    pub fn model(
+        &self,
+        src: &load::Source,
+        domain: &Domain,
+    ) -> Result<Option<ivntr_learner::model::Model>, Failure> {
+        match (self.approach.as_str(), &self.model) {
+            ("ivntr", Some(dir)) => crate::learning::load_model(src, domain, dir).map(Some),
+            ("ivntr", None) => Err(Failure::user(
+                "--approach ivntr needs --model DIR (from `ivntr learn`)",
+            )),
+            (_, Some(_)) => Err(Failure::user("--model is only used with --approach ivntr")),
+            _ => Ok(None),
+        }
+    }
+
     fn settings(&self, domain: &Domain, seed: u64) -> Result<Settings, Failure> {
-        if self.approach != "oracle" {
+        if self.approach != "oracle" && self.approach != "ivntr" {
             return Err(Failure::user(format!(
-                "unknown approach `{}`; available: oracle",
+                "unknown approach `{}`; available: oracle, ivntr",
                 self.approach
             )));
         }
@@ -151,24 +171,33 @@ fn plan_failure(src: &load::Source, e: ivntr_planner::sesame::PlanError) -> Fail
     }
 }
 
-/// Plans one task with the oracle and executes the plan: (result, goal reached).
+/// Plans one task with the oracle or a learned model and executes the plan: (result, goal
+/// reached).
 fn solve_one(
     domain: &Domain,
     task: &Task,
     settings: &Settings,
     exec_seed: u64,
+    model: Option<&ivntr_learner::model::Model>,
 ) -> Result<(PlanResult, bool), ivntr_planner::sesame::PlanError> {
-    let mut abstraction = SpecAbstraction::new(domain);
-    let operators = SpecAbstraction::oracle_operators(domain);
-    let mut sampler = OracleSampler::new(domain);
-    let result = plan(
-        domain,
-        &mut abstraction,
-        &operators,
-        &mut sampler,
-        task,
-        settings,
-    )?;
+    let result = match model {
+        None => plan(
+            domain,
+            &mut SpecAbstraction::new(domain),
+            &SpecAbstraction::oracle_operators(domain),
+            &mut OracleSampler::new(domain),
+            task,
+            settings,
+        )?,
+        Some(m) => plan(
+            domain,
+            &mut ivntr_learner::model::LearnedAbstraction::new(domain, m),
+            &m.operators,
+            &mut ivntr_learner::model::LearnedSampler::new(m),
+            task,
+            settings,
+        )?,
+    };
     let reached = if result.outcome == Outcome::Solved {
         let mut machine = Machine::new(domain);
         execute(
@@ -226,10 +255,11 @@ pub fn plan_cmd(
         None => (0..all.len()).collect(),
     };
     let settings = args.settings(&domain, seed)?;
+    let model = args.model(&src, &domain)?;
     let mut out = Vec::new();
     for i in chosen {
-        let (r, reached) =
-            solve_one(&domain, &all[i], &settings, seed).map_err(|e| plan_failure(&src, e))?;
+        let (r, reached) = solve_one(&domain, &all[i], &settings, seed, model.as_ref())
+            .map_err(|e| plan_failure(&src, e))?;
         if let Some(dir) = render {
             crate::render::render_plan(&domain, dir, i, &all[i], &r.actions, seed)?;
         }
@@ -325,13 +355,14 @@ pub fn eval_cmd(
     let tasks = taskgen::generate(&domain, dist, n, eval_seed(seed)?)
         .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
+    let model = args.model(&src, &domain)?;
     let bar = progress(n, json, &format!("{} {}", domain.name, dist.name()));
     let mut times = Vec::new();
     let mut solved = 0u64;
     let mut failures = Vec::new();
     for (i, t) in tasks.iter().enumerate() {
-        let (r, reached) =
-            solve_one(&domain, t, &settings, seed).map_err(|e| plan_failure(&src, e))?;
+        let (r, reached) = solve_one(&domain, t, &settings, seed, model.as_ref())
+            .map_err(|e| plan_failure(&src, e))?;
         times.push(r.stats.seconds);
         if reached {
             solved += 1;
@@ -397,6 +428,7 @@ pub fn demos_cmd(
     let tasks = taskgen::generate(&domain, Dist::Train, n, seed)
         .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
+    let model = args.model(&src, &domain)?;
     let bar = progress(n, quiet, &format!("{} demos", domain.name));
     let start = std::time::Instant::now();
     let mut file = DemoFile {
@@ -409,8 +441,8 @@ pub fn demos_cmd(
     };
     let mut transitions = 0;
     for (i, t) in tasks.into_iter().enumerate() {
-        let (r, reached) =
-            solve_one(&domain, &t, &settings, seed).map_err(|e| plan_failure(&src, e))?;
+        let (r, reached) = solve_one(&domain, &t, &settings, seed, model.as_ref())
+            .map_err(|e| plan_failure(&src, e))?;
         if reached {
             transitions += r.actions.len();
             let demo = Demo {

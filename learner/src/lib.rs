@@ -15,6 +15,7 @@ pub mod classifier;
 pub mod group;
 pub mod labels;
 pub mod model;
+pub mod model_file;
 pub mod operators;
 pub mod pairs;
 pub mod pool;

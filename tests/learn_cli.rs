@@ -1,0 +1,139 @@
+//! `ivntr learn` and `--approach ivntr` end to end on a small, fast model: the model directory
+//! is complete and deterministic, plans with it run, and a wrong spec, a truncated weights file
+//! or a tampered manifest are refused with a message.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn ivntr(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_ivntr"))
+        .args(args)
+        .output()
+        .expect("runs")
+}
+
+fn ok(out: Output) -> Output {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+fn learn(demos: &Path, out: &Path) {
+    ok(ivntr(&[
+        "learn",
+        "satellites",
+        "--demos",
+        demos.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--unary-budget",
+        "6",
+        "--binary-budget",
+        "2",
+        "--binary-steps",
+        "150",
+        "--quiet",
+    ]));
+}
+
+fn eval_with(spec: &str, model: &Path) -> Output {
+    ivntr(&[
+        "eval",
+        spec,
+        "--dist",
+        "train",
+        "-n",
+        "2",
+        "--approach",
+        "ivntr",
+        "--model",
+        model.to_str().unwrap(),
+        "--timeout",
+        "2",
+        "--json",
+    ])
+}
+
+fn refused(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains(needle), "wanted `{needle}` in: {err}");
+}
+
+fn copy(from: &Path, to: &Path) -> PathBuf {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap() {
+        let e = e.unwrap();
+        std::fs::copy(e.path(), to.join(e.file_name())).unwrap();
+    }
+    to.to_path_buf()
+}
+
+#[test]
+fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
+    let dir = std::env::temp_dir().join(format!("ivntr-learn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let demos = dir.join("demos.json");
+    ok(ivntr(&[
+        "demos",
+        "satellites",
+        "-n",
+        "30",
+        "--quiet",
+        "-o",
+        demos.to_str().unwrap(),
+    ]));
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    learn(&demos, &a);
+    learn(&demos, &b);
+    for f in [
+        "model.json",
+        "classifiers.safetensors",
+        "samplers.safetensors",
+        "domain.pddl",
+    ] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between two runs with the same seed"
+        );
+    }
+    let pddl = std::fs::read_to_string(a.join("domain.pddl")).unwrap();
+    assert!(
+        pddl.contains("(define (domain satellites-learned)"),
+        "{pddl}"
+    );
+    assert!(pddl.contains("(:action Op"), "{pddl}");
+
+    let v: serde_json::Value =
+        serde_json::from_slice(&ok(eval_with("satellites", &a)).stdout).expect("json");
+    assert_eq!(v["approach"], "ivntr");
+    assert_eq!(v["tasks"], 2);
+
+    // A model of another spec.
+    refused(&eval_with("blocks", &a), "different spec");
+    // A truncated weights file.
+    let t = copy(&a, &dir.join("truncated"));
+    let w = std::fs::read(t.join("classifiers.safetensors")).unwrap();
+    std::fs::write(t.join("classifiers.safetensors"), &w[..w.len() / 2]).unwrap();
+    refused(&eval_with("satellites", &t), "classifiers.safetensors");
+    // A tampered manifest: a network width that the weights do not have.
+    let m = copy(&a, &dir.join("tampered"));
+    let mut j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(m.join("model.json")).unwrap()).unwrap();
+    j["pool"]["bases"][0]["hidden"] = serde_json::json!(999);
+    std::fs::write(m.join("model.json"), serde_json::to_vec(&j).unwrap()).unwrap();
+    refused(&eval_with("satellites", &m), "shape");
+    // Not JSON at all.
+    std::fs::write(m.join("model.json"), b"{ not json").unwrap();
+    refused(&eval_with("satellites", &m), "not valid JSON");
+    // No model directory.
+    refused(
+        &eval_with("satellites", &dir.join("missing")),
+        "cannot read",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
