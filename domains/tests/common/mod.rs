@@ -52,12 +52,7 @@ pub fn get(d: &Domain, s: &State, o: &str, f: &str) -> f64 {
 }
 
 pub fn run(d: &Domain, s: &State, ctrl: &str, args: &[&str], params: &[f64]) -> Step {
-    let mut m = Machine::new(d);
-    let c = d
-        .controller_id(ctrl)
-        .unwrap_or_else(|| panic!("no controller {ctrl}"));
-    let args: Vec<ObjId> = args.iter().map(|a| obj(s, a)).collect();
-    step(&mut m, s, c, &args, params, &mut Rng::seed_from_u64(0)).expect("step")
+    run_seeded(d, s, ctrl, args, params, 0)
 }
 
 pub fn holds(d: &Domain, s: &State, pred: &str, args: &[&str]) -> bool {
@@ -94,5 +89,75 @@ pub fn iso(p: &[f64]) -> nalgebra::Isometry3<f64> {
         nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
             p[3], p[4], p[5], p[6],
         )),
+    )
+}
+
+/// `run` with an explicit seed for the effect noise.
+pub fn run_seeded(
+    d: &Domain,
+    s: &State,
+    ctrl: &str,
+    args: &[&str],
+    params: &[f64],
+    seed: u64,
+) -> Step {
+    let mut m = Machine::new(d);
+    let c = d
+        .controller_id(ctrl)
+        .unwrap_or_else(|| panic!("no controller {ctrl}"));
+    let args: Vec<ObjId> = args.iter().map(|a| obj(s, a)).collect();
+    step(&mut m, s, c, &args, params, &mut Rng::seed_from_u64(seed)).expect("step")
+}
+
+/// Asserts that the step's guard failed: not applied, and the state is unchanged.
+pub fn assert_noop(d: &Domain, s: &State, ctrl: &str, args: &[&str], params: &[f64], why: &str) {
+    let r = run(d, s, ctrl, args, params);
+    assert!(!r.applied, "{ctrl}{args:?} applied, though {why}");
+    assert_eq!(
+        r.state.data, s.data,
+        "{ctrl}{args:?}: a no-op keeps the state"
+    );
+}
+
+/// Asserts that `after` equals `before` outside the listed `(object, feature, width)` features:
+/// an effect writes only what its controller names.
+pub fn assert_changes_only(
+    d: &Domain,
+    before: &State,
+    after: &State,
+    changed: &[(&str, &str, usize)],
+) {
+    let mut expect = before.clone();
+    for (o, f, n) in changed {
+        let v = get_floats(d, after, o, f, *n);
+        set_floats(d, &mut expect, o, f, &v);
+    }
+    assert_eq!(expect.data, after.data, "only {changed:?} may change");
+}
+
+/// The yaw of a pose3 `[x y z qw qx qy qz]`.
+pub fn yaw_of(p: &[f64]) -> f64 {
+    iso(p).rotation.euler_angles().2
+}
+
+/// Whether two poses agree within `tol` (metres, radians).
+pub fn same_pose(a: &nalgebra::Isometry3<f64>, b: &nalgebra::Isometry3<f64>, tol: f64) -> bool {
+    (a.translation.vector - b.translation.vector).norm() < tol
+        && a.rotation.angle_to(&b.rotation) < tol
+}
+
+/// The specs' `look_at`: the x-axis from `eye` to `target`, the z-axis `up` made orthogonal to
+/// it (not for views along `up`).
+pub fn look_at(
+    eye: nalgebra::Vector3<f64>,
+    target: nalgebra::Vector3<f64>,
+    up: nalgebra::Vector3<f64>,
+) -> nalgebra::Isometry3<f64> {
+    let x = (target - eye).normalize();
+    let z = (up - x * up.dot(&x)).normalize();
+    let r = nalgebra::Rotation3::from_basis_unchecked(&[x, z.cross(&x), z]);
+    nalgebra::Isometry3::from_parts(
+        eye.into(),
+        nalgebra::UnitQuaternion::from_rotation_matrix(&r),
     )
 }
