@@ -118,3 +118,40 @@ pub fn load_model(src: &load::Source, domain: &Domain, dir: &Path) -> Result<Mod
     )
     .map_err(|e| Failure::user(format!("`{}`: {e}", dir.display())))
 }
+
+/// `ivntr export`: the learned domain and one problem per task, init atoms from the model.
+pub fn export_cmd(
+    spec: &str,
+    model_dir: &Path,
+    tasks: &Path,
+    output: &Path,
+) -> Result<(), Failure> {
+    let src = load::source(spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    let model = load_model(&src, &domain, model_dir)?;
+    let text = std::fs::read_to_string(tasks)
+        .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", tasks.display())))?;
+    let tasks = ivntr_compiler::tasks_json::parse(&domain, &text)
+        .map_err(|e| Failure::user(format!("{}: {e}", tasks.display())))?;
+    std::fs::create_dir_all(output)
+        .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", output.display())))?;
+    crate::fail::write_atomic(
+        &output.join("domain.pddl"),
+        model_file::domain_pddl(&domain, &model).as_bytes(),
+    )?;
+    for (i, t) in tasks.iter().enumerate() {
+        let name = format!("{}-learned-{i:03}", domain.name);
+        let text = model_file::problem_pddl(&domain, &model, t, &name)
+            .map_err(|e| Failure::user(format!("task {i}: {e}")))?;
+        crate::fail::write_atomic(
+            &output.join(format!("problem-{i:03}.pddl")),
+            text.as_bytes(),
+        )?;
+    }
+    eprintln!(
+        "wrote {} (domain.pddl and {} problems)",
+        output.display(),
+        tasks.len()
+    );
+    Ok(())
+}

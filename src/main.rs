@@ -168,6 +168,21 @@ enum Command {
         #[command(flatten)]
         args: invent::InventArgs,
     },
+    /// Export a learned model as PDDL: its domain and one problem per task, the init atoms
+    /// given by the learned classifiers, for any PDDL planner.
+    Export {
+        /// Spec file or bundled domain name.
+        spec: String,
+        /// The model directory (from `ivntr learn`).
+        #[arg(long)]
+        model: PathBuf,
+        /// A tasks file (from `ivntr tasks`).
+        #[arg(long)]
+        tasks: PathBuf,
+        /// Output directory (created if missing).
+        #[arg(short, long)]
+        output: PathBuf,
+    },
     /// Benchmark task planning: our A* + LM-cut against Fast Downward on Blocks of growing size.
     Bench {
         /// Numbers of blocks.
@@ -307,6 +322,12 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             output,
             args,
         } => learning::learn_cmd(&spec, &demos, &output, &args),
+        Command::Export {
+            spec,
+            model,
+            tasks,
+            output,
+        } => learning::export_cmd(&spec, &model, &tasks, &output),
         Command::Bench {
             blocks,
             problems,

@@ -228,3 +228,93 @@ fn fast_downward_skeletons_refine() {
         assert_eq!(v["solved"], 5, "{name}: {v}");
     }
 }
+
+/// A learned domain and its exported problems (init atoms from the learned classifiers) pass
+/// Fast Downward's translator and search, and VAL accepts FD's plans against the learned domain.
+#[test]
+fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
+    let (Some(fd), Some(val)) = (tool("IVNTR_FAST_DOWNWARD"), tool("IVNTR_VALIDATE")) else {
+        eprintln!("skipped: set IVNTR_FAST_DOWNWARD and IVNTR_VALIDATE (see .ci/run)");
+        return;
+    };
+    let dir = std::env::temp_dir().join(format!("ivntr-fd-learned-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    ivntr(&[
+        "demos",
+        "satellites",
+        "-n",
+        "30",
+        "--quiet",
+        "-o",
+        &p("demos.json"),
+    ]);
+    ivntr(&[
+        "learn",
+        "satellites",
+        "--demos",
+        &p("demos.json"),
+        "-o",
+        &p("model"),
+        "--unary-budget",
+        "6",
+        "--binary-budget",
+        "2",
+        "--binary-steps",
+        "150",
+        "--quiet",
+    ]);
+    ivntr(&[
+        "tasks",
+        "satellites",
+        "--dist",
+        "test",
+        "-n",
+        "3",
+        "-o",
+        &p("tasks.json"),
+    ]);
+    ivntr(&[
+        "export",
+        "satellites",
+        "--model",
+        &p("model"),
+        "--tasks",
+        &p("tasks.json"),
+        "-o",
+        &p("pddl"),
+    ]);
+    let pddl = dir.join("pddl");
+    for i in 0..3 {
+        let problem = pddl.join(format!("problem-{i:03}.pddl"));
+        let plan = pddl.join(format!("plan-{i:03}"));
+        let out = Command::new(&fd[0])
+            .args(&fd[1..])
+            .current_dir(&pddl)
+            .arg("--plan-file")
+            .arg(&plan)
+            .arg(pddl.join("domain.pddl"))
+            .arg(&problem)
+            .args(["--search", "astar(lmcut())"])
+            .output()
+            .expect("runs Fast Downward");
+        let log = String::from_utf8_lossy(&out.stdout);
+        assert!(
+            out.status.success() && log.contains("Solution found"),
+            "learned problem {i}: {log}"
+        );
+        let v = Command::new(&val[0])
+            .args(&val[1..])
+            .arg(pddl.join("domain.pddl"))
+            .arg(&problem)
+            .arg(&plan)
+            .output()
+            .unwrap();
+        let vlog = String::from_utf8_lossy(&v.stdout);
+        assert!(
+            v.status.success() && vlog.contains("Plan valid"),
+            "learned problem {i}: {vlog}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -670,3 +670,65 @@ pub fn decode(
         ),
     })
 }
+
+/// A problem file for the learned domain: the task's objects, the model predicates' atoms that
+/// hold in its initial state (classifiers for the invented ones), and its goal.
+pub fn problem_pddl(
+    domain: &Domain,
+    model: &Model,
+    task: &ivntr_compiler::state::Task,
+    problem_name: &str,
+) -> Result<String, String> {
+    use ivntr_planner::Abstraction;
+    let mut abs = crate::model::LearnedAbstraction::new(domain, model);
+    let s = &task.init;
+    let names = &s.objects.names;
+    let mut init = Vec::new();
+    for (p, (_, name, types)) in model.predicates.iter().enumerate() {
+        let mut tuples: Vec<Vec<u32>> = vec![Vec::new()];
+        for &t in types {
+            let objs = s.objects.by_type.get(t).cloned().unwrap_or_default();
+            tuples = tuples
+                .into_iter()
+                .flat_map(|pre| {
+                    objs.iter().map(move |&o| {
+                        let mut v = pre.clone();
+                        v.push(o);
+                        v
+                    })
+                })
+                .collect();
+        }
+        for args in tuples {
+            if abs.holds(p, &args, s).map_err(|e| e.message)? {
+                let mut a = format!("({name}");
+                for o in &args {
+                    a.push(' ');
+                    a.push_str(&names[*o as usize]);
+                }
+                a.push(')');
+                init.push(a);
+            }
+        }
+    }
+    let goal = task
+        .goal
+        .iter()
+        .map(|g| {
+            let p = model.spec_pred(g.pred).ok_or_else(|| {
+                format!(
+                    "the model has no predicate for the goal `{}`",
+                    domain.predicates[g.pred].name
+                )
+            })?;
+            Ok(pddl::ground_atom(&model.predicates[p].1, g, names))
+        })
+        .collect::<Result<Vec<_>, String>>()?;
+    Ok(pddl::write_problem(
+        problem_name,
+        &format!("{}-learned", domain.name),
+        &pddl::objects(domain, &s.objects),
+        &init,
+        &goal,
+    ))
+}
