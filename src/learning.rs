@@ -68,7 +68,7 @@ pub fn learn_cmd(
 
 /// Writes the files into a fresh sibling directory, then swaps it in, so that an interrupted
 /// run leaves either the old model or the new one, never half of one.
-fn write_dir(output: &Path, files: &[(&str, &[u8])]) -> Result<(), Failure> {
+pub(crate) fn write_dir(output: &Path, files: &[(&str, &[u8])]) -> Result<(), Failure> {
     let name = output
         .file_name()
         .ok_or_else(|| Failure::user(format!("`{}` is not a directory name", output.display())))?

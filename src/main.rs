@@ -9,6 +9,7 @@ mod learning;
 mod load;
 mod planning;
 mod render;
+mod run;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
@@ -183,6 +184,15 @@ enum Command {
         #[arg(short, long)]
         output: PathBuf,
     },
+    /// The main job: per seed, oracle demonstrations, invention, selection, operators and
+    /// samplers, then evaluation on both distributions; prints the Table I row beside the
+    /// paper's and writes report.md and success.svg.
+    Run {
+        /// Spec file or bundled domain name.
+        spec: String,
+        #[command(flatten)]
+        args: run::RunArgs,
+    },
     /// Benchmark task planning: our A* + LM-cut against Fast Downward on Blocks of growing size.
     Bench {
         /// Numbers of blocks.
@@ -328,6 +338,7 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             tasks,
             output,
         } => learning::export_cmd(&spec, &model, &tasks, &output),
+        Command::Run { spec, args } => run::run_cmd(&spec, &args),
         Command::Bench {
             blocks,
             problems,

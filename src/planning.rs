@@ -160,7 +160,7 @@ impl PlanArgs {
     }
 }
 
-fn plan_failure(src: &load::Source, e: ivntr_planner::sesame::PlanError) -> Failure {
+pub(crate) fn plan_failure(src: &load::Source, e: ivntr_planner::sesame::PlanError) -> Failure {
     use ivntr_compiler::simulator::SimError;
     use ivntr_planner::sesame::PlanError;
     match e {
@@ -173,7 +173,7 @@ fn plan_failure(src: &load::Source, e: ivntr_planner::sesame::PlanError) -> Fail
 
 /// Plans one task with the oracle or a learned model and executes the plan: (result, goal
 /// reached).
-fn solve_one(
+pub(crate) fn solve_one(
     domain: &Domain,
     task: &Task,
     settings: &Settings,
@@ -213,7 +213,7 @@ fn solve_one(
     Ok((result, reached))
 }
 
-fn progress(n: u64, quiet: bool, what: &str) -> ProgressBar {
+pub(crate) fn progress(n: u64, quiet: bool, what: &str) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
     }

@@ -55,6 +55,8 @@ pub struct SelectConfig {
     pub good_enough: f64,
     /// Seed of the search's tie-breaking.
     pub seed: u64,
+    /// Demonstrations scored at most (the first ones): J plans each one per candidate set.
+    pub max_demos: usize,
 }
 
 impl Default for SelectConfig {
@@ -64,6 +66,7 @@ impl Default for SelectConfig {
             timeout: Duration::from_secs(1),
             good_enough: 0.0,
             seed: 0,
+            max_demos: 100,
         }
     }
 }
@@ -368,6 +371,15 @@ pub fn select(
     goal_of: &dyn Fn(&SpecAtom) -> Option<usize>,
     cfg: &SelectConfig,
 ) -> (Vec<usize>, Score, Vec<Step>) {
+    // Score on the first demonstrations only: the reference scores all of them, which on 500
+    // demonstrations made one climb take many minutes here for the same choices.
+    let k = demos.len().min(cfg.max_demos.max(1));
+    let (demos, table) = (
+        &demos[..k],
+        &AtomTable {
+            atoms: table.atoms[..k].to_vec(),
+        },
+    );
     let mut chosen = start.to_vec();
     let mut best = score(domain, demos, choices, table, &chosen, goal_of, cfg);
     let mut steps = Vec::new();
