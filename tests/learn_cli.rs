@@ -137,3 +137,50 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn run_reports_the_table_row_and_writes_the_report() {
+    let dir = std::env::temp_dir().join(format!("ivntr-run-{}", std::process::id()));
+    let out = ok(ivntr(&[
+        "run",
+        "satellites",
+        "--seeds",
+        "3..4",
+        "--demos",
+        "20",
+        "-n",
+        "2",
+        "--unary-budget",
+        "4",
+        "--binary-budget",
+        "2",
+        "--binary-steps",
+        "100",
+        "-o",
+        dir.to_str().unwrap(),
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    assert_eq!(v["domain"], "satellites");
+    let seeds = v["seeds"].as_array().unwrap();
+    assert_eq!(seeds.len(), 1);
+    assert_eq!(seeds[0]["seed"], 3);
+    for key in [
+        "train_success",
+        "test_success",
+        "learn_seconds",
+        "median_plan_seconds",
+    ] {
+        let x = seeds[0][key].as_f64().unwrap();
+        assert!(x >= 0.0, "{key}: {x}");
+    }
+    assert!(seeds[0]["train_success"].as_f64().unwrap() <= 1.0);
+    assert_eq!(v["paper"]["test"], 0.932);
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(report.contains("IVNTR (paper, Table I)"), "{report}");
+    let svg = std::fs::read_to_string(dir.join("success.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("seed 3"));
+    assert!(dir.join("model-seed3/model.json").exists());
+    refused(&ivntr(&["run", "satellites", "--seeds", "5..2"]), "--seeds");
+    std::fs::remove_dir_all(&dir).ok();
+}
