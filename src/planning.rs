@@ -404,9 +404,15 @@ pub fn eval_cmd(
             med,
             max
         );
+        let approach = match &args.model {
+            Some(m) if args.approach == "ivntr" => {
+                format!(" --approach ivntr --model {}", m.display())
+            }
+            _ => String::new(),
+        };
         for (i, o) in &failures {
             println!(
-                "  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -n {n} -o t.json && ivntr plan {spec} --tasks t.json --task {i} --seed {seed})",
+                "  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -n {n} -o t.json && ivntr plan {spec} --tasks t.json --task {i} --seed {seed}{approach})",
                 dist.name()
             );
         }
