@@ -193,11 +193,18 @@ pub fn run_cmd(spec: &str, args: &RunArgs) -> Result<(), Failure> {
         let (train, mut t1) = evaluate(&src, &domain, &model, Dist::Train, args.n, seed, quiet)?;
         let (test, t2) = evaluate(&src, &domain, &model, Dist::Test, args.n, seed, quiet)?;
         t1.extend(t2);
+        // Each selected invented predicate with the oracle predicate it agrees with best.
         let selected = model
             .predicates
             .iter()
-            .filter(|p| matches!(p.0, ivntr_learner::model::Source::Invented(_)))
-            .map(|p| p.1.clone())
+            .filter_map(|p| match p.0 {
+                ivntr_learner::model::Source::Invented(i) => Some((i, &p.1)),
+                _ => None,
+            })
+            .map(|(i, name)| match &model.pool.predicates[i].agreement {
+                Some(a) => format!("{name} ≈ {} {:.1}%", a.predicate, 100.0 * a.fraction),
+                None => name.clone(),
+            })
             .collect();
         let row = SeedRow {
             seed,
