@@ -12,15 +12,9 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::sync::Mutex;
 
-/// Settings of `ivntr invent` beyond the spec and files.
-#[derive(clap::Args, Debug, Clone)]
-pub struct InventArgs {
-    /// Seed of the train/validation split, the search and the training.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Use only the first N demonstrations of the file.
-    #[arg(long)]
-    pub max_demos: Option<usize>,
+/// Overrides of the invention budgets (otherwise the spec's `learn` settings or the defaults).
+#[derive(clap::Args, Debug, Clone, Default)]
+pub struct Budgets {
     /// Candidate vectors per unary group.
     #[arg(long)]
     pub unary_budget: Option<usize>,
@@ -30,6 +24,19 @@ pub struct InventArgs {
     /// Training steps of a binary candidate.
     #[arg(long)]
     pub binary_steps: Option<usize>,
+}
+
+/// Settings of `ivntr invent` beyond the spec and files.
+#[derive(clap::Args, Debug, Clone)]
+pub struct InventArgs {
+    /// Seed of the train/validation split, the search and the training.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Use only the first N demonstrations of the file.
+    #[arg(long)]
+    pub max_demos: Option<usize>,
+    #[command(flatten)]
+    pub budgets: Budgets,
     /// Worker threads (default: the machine's cores). The result does not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -76,13 +83,13 @@ pub fn run_invention(
         return Err(Failure::user("--threads must be at least 1"));
     }
     let mut cfg = InventConfig::for_domain(domain, args.seed, threads);
-    if let Some(b) = args.unary_budget {
+    if let Some(b) = args.budgets.unary_budget {
         cfg.unary.budget = b;
     }
-    if let Some(b) = args.binary_budget {
+    if let Some(b) = args.budgets.binary_budget {
         cfg.binary.budget = b;
     }
-    if let Some(s) = args.binary_steps {
+    if let Some(s) = args.budgets.binary_steps {
         cfg.binary.train.steps = s;
     }
     let t = Transitions::from_demos(parsed, args.seed);

@@ -3,7 +3,7 @@
 //! the paper's, a markdown report and an SVG bar chart.
 
 use crate::fail::{Failure, write_atomic};
-use crate::invent::{InventArgs, run_invention};
+use crate::invent::{Budgets, InventArgs, run_invention};
 use crate::load;
 use crate::planning::{eval_seed, median, plan_failure, progress, solve_one};
 use ivntr_compiler::ir::{Dist, Domain};
@@ -31,15 +31,8 @@ pub struct RunArgs {
     /// Output directory for the models, report.md and success.svg (default `ivntr-run-DOMAIN`).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
-    /// Candidate vectors per unary group.
-    #[arg(long)]
-    pub unary_budget: Option<usize>,
-    /// Candidate vectors per binary group.
-    #[arg(long)]
-    pub binary_budget: Option<usize>,
-    /// Training steps of a binary candidate.
-    #[arg(long)]
-    pub binary_steps: Option<usize>,
+    #[command(flatten)]
+    pub budgets: Budgets,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -163,9 +156,7 @@ pub fn run_cmd(spec: &str, args: &RunArgs) -> Result<(), Failure> {
         let iargs = InventArgs {
             seed,
             max_demos: None,
-            unary_budget: args.unary_budget,
-            binary_budget: args.binary_budget,
-            binary_steps: args.binary_steps,
+            budgets: args.budgets.clone(),
             threads: None,
             json: false,
             quiet,

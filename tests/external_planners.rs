@@ -27,6 +27,45 @@ fn ivntr(args: &[&str]) {
     );
 }
 
+/// Fast Downward's `astar(lmcut())` solves `problem` over `dir/domain.pddl`, writing `plan`,
+/// and VAL accepts the plan.
+fn solve_and_validate(
+    fd: &[String],
+    val: &[String],
+    dir: &std::path::Path,
+    problem: &std::path::Path,
+    plan: &std::path::Path,
+    what: &str,
+) {
+    let out = Command::new(&fd[0])
+        .args(&fd[1..])
+        .current_dir(dir)
+        .arg("--plan-file")
+        .arg(plan)
+        .arg(dir.join("domain.pddl"))
+        .arg(problem)
+        .args(["--search", "astar(lmcut())"])
+        .output()
+        .expect("runs Fast Downward");
+    let log = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        out.status.success() && log.contains("Solution found"),
+        "{what}: {log}"
+    );
+    let v = Command::new(&val[0])
+        .args(&val[1..])
+        .arg(dir.join("domain.pddl"))
+        .arg(problem)
+        .arg(plan)
+        .output()
+        .unwrap();
+    let vlog = String::from_utf8_lossy(&v.stdout);
+    assert!(
+        v.status.success() && vlog.contains("Plan valid"),
+        "{what}: {vlog}"
+    );
+}
+
 #[test]
 fn fast_downward_solves_exported_problems_and_val_accepts_the_plans() {
     let (Some(fd), Some(val)) = (tool("IVNTR_FAST_DOWNWARD"), tool("IVNTR_VALIDATE")) else {
@@ -65,33 +104,7 @@ fn fast_downward_solves_exported_problems_and_val_accepts_the_plans() {
         for i in 0..5 {
             let problem = dir.join(format!("problem-{i:03}.pddl"));
             let plan = dir.join(format!("plan-{i:03}"));
-            let out = Command::new(&fd[0])
-                .args(&fd[1..])
-                .current_dir(&dir)
-                .arg("--plan-file")
-                .arg(&plan)
-                .arg(dir.join("domain.pddl"))
-                .arg(&problem)
-                .args(["--search", "astar(lmcut())"])
-                .output()
-                .expect("runs Fast Downward");
-            let log = String::from_utf8_lossy(&out.stdout);
-            assert!(
-                out.status.success() && log.contains("Solution found"),
-                "{domain} {i}: {log}"
-            );
-            let v = Command::new(&val[0])
-                .args(&val[1..])
-                .arg(dir.join("domain.pddl"))
-                .arg(&problem)
-                .arg(&plan)
-                .output()
-                .unwrap();
-            let vlog = String::from_utf8_lossy(&v.stdout);
-            assert!(
-                v.status.success() && vlog.contains("Plan valid"),
-                "{domain} {i}: {vlog}"
-            );
+            solve_and_validate(&fd, &val, &dir, &problem, &plan, &format!("{domain} {i}"));
         }
     }
     let _ = std::fs::remove_dir_all(&root);
@@ -288,32 +301,13 @@ fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
     for i in 0..3 {
         let problem = pddl.join(format!("problem-{i:03}.pddl"));
         let plan = pddl.join(format!("plan-{i:03}"));
-        let out = Command::new(&fd[0])
-            .args(&fd[1..])
-            .current_dir(&pddl)
-            .arg("--plan-file")
-            .arg(&plan)
-            .arg(pddl.join("domain.pddl"))
-            .arg(&problem)
-            .args(["--search", "astar(lmcut())"])
-            .output()
-            .expect("runs Fast Downward");
-        let log = String::from_utf8_lossy(&out.stdout);
-        assert!(
-            out.status.success() && log.contains("Solution found"),
-            "learned problem {i}: {log}"
-        );
-        let v = Command::new(&val[0])
-            .args(&val[1..])
-            .arg(pddl.join("domain.pddl"))
-            .arg(&problem)
-            .arg(&plan)
-            .output()
-            .unwrap();
-        let vlog = String::from_utf8_lossy(&v.stdout);
-        assert!(
-            v.status.success() && vlog.contains("Plan valid"),
-            "learned problem {i}: {vlog}"
+        solve_and_validate(
+            &fd,
+            &val,
+            &pddl,
+            &problem,
+            &plan,
+            &format!("learned problem {i}"),
         );
     }
     let _ = std::fs::remove_dir_all(&dir);

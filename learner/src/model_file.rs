@@ -685,21 +685,7 @@ pub fn problem_pddl(
     let names = &s.objects.names;
     let mut init = Vec::new();
     for (p, (_, name, types)) in model.predicates.iter().enumerate() {
-        let mut tuples: Vec<Vec<u32>> = vec![Vec::new()];
-        for &t in types {
-            let objs = s.objects.by_type.get(t).cloned().unwrap_or_default();
-            tuples = tuples
-                .into_iter()
-                .flat_map(|pre| {
-                    objs.iter().map(move |&o| {
-                        let mut v = pre.clone();
-                        v.push(o);
-                        v
-                    })
-                })
-                .collect();
-        }
-        for args in tuples {
+        for args in crate::selection::tuples(types, s) {
             if abs.holds(p, &args, s).map_err(|e| e.message)? {
                 let mut a = format!("({name}");
                 for o in &args {

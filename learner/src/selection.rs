@@ -103,7 +103,12 @@ impl AtomTable {
             for s in &d.states {
                 let mut set = BTreeSet::new();
                 for (local, &p) in given.iter().enumerate() {
-                    for args in tuples(&domain.predicates[p].params, s) {
+                    let types: Vec<TypeId> = domain.predicates[p]
+                        .params
+                        .iter()
+                        .map(|(_, t)| *t)
+                        .collect();
+                    for args in tuples(&types, s) {
                         if m.predicate(p, &args, s)? {
                             set.insert((local, args));
                         }
@@ -120,10 +125,10 @@ impl AtomTable {
     }
 }
 
-/// Every tuple of objects of the parameters' types (repeats allowed, as in grounding).
-fn tuples(params: &[(String, TypeId)], s: &State) -> Vec<Vec<ObjId>> {
+/// Every tuple of objects of the given types (repeats allowed, as in grounding).
+pub fn tuples(types: &[TypeId], s: &State) -> Vec<Vec<ObjId>> {
     let mut out: Vec<Vec<ObjId>> = vec![Vec::new()];
-    for (_, t) in params {
+    for t in types {
         let objs = s.objects.by_type.get(*t).cloned().unwrap_or_default();
         out = out
             .into_iter()
