@@ -3,34 +3,17 @@
 
 use crate::fail::Failure;
 use crate::planning::median;
-use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::ir::Dist;
 use ivntr_compiler::taskgen;
 use ivntr_learner::classifier::Activation;
 use ivntr_learner::group::Group;
-use ivntr_learner::labels::{Effect, Labels};
+use ivntr_learner::labels::{Labels, oracle_vector};
 use ivntr_learner::search::{GroupData, SearchConfig};
 use ivntr_learner::training::{Job, TrainConfig, train_parallel, train_stack};
 use ivntr_learner::transitions::Transitions;
 use ivntr_planner::demos::Demo;
 use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
 use std::time::Instant;
-
-/// The effect vector of an oracle predicate, read off the oracle operators.
-fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
-    let p = d.pred_id(pred);
-    (0..d.controllers.len())
-        .map(|c| {
-            let ops: Vec<_> = d.operators.iter().filter(|o| o.controller == c).collect();
-            if ops.iter().any(|o| o.add.iter().any(|a| Some(a.pred) == p)) {
-                Effect::Add
-            } else if ops.iter().any(|o| o.del.iter().any(|a| Some(a.pred) == p)) {
-                Effect::Del
-            } else {
-                Effect::None
-            }
-        })
-        .collect()
-}
 
 /// Runs the training benchmark.
 pub fn bench_training(steps: usize, repeats: usize) -> Result<(), Failure> {
@@ -80,7 +63,10 @@ pub fn bench_training(steps: usize, repeats: usize) -> Result<(), Failure> {
             types: group,
         };
         let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
-        let v = oracle_vector(&d, pred);
+        let p = d
+            .pred_id(pred)
+            .ok_or_else(|| Failure::user(format!("the Satellites spec has no `{pred}`")))?;
+        let v = oracle_vector(&d, p);
         let jobs: Vec<Job> = (0..k as u64)
             .map(|seed| Job {
                 train: Labels::new(&data.train, &v),

@@ -28,6 +28,28 @@ pub enum Effect {
 /// One [`Effect`] per controller, in the domain's controller order.
 pub type EffectVector = Vec<Effect>;
 
+/// The effect vector a spec predicate has under the spec's oracle operators: add where some
+/// operator of the controller adds it, delete where one deletes it. Used to check the learner
+/// against known answers (tests, benchmarks); invention never reads it.
+pub fn oracle_vector(domain: &Domain, pred: usize) -> EffectVector {
+    (0..domain.controllers.len())
+        .map(|c| {
+            let ops: Vec<_> = domain
+                .operators
+                .iter()
+                .filter(|o| o.controller == c)
+                .collect();
+            if ops.iter().any(|o| o.add.iter().any(|a| a.pred == pred)) {
+                Effect::Add
+            } else if ops.iter().any(|o| o.del.iter().any(|a| a.pred == pred)) {
+                Effect::Del
+            } else {
+                Effect::None
+            }
+        })
+        .collect()
+}
+
 /// Every grounding of a group's types in a state (binary: of distinct objects).
 pub fn groundings(group: &Group, state: &State) -> Vec<Vec<ObjId>> {
     let objs = &state.objects;

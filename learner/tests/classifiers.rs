@@ -6,30 +6,13 @@ use common::{agreement, demos, domain};
 use ivntr_compiler::ir::Domain;
 use ivntr_learner::classifier::Classifier;
 use ivntr_learner::group::Group;
-use ivntr_learner::labels::{Effect, Labels};
+use ivntr_learner::labels::{Labels, oracle_vector};
 use ivntr_learner::search::{GroupData, SearchConfig};
 use ivntr_learner::training::{Job, TrainConfig, train_stack};
 use ivntr_learner::transitions::Transitions;
 
-/// The effect vector of an oracle predicate, read off the oracle operators.
-fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
-    let p = d.pred_id(pred).unwrap();
-    (0..d.controllers.len())
-        .map(|c| {
-            let ops: Vec<_> = d.operators.iter().filter(|o| o.controller == c).collect();
-            if ops.iter().any(|o| o.add.iter().any(|a| a.pred == p)) {
-                Effect::Add
-            } else if ops.iter().any(|o| o.del.iter().any(|a| a.pred == p)) {
-                Effect::Del
-            } else {
-                Effect::None
-            }
-        })
-        .collect()
-}
-
 fn learn(d: &Domain, t: &Transitions, group: Group, pred: &str) -> f64 {
-    let v = oracle_vector(d, pred);
+    let v = oracle_vector(d, d.pred_id(pred).unwrap());
     let data = GroupData::new(d, t, &group, &SearchConfig::default());
     let job = Job {
         train: Labels::new(&data.train, &v),
@@ -125,7 +108,7 @@ fn training_is_deterministic_per_seed_and_independent_of_the_stack() {
     };
     let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
     let job = |pred: &str, seed: u64| {
-        let v = oracle_vector(&d, pred);
+        let v = oracle_vector(&d, d.pred_id(pred).unwrap());
         Job {
             train: Labels::new(&data.train, &v),
             val: Labels::new(&data.val, &v),

@@ -6,10 +6,10 @@
 mod common;
 use common::{demos, domain};
 use ivntr_compiler::eval::{Machine, Rng};
-use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::ir::Dist;
 use ivntr_compiler::taskgen::generate_one;
 use ivntr_learner::group::Group;
-use ivntr_learner::labels::{Effect, Labels};
+use ivntr_learner::labels::{Labels, oracle_vector};
 use ivntr_learner::model::{LearnConfig, LearnedAbstraction, LearnedSampler, learn};
 use ivntr_learner::pool::{Base, Invented, Pool};
 use ivntr_learner::search::{GroupData, SearchConfig};
@@ -19,22 +19,6 @@ use ivntr_learner::variants::{Form, Quantifier};
 use ivntr_planner::execute::execute;
 use ivntr_planner::{Outcome, Settings, plan};
 use rand::SeedableRng;
-
-fn oracle_vector(d: &Domain, pred: &str) -> Vec<Effect> {
-    let p = d.pred_id(pred).unwrap();
-    (0..d.controllers.len())
-        .map(|c| {
-            let ops: Vec<_> = d.operators.iter().filter(|o| o.controller == c).collect();
-            if ops.iter().any(|o| o.add.iter().any(|a| a.pred == p)) {
-                Effect::Add
-            } else if ops.iter().any(|o| o.del.iter().any(|a| a.pred == p)) {
-                Effect::Del
-            } else {
-                Effect::None
-            }
-        })
-        .collect()
-}
 
 #[test]
 fn a_learned_satellites_model_solves_train_tasks() {
@@ -56,7 +40,7 @@ fn a_learned_satellites_model_solves_train_tasks() {
             binding: vec![0; types.len()],
             types,
         };
-        let v = oracle_vector(&d, pred);
+        let v = oracle_vector(&d, d.pred_id(pred).unwrap());
         let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
         let job = Job {
             train: Labels::new(&data.train, &v),
@@ -93,7 +77,7 @@ fn a_learned_satellites_model_solves_train_tasks() {
                 },
                 types: vec![sat],
                 binding: vec![0],
-                vector: oracle_vector(&d, "ViewClear"),
+                vector: oracle_vector(&d, d.pred_id("ViewClear").unwrap()),
                 guidance: 0.0,
                 agreement: None,
             });
