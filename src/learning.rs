@@ -22,13 +22,20 @@ pub fn learn_cmd(
     spec: &str,
     demos: &Path,
     output: &Path,
+    reuse_pool: Option<&Path>,
     args: &InventArgs,
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let parsed = read_demos(&domain, demos, args.max_demos)?;
     let start = std::time::Instant::now();
-    let (pool, _, invent_s) = run_invention(&domain, &parsed, args)?;
+    let (pool, invent_s) = match reuse_pool {
+        Some(dir) => (load_model(&src, &domain, dir)?.pool, 0.0),
+        None => {
+            let (pool, _, s) = run_invention(&domain, &parsed, args)?;
+            (pool, s)
+        }
+    };
     let candidates = pool.predicates.len();
     let model = learn(
         &domain,

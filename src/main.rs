@@ -166,6 +166,10 @@ enum Command {
         /// Output directory (replaced atomically).
         #[arg(short, long)]
         output: PathBuf,
+        /// Skip invention: take the candidate pool of an earlier model of this spec (its
+        /// selection, operators and samplers are learned anew from --demos).
+        #[arg(long, value_name = "MODEL_DIR")]
+        reuse_pool: Option<PathBuf>,
         #[command(flatten)]
         args: invent::InventArgs,
     },
@@ -330,8 +334,9 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             spec,
             demos,
             output,
+            reuse_pool,
             args,
-        } => learning::learn_cmd(&spec, &demos, &output, &args),
+        } => learning::learn_cmd(&spec, &demos, &output, reuse_pool.as_deref(), &args),
         Command::Export {
             spec,
             model,

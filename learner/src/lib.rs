@@ -7,10 +7,14 @@
 //! they give ([`labels`]), classifier training in candle ([`training`], [`classifier`]), the
 //! effect-vector tree search ([`search`]), negated and quantified variants ([`variants`]), and
 //! the whole run with its pool, equivalence pruning and oracle agreement ([`pool`]), written as
-//! a manifest and safetensors ([`pool_file`]). Selection, operators and samplers come next.
+//! a manifest and safetensors ([`pool_file`]). From the pool to a planner: selection by the
+//! planning objective ([`selection`]), operators ([`operators`]), samplers ([`samplers`] with
+//! their acceptance classifiers, [`acceptance`]), the model as the planner's abstraction and
+//! sampler ([`model`]) and its directory on disk ([`model_file`]).
 //!
 //! This is the only crate that links candle.
 
+pub mod acceptance;
 pub mod classifier;
 pub mod group;
 pub mod labels;

@@ -2,9 +2,10 @@
 //! ones, the learned operators over them, and the learned samplers. It implements the planner's
 //! [`Abstraction`] and [`Sampler`], so SeSamE plans with it exactly as with the oracle.
 
+use crate::acceptance::{self, AcceptanceStep, Examples};
 use crate::classifier::Error;
 use crate::pool::Pool;
-use crate::samplers::GaussianSampler;
+use crate::samplers::{GaussianSampler, OperatorSampler, SamplerStep};
 use crate::selection::{
     AtomTable, Choice, Score, SelectConfig, Step, given_predicates, operators_for, select,
 };
@@ -34,7 +35,7 @@ pub struct Model {
     /// Learned operators over them (one per demonstrated controller).
     pub operators: Vec<LiftedOperator>,
     /// The sampler of each operator (`None`: no parameters).
-    pub samplers: Vec<Option<GaussianSampler>>,
+    pub samplers: Vec<Option<OperatorSampler>>,
     /// The pool the invented predicates come from.
     pub pool: Pool,
     /// The selection's final objective and its climb.
@@ -116,26 +117,41 @@ pub fn learn(
         &goal_of,
         &cfg.select,
     );
-    let (operators, _) = operators_for(domain, demos, &choices, &table, &chosen);
+    let (operators, atoms) = operators_for(domain, demos, &choices, &table, &chosen);
     let mut samplers = Vec::new();
     for op in &operators {
-        let steps: Vec<(&State, &[ObjId], &[f64])> = demos
+        let steps: Vec<AcceptanceStep> = demos
             .iter()
-            .flat_map(|d| {
+            .zip(&atoms)
+            .flat_map(|(d, per)| {
                 d.actions
                     .iter()
                     .enumerate()
                     .filter(|(_, a)| a.controller == op.controller)
-                    .map(|(i, a)| (&d.states[i], a.objects.as_slice(), a.params.as_slice()))
+                    .map(move |(i, a)| AcceptanceStep {
+                        state: &d.states[i],
+                        objects: &a.objects,
+                        params: &a.params,
+                        before: &per[i],
+                        after: &per[i + 1],
+                    })
             })
             .collect();
-        samplers.push(GaussianSampler::train(
-            domain,
-            op.controller,
-            &steps,
-            &cfg.sampler,
-            cfg.seed ^ (op.controller as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-        )?);
+        let seed = cfg.seed ^ (op.controller as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        let k = op.vars.len();
+        let regressor_steps: Vec<SamplerStep> = steps
+            .iter()
+            .map(|s| (s.state, &s.objects[..k.min(s.objects.len())], s.params))
+            .collect();
+        let Some(gaussian) =
+            GaussianSampler::train(domain, op.controller, &regressor_steps, &cfg.sampler, seed)?
+        else {
+            samplers.push(None);
+            continue;
+        };
+        let examples = Examples::build(op, &gaussian.bounds, &steps, seed);
+        let acceptor = acceptance::train(&examples, &cfg.sampler, seed.wrapping_add(1))?;
+        samplers.push(Some(OperatorSampler { gaussian, acceptor }));
     }
     let predicates = chosen
         .iter()

@@ -1,8 +1,9 @@
 //! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/1`: the
 //! spec's hash, the feature layout, predicates, the pool they come from, operators, samplers,
 //! the selection), `classifiers.safetensors` (the pool's base classifiers, names as in
-//! [`crate::pool_file`]), `samplers.safetensors` (`S{k}.l{l}.weight|bias`, `S{k}.shift|scale`)
-//! and `domain.pddl`. Loading checks the spec's hash and every tensor's shape, and fails with a
+//! [`crate::pool_file`]), `samplers.safetensors` (operator `k`'s Gaussian regressor as
+//! `S{k}.l{l}.weight|bias`, `S{k}.shift|scale`, its acceptance classifier, when it has one, as
+//! `A{k}.…`) and `domain.pddl`. Loading checks the spec's hash and every tensor's shape, and fails with a
 //! message, never a panic, on a mismatch or a corrupt file.
 
 use crate::classifier::{Activation, Classifier, Error};
@@ -12,7 +13,7 @@ use crate::model::{Model, Source};
 use crate::pairs::Normaliser;
 use crate::pool::{Base, Invented, Pool};
 use crate::pool_file::effect_name;
-use crate::samplers::GaussianSampler;
+use crate::samplers::{GaussianSampler, OperatorSampler};
 use crate::selection::Score;
 use crate::variants::{Form, Quantifier};
 use candle_core::{Device, Tensor};
@@ -212,6 +213,26 @@ pub fn encode(
         })
         .collect();
     let mut sampler_tensors = Vec::new();
+    // One network's layers and normaliser under `prefix`.
+    let mut push_net =
+        |prefix: String, layers: &[(Tensor, Tensor)], norm: &Normaliser| -> Result<(), Error> {
+            for (l, (w, b)) in layers.iter().enumerate() {
+                sampler_tensors.push((format!("{prefix}.l{l}.weight"), w.dims().to_vec(), le(w)?));
+                sampler_tensors.push((format!("{prefix}.l{l}.bias"), b.dims().to_vec(), le(b)?));
+            }
+            let f = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+            sampler_tensors.push((
+                format!("{prefix}.shift"),
+                vec![norm.shift.len()],
+                f(&norm.shift),
+            ));
+            sampler_tensors.push((
+                format!("{prefix}.scale"),
+                vec![norm.scale.len()],
+                f(&norm.scale),
+            ));
+            Ok(())
+        };
     let samplers: Vec<Value> = model
         .samplers
         .iter()
@@ -219,27 +240,26 @@ pub fn encode(
         .map(|(k, s)| match s {
             None => Ok(Value::Null),
             Some(s) => {
-                for (l, (w, b)) in s.layers.iter().enumerate() {
-                    sampler_tensors.push((format!("S{k}.l{l}.weight"), w.dims().to_vec(), le(w)?));
-                    sampler_tensors.push((format!("S{k}.l{l}.bias"), b.dims().to_vec(), le(b)?));
-                }
-                let f = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-                sampler_tensors.push((
-                    format!("S{k}.shift"),
-                    vec![s.normaliser.shift.len()],
-                    f(&s.normaliser.shift),
-                ));
-                sampler_tensors.push((
-                    format!("S{k}.scale"),
-                    vec![s.normaliser.scale.len()],
-                    f(&s.normaliser.scale),
-                ));
+                let g = &s.gaussian;
+                push_net(format!("S{k}"), &g.layers, &g.normaliser)?;
+                let acceptor = match &s.acceptor {
+                    None => Value::Null,
+                    Some(a) => {
+                        push_net(format!("A{k}"), &a.layers, &a.normaliser)?;
+                        json!({
+                            "input_width": a.width(),
+                            "hidden": a.hidden(),
+                            "val_loss": a.val_loss,
+                        })
+                    }
+                };
                 Ok(json!({
-                    "controller": domain.controllers[s.controller].name,
-                    "input_width": s.normaliser.shift.len(),
-                    "hidden": s.layers[0].0.dims()[1],
-                    "bounds": s.bounds,
-                    "loss": s.loss,
+                    "controller": domain.controllers[g.controller].name,
+                    "input_width": g.normaliser.shift.len(),
+                    "hidden": g.layers[0].0.dims()[1],
+                    "bounds": g.bounds,
+                    "loss": g.loss,
+                    "acceptor": acceptor,
                 }))
             }
         })
@@ -633,20 +653,48 @@ pub fn decode(
             .as_u64()
             .ok_or(format!("model.json: {what}: hidden is not a number"))?
             as usize;
-        let pre = format!("S{k}");
-        let layers = layers(&st, &pre, &[width, hidden, hidden, 2 * params], file)?;
-        let shift = vec_of(&take(&st, &format!("{pre}.shift"), &[width], file)?, file)?;
-        let scale = vec_of(&take(&st, &format!("{pre}.scale"), &[width], file)?, file)?;
-        samplers.push(Some(GaussianSampler {
-            controller: op.controller,
-            normaliser: Normaliser { shift, scale },
-            bounds: domain.controllers[op.controller]
-                .params
-                .iter()
-                .map(|b| (b.lo, b.hi))
-                .collect(),
-            layers,
-            loss: field(s, "loss", &what)?.as_f64().unwrap_or(f64::NAN) as f32,
+        let net = |prefix: &str, sizes: &[usize]| -> Result<_, LoadError> {
+            let w = sizes[0];
+            Ok((
+                layers(&st, prefix, sizes, file)?,
+                Normaliser {
+                    shift: vec_of(&take(&st, &format!("{prefix}.shift"), &[w], file)?, file)?,
+                    scale: vec_of(&take(&st, &format!("{prefix}.scale"), &[w], file)?, file)?,
+                },
+            ))
+        };
+        let (regressor, normaliser) = net(&format!("S{k}"), &[width, hidden, hidden, 2 * params])?;
+        let acceptor = match s.get("acceptor") {
+            None | Some(Value::Null) => None,
+            Some(a) => {
+                let what = format!("{what}'s acceptor");
+                let hidden = field(a, "hidden", &what)?
+                    .as_u64()
+                    .ok_or(format!("model.json: {what}: hidden is not a number"))?
+                    as usize;
+                let (layers, normaliser) =
+                    net(&format!("A{k}"), &[width + params, hidden, hidden, 1])?;
+                Some(Classifier {
+                    activation: Activation::Relu,
+                    normaliser,
+                    layers,
+                    val_loss: field(a, "val_loss", &what)?.as_f64().unwrap_or(f64::NAN) as f32,
+                })
+            }
+        };
+        samplers.push(Some(OperatorSampler {
+            gaussian: GaussianSampler {
+                controller: op.controller,
+                normaliser,
+                bounds: domain.controllers[op.controller]
+                    .params
+                    .iter()
+                    .map(|b| (b.lo, b.hi))
+                    .collect(),
+                layers: regressor,
+                loss: field(s, "loss", &what)?.as_f64().unwrap_or(f64::NAN) as f32,
+            },
+            acceptor,
         }));
     }
     let sel = field(&m, "selection", "the model")?;

@@ -96,10 +96,17 @@ pub struct Normaliser {
 impl Normaliser {
     /// Statistics over every row, before and after, of the training pairs.
     pub fn fit(pairs: &Pairs) -> Self {
-        let d = pairs.width;
+        Self::of_rows(
+            pairs.width,
+            [pairs.before.as_slice(), pairs.after.as_slice()],
+        )
+    }
+
+    /// Statistics over rows of width `d`, taken from each slice in `blocks`.
+    pub fn of_rows<'a>(d: usize, blocks: impl IntoIterator<Item = &'a [f32]>) -> Self {
         let mut lo = vec![f32::INFINITY; d];
         let mut hi = vec![f32::NEG_INFINITY; d];
-        for rows in [&pairs.before, &pairs.after] {
+        for rows in blocks {
             for r in rows.chunks(d.max(1)) {
                 for (j, &x) in r.iter().enumerate() {
                     lo[j] = lo[j].min(x);
@@ -120,7 +127,15 @@ impl Normaliser {
         }
     }
 
-    /// Normalised copy of rows.
+    /// Normalised copy of rows, each value clamped to `[0, 1]`: the range the statistics were
+    /// taken over.
+    ///
+    /// The clamp is a no-op on the data the statistics came from; it matters on new states. A
+    /// ReLU network extrapolates linearly past its training range, and test tasks have more
+    /// objects than training tasks: Satellites' object ids run 0–1 in training and reach 2 in
+    /// test, and with an unclamped id the learned Sees and the samplers failed on every test
+    /// task naming object 2 (seed 3: 43/50 solved; clamped: 50/50). Saturating an unseen value
+    /// at the nearest seen one is what a network trained on that range can answer for.
     pub fn apply(&self, rows: &[f32]) -> Vec<f32> {
         let d = self.shift.len().max(1);
         rows.chunks(d)
@@ -128,7 +143,7 @@ impl Normaliser {
                 r.iter()
                     .zip(&self.shift)
                     .zip(&self.scale)
-                    .map(|((x, a), b)| (x - a) / b)
+                    .map(|((x, a), b)| ((x - a) / b).clamp(0.0, 1.0))
             })
             .collect()
     }

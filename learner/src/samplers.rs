@@ -1,14 +1,23 @@
-//! Learned samplers (reference §2.9, the Gaussian regressor part): per controller with
-//! parameters, an MLP maps the flat features of the step's objects to the mean and log standard
-//! deviation of each parameter (normalised to its box), trained by Gaussian negative
-//! log-likelihood on the demonstrations' steps. Proposals are drawn from that Gaussian; the
-//! planner projects them onto the box and the linear constraints, and refinement backtracks
-//! when a step does not reach the operator's expected atoms. The reference's second network,
-//! a classifier that rejects proposals, is not built yet.
+//! Learned samplers (reference §2.9): per operator whose controller has parameters, a Gaussian
+//! regressor proposes parameters and an acceptance classifier ([`crate::acceptance`]) rejects
+//! proposals unlike the demonstrated ones.
+//!
+//! The regressor is an MLP from the flat features of the step's objects to the mean and log
+//! standard deviation of each parameter (normalised to its box), trained by Gaussian negative
+//! log-likelihood on the demonstrations' steps. A fifth of the steps are held out and the
+//! weights of the best held-out likelihood are kept: trained to the end, the network memorises
+//! the training steps with tiny deviations (Satellites' MoveAway reached a training NLL of −2.0
+//! where a box-wide spread scores about −0.7), and on a new state its proposals then all land
+//! on one blocked spot. The reference trains a fixed 1000 iterations with no validation.
+//!
+//! Proposing draws up to [`MAX_TRIES`] points and returns the first inside the box that the
+//! classifier accepts, else the last draw (as the reference does); the planner then projects it
+//! onto the box and linear constraints, and refinement backtracks when a step does not reach
+//! the operator's expected atoms.
 
-use crate::classifier::Error;
+use crate::classifier::{Classifier, Error};
 use crate::pairs::Normaliser;
-use crate::training::TrainConfig;
+use crate::training::{TrainConfig, xavier};
 use candle_core::{D, DType, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use ivntr_compiler::eval::Rng;
@@ -20,7 +29,13 @@ use rand::{RngExt, SeedableRng};
 /// Log standard deviations are kept in this range (normalised units).
 const LOG_STD: (f64, f64) = (-6.0, 1.0);
 
-/// A trained Gaussian sampler of one controller.
+/// Rejection-sampling tries per proposal (reference `max_rejection_sampling_tries`).
+pub const MAX_TRIES: usize = 100;
+
+/// One demonstrated step of a controller: the state before, its objects, its parameters.
+pub type SamplerStep<'a> = (&'a State, &'a [ObjId], &'a [f64]);
+
+/// A trained Gaussian regressor of one controller's parameters.
 #[derive(Clone, Debug)]
 pub struct GaussianSampler {
     /// The controller.
@@ -31,8 +46,19 @@ pub struct GaussianSampler {
     pub bounds: Vec<(f64, f64)>,
     /// `(weight [in, out], bias [out])` per layer; the last has `2 · params` outputs.
     pub layers: Vec<(Tensor, Tensor)>,
-    /// Final training loss (mean NLL per parameter).
+    /// Mean NLL per parameter of the kept weights: on the held-out steps when there were
+    /// enough steps to hold some out, else on the last training batch.
     pub loss: f32,
+}
+
+/// An operator's sampler: the regressor and, when the data gave negatives, the acceptance
+/// classifier.
+#[derive(Clone, Debug)]
+pub struct OperatorSampler {
+    /// Proposes parameters.
+    pub gaussian: GaussianSampler,
+    /// Accepts or rejects `[object features, normalised parameters]` rows.
+    pub acceptor: Option<Classifier>,
 }
 
 /// The sampler's input: the flat features of the step's objects, concatenated.
@@ -42,7 +68,17 @@ pub fn input(state: &State, objects: &[ObjId], out: &mut Vec<f32>) {
     }
 }
 
-fn forward(layers: &[(Tensor, Tensor)], x: &Tensor) -> Result<Tensor, Error> {
+/// A parameter's value scaled to its box: `lo ↦ 0`, `hi ↦ 1`.
+pub fn to_unit(v: f64, (lo, hi): (f64, f64)) -> f64 {
+    (v - lo) / if hi > lo { hi - lo } else { 1.0 }
+}
+
+/// The inverse of [`to_unit`].
+pub fn from_unit(u: f64, (lo, hi): (f64, f64)) -> f64 {
+    lo + u * if hi > lo { hi - lo } else { 1.0 }
+}
+
+pub(crate) fn forward(layers: &[(Tensor, Tensor)], x: &Tensor) -> Result<Tensor, Error> {
     let mut h = x.clone();
     for (i, (w, b)) in layers.iter().enumerate() {
         h = h.matmul(w)?.broadcast_add(b)?;
@@ -53,6 +89,60 @@ fn forward(layers: &[(Tensor, Tensor)], x: &Tensor) -> Result<Tensor, Error> {
     Ok(h)
 }
 
+/// Seeded Xavier weights and zero biases for an MLP of the given layer sizes.
+pub(crate) fn init(rng: &mut Rng, sizes: &[usize]) -> Result<Vec<(Var, Var)>, Error> {
+    let dev = Device::Cpu;
+    sizes
+        .windows(2)
+        .map(|w| {
+            let (fi, fo) = (w[0], w[1]);
+            Ok((
+                Var::from_tensor(&Tensor::from_vec(xavier(rng, fi, fo), (fi, fo), &dev)?)?,
+                Var::from_tensor(&Tensor::zeros(fo, DType::F32, &dev)?)?,
+            ))
+        })
+        .collect()
+}
+
+/// The live weights of `vars` (shared storage: they change with the variables).
+pub(crate) fn live(vars: &[(Var, Var)]) -> Vec<(Tensor, Tensor)> {
+    vars.iter()
+        .map(|(w, b)| (w.as_tensor().clone(), b.as_tensor().clone()))
+        .collect()
+}
+
+/// A deep copy of the weights of `vars`.
+pub(crate) fn snapshot(vars: &[(Var, Var)]) -> Result<Vec<(Tensor, Tensor)>, Error> {
+    vars.iter()
+        .map(|(w, b)| Ok((w.as_tensor().copy()?, b.as_tensor().copy()?)))
+        .collect()
+}
+
+/// An AdamW optimiser over every weight of `vars`.
+pub(crate) fn optimiser(vars: &[(Var, Var)], lr: f64) -> Result<AdamW, Error> {
+    AdamW::new(
+        vars.iter()
+            .flat_map(|(w, b)| [w.clone(), b.clone()])
+            .collect(),
+        ParamsAdamW {
+            lr,
+            ..ParamsAdamW::default()
+        },
+    )
+}
+
+/// Indices `0..n` split by a seeded shuffle into (training, held out): a fifth held out, none
+/// when `n < 5` (too few to spare).
+pub(crate) fn split(n: usize, rng: &mut Rng) -> (Vec<usize>, Vec<usize>) {
+    let mut idx: Vec<usize> = (0..n).collect();
+    for i in (1..n).rev() {
+        idx.swap(i, rng.random_range(0..=i));
+    }
+    let held = if n < 5 { 0 } else { n / 5 };
+    let val = idx.split_off(n - held);
+    (idx, val)
+}
+
 /// One standard normal draw (Box–Muller), from `rng`.
 fn normal(rng: &mut Rng) -> f64 {
     let u1: f64 = rng.random::<f64>().max(1e-12);
@@ -60,13 +150,21 @@ fn normal(rng: &mut Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
+/// Mean Gaussian NLL per parameter, up to a constant: `log σ + (y − μ)² / (2σ²)`.
+fn nll(out: &Tensor, y: &Tensor, p: usize) -> Result<Tensor, Error> {
+    let mu = out.narrow(1, 0, p)?;
+    let log_std = out.narrow(1, p, p)?.clamp(LOG_STD.0, LOG_STD.1)?;
+    let z = ((y - mu)? / log_std.exp()?)?;
+    (log_std + (z.sqr()? * 0.5)?)?.mean(D::Minus1)?.mean_all()
+}
+
 impl GaussianSampler {
-    /// Trains the sampler of `controller` on `(state before, objects, parameters)` steps;
-    /// `None` when the controller has no parameters or no steps.
+    /// Trains the regressor of `controller` on its demonstrated steps; `None` when the
+    /// controller has no parameters or no steps.
     pub fn train(
         domain: &Domain,
         controller: usize,
-        steps: &[(&State, &[ObjId], &[f64])],
+        steps: &[SamplerStep],
         cfg: &TrainConfig,
         seed: u64,
     ) -> Result<Option<Self>, Error> {
@@ -80,72 +178,61 @@ impl GaussianSampler {
         let mut y = Vec::new();
         for (s, objs, params) in steps {
             input(s, objs, &mut x);
-            for (v, (lo, hi)) in params.iter().zip(&bounds) {
-                let range = if hi > lo { hi - lo } else { 1.0 };
-                y.push(((v - lo) / range) as f32);
-            }
+            y.extend(
+                params
+                    .iter()
+                    .zip(&bounds)
+                    .map(|(v, b)| to_unit(*v, *b) as f32),
+            );
         }
         let n = steps.len();
         let d = x.len() / n;
-        let pseudo = crate::pairs::Pairs {
-            width: d,
-            before: x.clone(),
-            after: x.clone(),
-            ..Default::default()
-        };
-        let normaliser = Normaliser::fit(&pseudo);
+        let normaliser = Normaliser::of_rows(d, [x.as_slice()]);
         let dev = Device::Cpu;
         let xt = Tensor::from_vec(normaliser.apply(&x), (n, d), &dev)?;
         let yt = Tensor::from_vec(y, (n, p), &dev)?;
         let mut rng = Rng::seed_from_u64(seed);
-        let sizes = [d, cfg.hidden, cfg.hidden, 2 * p];
-        let mut vars = Vec::new();
-        for l in 0..3 {
-            let (fi, fo) = (sizes[l], sizes[l + 1]);
-            let a = (6.0 / (fi + fo) as f64).sqrt();
-            let w: Vec<f32> = (0..fi * fo)
-                .map(|_| ((rng.random::<f64>() * 2.0 - 1.0) * a) as f32)
-                .collect();
-            vars.push((
-                Var::from_tensor(&Tensor::from_vec(w, (fi, fo), &dev)?)?,
-                Var::from_tensor(&Tensor::zeros(fo, DType::F32, &dev)?)?,
-            ));
-        }
-        let mut opt = AdamW::new(
-            vars.iter()
-                .flat_map(|(w, b)| [w.clone(), b.clone()])
-                .collect(),
-            ParamsAdamW {
-                lr: cfg.lr,
-                ..ParamsAdamW::default()
-            },
-        )?;
-        let batch = cfg.batch_zero.max(1).min(n);
-        let mut idx = vec![0u32; batch];
-        let mut loss = f32::INFINITY;
-        for _ in 0..cfg.steps {
-            for i in idx.iter_mut() {
-                *i = rng.random_range(0..n) as u32;
+        let (train, val) = split(n, &mut rng);
+        let rows = |idx: &[usize]| -> Result<(Tensor, Tensor), Error> {
+            let it: Vec<u32> = idx.iter().map(|&i| i as u32).collect();
+            let it = Tensor::from_vec(it, idx.len(), &dev)?;
+            Ok((xt.index_select(&it, 0)?, yt.index_select(&it, 0)?))
+        };
+        let held = if val.is_empty() {
+            None
+        } else {
+            Some(rows(&val)?)
+        };
+        let vars = init(&mut rng, &[d, cfg.hidden, cfg.hidden, 2 * p])?;
+        let mut opt = optimiser(&vars, cfg.lr)?;
+        let batch = cfg.batch_zero.max(1).min(train.len());
+        let mut idx = vec![0usize; batch];
+        let mut best: (f32, Option<Vec<(Tensor, Tensor)>>) = (f32::INFINITY, None);
+        let mut last = f32::INFINITY;
+        for step in 0..=cfg.steps {
+            if let Some((hx, hy)) = &held
+                && (step % cfg.val_every.max(1) == 0 || step == cfg.steps)
+            {
+                let v = nll(&forward(&live(&vars), hx)?, hy, p)?.to_scalar::<f32>()?;
+                if v.is_finite() && v < best.0 {
+                    best = (v, Some(snapshot(&vars)?));
+                }
             }
-            let it = Tensor::from_slice(&idx, batch, &dev)?;
-            let (xb, yb) = (xt.index_select(&it, 0)?, yt.index_select(&it, 0)?);
-            let layers: Vec<(Tensor, Tensor)> = vars
-                .iter()
-                .map(|(w, b)| (w.as_tensor().clone(), b.as_tensor().clone()))
-                .collect();
-            let out = forward(&layers, &xb)?;
-            let mu = out.narrow(1, 0, p)?;
-            let log_std = out.narrow(1, p, p)?.clamp(LOG_STD.0, LOG_STD.1)?;
-            // Gaussian NLL up to a constant: log σ + (y − μ)² / (2σ²).
-            let z = ((yb - mu)? / log_std.exp()?)?;
-            let nll = (log_std + (z.sqr()? * 0.5)?)?.mean(D::Minus1)?.mean_all()?;
-            loss = nll.to_scalar::<f32>()?;
-            opt.backward_step(&nll)?;
+            if step == cfg.steps {
+                break;
+            }
+            for i in idx.iter_mut() {
+                *i = train[rng.random_range(0..train.len())];
+            }
+            let (xb, yb) = rows(&idx)?;
+            let loss = nll(&forward(&live(&vars), &xb)?, &yb, p)?;
+            last = loss.to_scalar::<f32>()?;
+            opt.backward_step(&loss)?;
         }
-        let layers = vars
-            .iter()
-            .map(|(w, b)| Ok((w.as_tensor().copy()?, b.as_tensor().copy()?)))
-            .collect::<Result<Vec<_>, Error>>()?;
+        let (loss, layers) = match best {
+            (v, Some(layers)) => (v, layers),
+            _ => (last, snapshot(&vars)?),
+        };
         Ok(Some(GaussianSampler {
             controller,
             normaliser,
@@ -155,27 +242,63 @@ impl GaussianSampler {
         }))
     }
 
-    /// A proposal for the step's objects in `state`, in parameter units.
-    pub fn propose(
+    /// `k` independent proposals for the step's objects in `state`, in parameter units.
+    pub fn draw(
         &self,
         state: &State,
         objects: &[ObjId],
+        k: usize,
         rng: &mut Rng,
-    ) -> Result<Vec<f64>, Error> {
+    ) -> Result<Vec<Vec<f64>>, Error> {
         let mut x = Vec::new();
         input(state, objects, &mut x);
         let d = x.len();
         let xt = Tensor::from_vec(self.normaliser.apply(&x), (1, d), &Device::Cpu)?;
         let out = forward(&self.layers, &xt)?.squeeze(0)?.to_vec1::<f32>()?;
         let p = self.bounds.len();
-        Ok((0..p)
-            .map(|k| {
-                let mu = out[k] as f64;
-                let sd = (out[p + k] as f64).clamp(LOG_STD.0, LOG_STD.1).exp();
-                let (lo, hi) = self.bounds[k];
-                let range = if hi > lo { hi - lo } else { 1.0 };
-                lo + range * (mu + sd * normal(rng))
+        Ok((0..k)
+            .map(|_| {
+                (0..p)
+                    .map(|j| {
+                        let mu = out[j] as f64;
+                        let sd = (out[p + j] as f64).clamp(LOG_STD.0, LOG_STD.1).exp();
+                        from_unit(mu + sd * normal(rng), self.bounds[j])
+                    })
+                    .collect()
             })
             .collect())
+    }
+}
+
+impl OperatorSampler {
+    /// A proposal for the step's objects in `state`: the first of up to [`MAX_TRIES`] draws
+    /// that lies in the box and that the acceptor accepts, else the last draw.
+    pub fn propose(
+        &self,
+        state: &State,
+        objects: &[ObjId],
+        rng: &mut Rng,
+    ) -> Result<Vec<f64>, Error> {
+        let Some(acceptor) = &self.acceptor else {
+            return Ok(self.gaussian.draw(state, objects, 1, rng)?.remove(0));
+        };
+        let mut draws = self.gaussian.draw(state, objects, MAX_TRIES, rng)?;
+        let mut features = Vec::new();
+        input(state, objects, &mut features);
+        let bounds = &self.gaussian.bounds;
+        let mut rows = Vec::with_capacity(draws.len() * (features.len() + bounds.len()));
+        for d in &draws {
+            crate::acceptance::row(&features, d, bounds, &mut rows);
+        }
+        let accepted = acceptor.predict(&rows)?;
+        let inside = |d: &[f64]| {
+            d.iter()
+                .zip(bounds)
+                .all(|(v, (lo, hi))| *v >= *lo && *v <= *hi)
+        };
+        let pick = (0..draws.len())
+            .find(|&i| accepted[i] && inside(&draws[i]))
+            .unwrap_or(draws.len() - 1);
+        Ok(draws.swap_remove(pick))
     }
 }

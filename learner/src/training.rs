@@ -93,7 +93,8 @@ pub fn js(za: &Tensor, zb: &Tensor) -> Result<Tensor, Error> {
     (kl(&p)? + kl(&q)?)? * 0.5
 }
 
-fn xavier(rng: &mut Rng, fan_in: usize, fan_out: usize) -> Vec<f32> {
+/// Xavier-uniform weights `[fan_in, fan_out]`, row-major, from `rng`.
+pub(crate) fn xavier(rng: &mut Rng, fan_in: usize, fan_out: usize) -> Vec<f32> {
     let a = (6.0 / (fan_in + fan_out) as f64).sqrt();
     (0..fan_in * fan_out)
         .map(|_| ((rng.random::<f64>() * 2.0 - 1.0) * a) as f32)

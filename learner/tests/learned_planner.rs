@@ -1,5 +1,5 @@
 //! A learned model plans and solves tasks: classifiers trained on the oracle predicates'
-//! effect vectors form a pool, selection picks from it, operators and Gaussian samplers are
+//! effect vectors form a pool, selection picks from it, operators and samplers are
 //! learned from the demonstrations, and SeSamE plans with them on held-out train tasks; every
 //! plan is executed in the simulator and the goal checked.
 
@@ -108,7 +108,7 @@ fn a_learned_satellites_model_solves_train_tasks() {
                 .position(|o| o.name == op.name)
                 .unwrap()]
             .as_ref()
-            .map(|s| s.loss)
+            .map(|s| (s.gaussian.loss, s.acceptor.as_ref().map(|a| a.val_loss)))
         );
     }
     eprintln!("selected {names:?}, J {:?}", model.selection.0);
@@ -139,8 +139,8 @@ fn a_learned_satellites_model_solves_train_tasks() {
         }
     }
     eprintln!("solved {solved}/{n}");
-    // A floor, not the target (Table I: 99.2% train): the Gaussian samplers have no
-    // rejection classifier yet, and a MoveTo proposal the Sees classifier misjudges fails
-    // Calibrate's guard (8/10 when written).
+    // A floor, not the target (Table I: 99.2% train): these classifiers see only 100
+    // demonstrations, and a MoveTo proposal the Sees classifier misjudges fails Calibrate's
+    // guard (8/10 when written).
     assert!(solved >= 7, "{solved}/{n}");
 }
