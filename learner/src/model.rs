@@ -10,6 +10,7 @@ use crate::selection::{
     AtomTable, Choice, Score, SelectConfig, Step, given_predicates, operators_for, select,
 };
 use crate::training::TrainConfig;
+use crate::variants::Table;
 use ivntr_compiler::eval::{Machine, Rng, RuntimeError};
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
@@ -17,6 +18,8 @@ use ivntr_compiler::types::TypeId;
 use ivntr_compiler::value::ObjId;
 use ivntr_planner::demos::Demo;
 use ivntr_planner::{Abstraction, LiftedOperator, Sampler};
+use std::collections::HashMap;
+use std::sync::Arc;
 
 /// Where a model predicate's truth comes from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -183,10 +186,16 @@ impl Model {
 }
 
 /// The model's predicates as the planner's abstraction.
+///
+/// The planner asks for the atoms of one state at a time, every grounding of every predicate in
+/// turn. A base classifier's table (its values over all groundings of its group, one batched
+/// forward pass) is therefore kept with the state it was computed for, and every candidate on
+/// that base is answered from it until another state is asked about.
 pub struct LearnedAbstraction<'a> {
     model: &'a Model,
     domain: &'a Domain,
     machine: Machine<'a>,
+    tables: HashMap<usize, (State, Table)>,
 }
 
 impl<'a> LearnedAbstraction<'a> {
@@ -196,7 +205,24 @@ impl<'a> LearnedAbstraction<'a> {
             model,
             domain,
             machine: Machine::new(domain),
+            tables: HashMap::new(),
         }
+    }
+
+    /// Whether pool predicate `i` holds at `args` in `state`.
+    fn invented(&mut self, i: usize, args: &[ObjId], state: &State) -> Result<bool, Error> {
+        let pool = &self.model.pool;
+        let p = &pool.predicates[i];
+        let fresh = match self.tables.get(&p.base) {
+            Some((s, _)) => !Arc::ptr_eq(&s.objects, &state.objects) || s.data != state.data,
+            None => true,
+        };
+        if fresh {
+            let table = pool.table(self.domain, p.base, state)?;
+            self.tables.insert(p.base, (state.clone(), table));
+        }
+        let table = &self.tables[&p.base].1;
+        Ok(table.value(&pool.bases[p.base].group, &p.form, state, args))
     }
 }
 
@@ -213,15 +239,10 @@ impl Abstraction for LearnedAbstraction<'_> {
     fn holds(&mut self, pred: usize, args: &[ObjId], state: &State) -> Result<bool, RuntimeError> {
         match self.model.predicates[pred].0 {
             Source::Spec(p) => self.machine.predicate(p, args, state),
-            Source::Invented(i) => {
-                self.model
-                    .pool
-                    .holds(self.domain, i, args, state)
-                    .map_err(|e| RuntimeError {
-                        message: format!("classifier: {e}"),
-                        span: Default::default(),
-                    })
-            }
+            Source::Invented(i) => self.invented(i, args, state).map_err(|e| RuntimeError {
+                message: format!("classifier: {e}"),
+                span: Default::default(),
+            }),
         }
     }
 }

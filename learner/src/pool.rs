@@ -507,6 +507,12 @@ impl Pool {
 }
 
 impl Pool {
+    /// Base classifier `base`'s values over every grounding of its group in `state`: one
+    /// batched forward pass, from which [`Table::value`] answers every candidate on that base.
+    pub fn table(&self, domain: &Domain, base: usize, state: &State) -> Result<Table, Error> {
+        Ok(tables(domain, &self.bases[base], &[state])?.remove(0))
+    }
+
     /// Whether pool predicate `pi` holds at `args` in `state`.
     pub fn holds(
         &self,

@@ -17,7 +17,7 @@ use ivntr_learner::training::{Job, TrainConfig, train_stack};
 use ivntr_learner::transitions::Transitions;
 use ivntr_learner::variants::{Form, Quantifier};
 use ivntr_planner::execute::execute;
-use ivntr_planner::{Outcome, Settings, plan};
+use ivntr_planner::{Abstraction, Outcome, Settings, plan};
 use rand::SeedableRng;
 
 #[test]
@@ -116,6 +116,30 @@ fn a_learned_satellites_model_solves_train_tasks() {
         model.selection.0.by_steps < 3e5,
         "at most 3 of 100 demos not reproduced"
     );
+
+    // The abstraction's per-state tables answer as the pool's one-atom-at-a-time evaluation,
+    // with the state switching between queries (every other query on another state).
+    let mut abs = LearnedAbstraction::new(&d, &model);
+    let states: Vec<&ivntr_compiler::state::State> =
+        demos.iter().flat_map(|x| &x.states).take(40).collect();
+    let mut checked = 0;
+    for (k, (source, _, types)) in model.predicates.iter().enumerate() {
+        let ivntr_learner::model::Source::Invented(i) = *source else {
+            continue;
+        };
+        for pair in states.chunks(2) {
+            for args in ivntr_learner::selection::tuples(types, pair[0]) {
+                for s in pair {
+                    assert_eq!(
+                        abs.holds(k, &args, s).unwrap(),
+                        model.pool.holds(&d, i, &args, s).unwrap()
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 100, "{checked} atoms compared");
 
     let mut machine = Machine::new(&d);
     let mut solved = 0;
