@@ -68,15 +68,22 @@ pub fn groundings(group: &Group, state: &State) -> Vec<Vec<ObjId>> {
 
 /// The classifier input of a group's groundings: the flat features of its objects,
 /// concatenated, and for a binary group the differences `first − second` of every float of the
-/// features the two types share by name and kind (positions, say). A relational input, as the
-/// reference's `PosRelRot` encoders give the Climb domains; without it a binary MLP on raw
-/// features settles on shortcuts (Blocks `On` learned as "the first block is not lifted",
-/// 20–30% agreement; with the differences it is recovered).
+/// features the two types share by name and kind (positions, say), then their absolute values.
+/// A relational input, as the reference's `PosRelRot` encoders give the Climb domains; without
+/// it a binary MLP on raw features settles on shortcuts (Blocks `On` learned as "the first
+/// block is not lifted", 20–30% agreement; with the differences it is recovered).
+///
+/// The absolute values make "close in y" one threshold instead of a bump two units must carve
+/// out of a signed difference. Blocks `On` trained on its true effect vector (500 demos, six
+/// training seeds) judged 1000 held-out initial states with 0–5 false positives per seed (one
+/// run failed outright with 3492) — a block on a neighbouring pile 0.1 away, which then never
+/// looks clear — and with the absolute values 0 in every run.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Encoder {
     /// Float offset of each argument's block within the input.
     widths: Vec<usize>,
-    /// `(float of the first argument, float of the second)` whose difference is appended.
+    /// `(float of the first argument, float of the second)` whose difference, and then its
+    /// absolute value, is appended.
     pub differences: Vec<(usize, usize)>,
 }
 
@@ -104,7 +111,7 @@ impl Encoder {
 
     /// Input width.
     pub fn width(&self) -> usize {
-        self.widths.iter().sum::<usize>() + self.differences.len()
+        self.widths.iter().sum::<usize>() + 2 * self.differences.len()
     }
 
     /// Appends the input of `grounding` in `state` to `out`.
@@ -117,6 +124,11 @@ impl Encoder {
         {
             let (a, b) = (state.object(*x), state.object(*y));
             out.extend(self.differences.iter().map(|&(i, j)| (a[i] - b[j]) as f32));
+            out.extend(
+                self.differences
+                    .iter()
+                    .map(|&(i, j)| (a[i] - b[j]).abs() as f32),
+            );
         }
     }
 }

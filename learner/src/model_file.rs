@@ -1,4 +1,4 @@
-//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/1`: the
+//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/2`: the
 //! spec's hash, the feature layout, predicates, the pool they come from, operators, samplers,
 //! the selection), `classifiers.safetensors` (the pool's base classifiers, names as in
 //! [`crate::pool_file`]), `samplers.safetensors` (operator `k`'s Gaussian regressor as
@@ -25,7 +25,7 @@ use serde_json::{Value, json};
 use std::collections::HashMap;
 
 /// Schema tag of `model.json`.
-pub const SCHEMA: &str = "ivntr.model/1";
+pub const SCHEMA: &str = "ivntr.model/2";
 
 /// FNV-1a (64 bit) of the spec's text, as recorded in and checked against `model.json`.
 pub fn spec_hash(text: &str) -> String {

@@ -1,4 +1,4 @@
-//! The pool on disk: a JSON manifest (schema `ivntr.pool/1`) and the base classifiers' weights
+//! The pool on disk: a JSON manifest (schema `ivntr.pool/2`) and the base classifiers' weights
 //! as safetensors. Both are encoded to bytes here; the caller writes them atomically.
 //!
 //! Tensor names: `B{k}.shift`, `B{k}.scale` (the normaliser, `[width]`), and per layer `l`
@@ -13,7 +13,7 @@ use safetensors::tensor::{Dtype, TensorView};
 use serde_json::{Value, json};
 
 /// Schema tag of the manifest.
-pub const SCHEMA: &str = "ivntr.pool/1";
+pub const SCHEMA: &str = "ivntr.pool/2";
 
 /// Facts about the run recorded in the manifest.
 #[derive(Clone, Debug, PartialEq)]

@@ -137,7 +137,7 @@ fn labels_of_a_unary_delete_ignore_the_other_arguments() {
 }
 
 #[test]
-fn the_binary_encoder_appends_feature_differences() {
+fn the_binary_encoder_appends_feature_differences_and_their_sizes() {
     let d = domain("blocks");
     let (t, b) = stack_transition(&d);
     let bt = d.type_id("block").unwrap();
@@ -148,12 +148,22 @@ fn the_binary_encoder_appends_feature_differences() {
     let e = Encoder::new(&d, &group);
     let w = d.types[bt].width;
     assert_eq!(e.differences.len(), w, "every block feature is shared");
-    assert_eq!(e.width(), 3 * w);
+    assert_eq!(e.width(), 4 * w);
     let mut row = Vec::new();
     e.encode(&t.all[0].after, &[b[0], b[1]], &mut row);
-    assert_eq!(row.len(), 3 * w);
-    // On(b0, b1) after the step: dz = one block size.
+    assert_eq!(row.len(), 4 * w);
+    // On(b0, b1) after the step: dz = one block size, then the differences' absolute values.
     assert!((row[2 * w + 2] - 0.045).abs() < 1e-6, "{row:?}");
+    for k in 0..w {
+        assert_eq!(row[3 * w + k], row[2 * w + k].abs(), "{row:?}");
+    }
+    // Swapping the arguments negates the differences and keeps their absolute values.
+    let mut swapped = Vec::new();
+    e.encode(&t.all[0].after, &[b[1], b[0]], &mut swapped);
+    for k in 0..w {
+        assert_eq!(swapped[2 * w + k], -row[2 * w + k]);
+        assert_eq!(swapped[3 * w + k], row[3 * w + k]);
+    }
     let unary = Encoder::new(
         &d,
         &Group {
