@@ -272,25 +272,27 @@ impl GaussianSampler {
 
 impl OperatorSampler {
     /// A proposal for the step's objects in `state`: the first of up to [`MAX_TRIES`] draws
-    /// that lies in the box and that the acceptor accepts, else the last draw.
+    /// that lies in the box and that the acceptor, if there is one, accepts; else the last draw.
     pub fn propose(
         &self,
         state: &State,
         objects: &[ObjId],
         rng: &mut Rng,
     ) -> Result<Vec<f64>, Error> {
-        let Some(acceptor) = &self.acceptor else {
-            return Ok(self.gaussian.draw(state, objects, 1, rng)?.remove(0));
-        };
         let mut draws = self.gaussian.draw(state, objects, MAX_TRIES, rng)?;
-        let mut features = Vec::new();
-        input(state, objects, &mut features);
         let bounds = &self.gaussian.bounds;
-        let mut rows = Vec::with_capacity(draws.len() * (features.len() + bounds.len()));
-        for d in &draws {
-            crate::acceptance::row(&features, d, bounds, &mut rows);
-        }
-        let accepted = acceptor.predict(&rows)?;
+        let accepted = match &self.acceptor {
+            None => vec![true; draws.len()],
+            Some(acceptor) => {
+                let mut features = Vec::new();
+                input(state, objects, &mut features);
+                let mut rows = Vec::with_capacity(draws.len() * (features.len() + bounds.len()));
+                for d in &draws {
+                    crate::acceptance::row(&features, d, bounds, &mut rows);
+                }
+                acceptor.predict(&rows)?
+            }
+        };
         let inside = |d: &[f64]| {
             d.iter()
                 .zip(bounds)
