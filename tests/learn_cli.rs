@@ -21,8 +21,9 @@ fn ok(out: Output) -> Output {
     out
 }
 
-fn learn(demos: &Path, out: &Path) {
-    ok(ivntr(&[
+/// A small Satellites model from `demos` into `out`, with `extra` arguments.
+fn learn(demos: &Path, out: &Path, extra: &[&str]) {
+    let mut args = vec![
         "learn",
         "satellites",
         "--demos",
@@ -36,7 +37,9 @@ fn learn(demos: &Path, out: &Path) {
         "--binary-steps",
         "150",
         "--quiet",
-    ]));
+    ];
+    args.extend_from_slice(extra);
+    ok(ivntr(&args));
 }
 
 fn eval_with(spec: &str, model: &Path) -> Output {
@@ -87,8 +90,8 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
         demos.to_str().unwrap(),
     ]));
     let (a, b) = (dir.join("a"), dir.join("b"));
-    learn(&demos, &a);
-    learn(&demos, &b);
+    learn(&demos, &a, &[]);
+    learn(&demos, &b, &[]);
     for f in [
         "model.json",
         "classifiers.safetensors",
@@ -113,6 +116,41 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     assert_eq!(v["approach"], "ivntr");
     assert_eq!(v["tasks"], 2);
 
+    // Reusing the pool skips invention and gives back the same classifiers; the samplers,
+    // learned again from the same demonstrations and seed, are the same too.
+    let r = dir.join("reused");
+    learn(&demos, &r, &["--reuse-pool", a.to_str().unwrap()]);
+    for f in ["classifiers.safetensors", "samplers.safetensors"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(r.join(f)).unwrap(),
+            "{f} differs after --reuse-pool"
+        );
+    }
+    // The pool of a model of another spec is refused.
+    let demos_b = dir.join("demos-blocks.json");
+    ok(ivntr(&[
+        "demos",
+        "blocks",
+        "-n",
+        "3",
+        "--quiet",
+        "-o",
+        demos_b.to_str().unwrap(),
+    ]));
+    refused(
+        &ivntr(&[
+            "learn",
+            "blocks",
+            "--demos",
+            demos_b.to_str().unwrap(),
+            "-o",
+            dir.join("nope").to_str().unwrap(),
+            "--reuse-pool",
+            a.to_str().unwrap(),
+        ]),
+        "different spec",
+    );
     // A model of another spec.
     refused(&eval_with("blocks", &a), "different spec");
     // A truncated weights file.
