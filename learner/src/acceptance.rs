@@ -17,7 +17,7 @@
 use crate::classifier::{Activation, Classifier, Error};
 use crate::operators::GroundAtom;
 use crate::pairs::Normaliser;
-use crate::samplers::{forward, init, input, live, optimiser, snapshot, split, to_unit};
+use crate::samplers::{BestWeights, forward, init, input, live, optimiser, split, to_unit};
 use crate::selection::tuples;
 use crate::training::{TrainConfig, bce};
 use candle_core::{Device, Tensor};
@@ -178,7 +178,7 @@ pub fn train(ex: &Examples, cfg: &TrainConfig, seed: u64) -> Result<Option<Class
     let vars = init(&mut rng, &[d, cfg.hidden, cfg.hidden, 1])?;
     let mut opt = optimiser(&vars, cfg.lr)?;
     let half = (cfg.batch_zero / 2).max(1);
-    let mut best: (f32, Option<Vec<(Tensor, Tensor)>>) = (f32::INFINITY, None);
+    let mut best = BestWeights::new();
     let mut last = f32::INFINITY;
     let (mut ip, mut ineg) = (vec![0usize; half], vec![0usize; half]);
     for step in 0..=cfg.steps {
@@ -188,9 +188,7 @@ pub fn train(ex: &Examples, cfg: &TrainConfig, seed: u64) -> Result<Option<Class
             let layers = live(&vars);
             let v = ((class_loss(&layers, hp, 1.0)? + class_loss(&layers, hn, 0.0)?)? * 0.5)?
                 .to_scalar::<f32>()?;
-            if v.is_finite() && v < best.0 {
-                best = (v, Some(snapshot(&vars)?));
-            }
+            best.offer(v, &vars)?;
         }
         if step == cfg.steps {
             break;
@@ -208,10 +206,7 @@ pub fn train(ex: &Examples, cfg: &TrainConfig, seed: u64) -> Result<Option<Class
         last = loss.to_scalar::<f32>()?;
         opt.backward_step(&loss)?;
     }
-    let (val_loss, layers) = match best {
-        (v, Some(layers)) => (v, layers),
-        _ => (last, snapshot(&vars)?),
-    };
+    let (val_loss, layers) = best.finish(last, &vars)?;
     Ok(Some(Classifier {
         activation: Activation::Relu,
         normaliser,

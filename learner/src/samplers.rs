@@ -118,6 +118,44 @@ pub(crate) fn snapshot(vars: &[(Var, Var)]) -> Result<Vec<(Tensor, Tensor)>, Err
         .collect()
 }
 
+/// The weights of the lowest held-out loss seen so far during a training run.
+pub(crate) struct BestWeights {
+    loss: f32,
+    layers: Option<Vec<(Tensor, Tensor)>>,
+}
+
+impl BestWeights {
+    pub(crate) fn new() -> Self {
+        BestWeights {
+            loss: f32::INFINITY,
+            layers: None,
+        }
+    }
+
+    /// Keeps a copy of `vars` when `loss` is finite and the lowest yet.
+    pub(crate) fn offer(&mut self, loss: f32, vars: &[(Var, Var)]) -> Result<(), Error> {
+        if loss.is_finite() && loss < self.loss {
+            *self = BestWeights {
+                loss,
+                layers: Some(snapshot(vars)?),
+            };
+        }
+        Ok(())
+    }
+
+    /// The kept loss and weights; without any (nothing held out), `last` and the final weights.
+    pub(crate) fn finish(
+        self,
+        last: f32,
+        vars: &[(Var, Var)],
+    ) -> Result<(f32, Vec<(Tensor, Tensor)>), Error> {
+        match self.layers {
+            Some(layers) => Ok((self.loss, layers)),
+            None => Ok((last, snapshot(vars)?)),
+        }
+    }
+}
+
 /// An AdamW optimiser over every weight of `vars`.
 pub(crate) fn optimiser(vars: &[(Var, Var)], lr: f64) -> Result<AdamW, Error> {
     AdamW::new(
@@ -207,16 +245,14 @@ impl GaussianSampler {
         let mut opt = optimiser(&vars, cfg.lr)?;
         let batch = cfg.batch_zero.max(1).min(train.len());
         let mut idx = vec![0usize; batch];
-        let mut best: (f32, Option<Vec<(Tensor, Tensor)>>) = (f32::INFINITY, None);
+        let mut best = BestWeights::new();
         let mut last = f32::INFINITY;
         for step in 0..=cfg.steps {
             if let Some((hx, hy)) = &held
                 && (step % cfg.val_every.max(1) == 0 || step == cfg.steps)
             {
                 let v = nll(&forward(&live(&vars), hx)?, hy, p)?.to_scalar::<f32>()?;
-                if v.is_finite() && v < best.0 {
-                    best = (v, Some(snapshot(&vars)?));
-                }
+                best.offer(v, &vars)?;
             }
             if step == cfg.steps {
                 break;
@@ -229,10 +265,7 @@ impl GaussianSampler {
             last = loss.to_scalar::<f32>()?;
             opt.backward_step(&loss)?;
         }
-        let (loss, layers) = match best {
-            (v, Some(layers)) => (v, layers),
-            _ => (last, snapshot(&vars)?),
-        };
+        let (loss, layers) = best.finish(last, &vars)?;
         Ok(Some(GaussianSampler {
             controller,
             normaliser,
