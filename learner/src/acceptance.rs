@@ -14,10 +14,10 @@
 //!   loss kept. The reference trains up to 10,000 iterations with early stopping on the
 //!   training loss; ours validates.
 
-use crate::classifier::{Activation, Classifier, Error};
+use crate::classifier::{Activation, Classifier, Error, mlp};
 use crate::operators::GroundAtom;
 use crate::pairs::Normaliser;
-use crate::samplers::{BestWeights, forward, init, input, live, optimiser, split, to_unit};
+use crate::samplers::{BestWeights, init, input, live, optimiser, split, to_unit};
 use crate::selection::tuples;
 use crate::training::{TrainConfig, bce};
 use candle_core::{Device, Tensor};
@@ -171,7 +171,8 @@ pub fn train(ex: &Examples, cfg: &TrainConfig, seed: u64) -> Result<Option<Class
         Some((pick(&pos, &pos_val)?, pick(&neg, &neg_val)?))
     };
     let class_loss = |layers: &[(Tensor, Tensor)], x: &Tensor, y: f32| -> Result<Tensor, Error> {
-        let z = forward(layers, x)?.squeeze(1)?;
+        // The network `Classifier::predict` evaluates, so training and use cannot drift apart.
+        let z = mlp(layers, Activation::Relu, x)?;
         let t = Tensor::full(y, z.dims(), &dev)?;
         bce(&z, &t)?.mean_all()
     };
