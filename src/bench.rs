@@ -112,7 +112,7 @@ pub fn bench(
             )
             .map_err(|e| Failure::user(e.to_string()))?;
             let mut search = SkeletonSearch::new(&abs, kind, algorithm, seed, 1, 10_000);
-            let found = search.next_skeleton(start + Duration::from_secs_f64(timeout));
+            let found = search.next_skeleton(Some(start + Duration::from_secs_f64(timeout)));
             let secs = start.elapsed().as_secs_f64();
             if let Ok(plan) = found {
                 row.ours.push((secs, search.stats.expanded, plan.len()));

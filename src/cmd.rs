@@ -104,8 +104,7 @@ pub fn compile_pddl(
     };
     let tasks = match tasks {
         Some(path) => {
-            let text = std::fs::read_to_string(path)
-                .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", path.display())))?;
+            let text = crate::load::read_text(path)?;
             tasks_json::parse(&domain, &text)
                 .map_err(|e| Failure::user(format!("{}: {e}", path.display())))?
         }

@@ -45,10 +45,8 @@ pub fn write_atomic(path: &std::path::Path, contents: &[u8]) -> Result<(), Failu
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| "out".into());
-    let tmp = dir.join(format!(".{name}.tmp{}", std::process::id()));
-    std::fs::write(&tmp, contents).map_err(err)?;
-    std::fs::rename(&tmp, path).map_err(|e| {
-        let _ = std::fs::remove_file(&tmp);
-        err(e)
-    })
+    let tmp =
+        crate::output::Temporary::new(dir.join(format!(".{name}.tmp-{}", std::process::id())));
+    std::fs::write(tmp.path(), contents).map_err(err)?;
+    std::fs::rename(tmp.path(), path).map_err(err)
 }

@@ -1,11 +1,11 @@
 //! `ivntr invent`: neural predicate invention from a demonstrations file, written as a pool
 //! (manifest + safetensors) with a report of what each candidate is.
 
-use crate::fail::{Failure, write_atomic};
+use crate::fail::Failure;
 use crate::load;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
 use ivntr_learner::labels::Effect;
-use ivntr_learner::pool::{InventConfig, Pool, invent, searched_groups};
+use ivntr_learner::pool::{GroupStore, InventConfig, Pool, groups_of, invent_with};
 use ivntr_learner::pool_file::{self, RunInfo};
 use ivntr_learner::transitions::Transitions;
 use std::io::IsTerminal;
@@ -46,17 +46,23 @@ pub struct InventArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+    /// Replace the output directory even if it holds something other than an earlier output of
+    /// this command.
+    #[arg(long)]
+    pub force: bool,
 }
 
-/// Reads and validates a demonstrations file, keeping the first `max` if given.
+/// Reads and validates a demonstrations file, keeping the first `max` if given; also returns
+/// the file's bytes (what a checkpoint is keyed on).
 pub fn read_demos(
     domain: &ivntr_compiler::ir::Domain,
     demos: &Path,
     max: Option<usize>,
-) -> Result<Vec<ivntr_planner::demos::Demo>, Failure> {
-    let text = std::fs::read_to_string(demos)
-        .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", demos.display())))?;
-    let mut parsed = ivntr_planner::demos::parse(domain, &text)
+) -> Result<(Vec<ivntr_planner::demos::Demo>, Vec<u8>), Failure> {
+    let bytes = crate::load::read_bounded(demos, crate::load::MAX_DATA_BYTES)?;
+    let text = std::str::from_utf8(&bytes)
+        .map_err(|_| Failure::user(format!("`{}` is not UTF-8 text", demos.display())))?;
+    let mut parsed = ivntr_planner::demos::parse(domain, text)
         .map_err(|e| Failure::user(format!("`{}`: {e}", demos.display())))?;
     if let Some(n) = max {
         parsed.truncate(n);
@@ -67,15 +73,16 @@ pub fn read_demos(
             demos.display()
         )));
     }
-    Ok(parsed)
+    let mut key = bytes.clone();
+    key.extend_from_slice(format!("{max:?}").as_bytes());
+    Ok((parsed, key))
 }
 
-/// Runs invention with a progress bar per group: the pool, the transitions and the seconds.
-pub fn run_invention(
+/// The invention settings of a run: the spec's `learn` settings and the budget overrides.
+pub fn invent_config(
     domain: &ivntr_compiler::ir::Domain,
-    parsed: &[ivntr_planner::demos::Demo],
     args: &InventArgs,
-) -> Result<(Pool, Transitions, f64), Failure> {
+) -> Result<InventConfig, Failure> {
     let threads = args
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
@@ -92,9 +99,36 @@ pub fn run_invention(
     if let Some(s) = args.budgets.binary_steps {
         cfg.binary.train.steps = s;
     }
-    let t = Transitions::from_demos(parsed, args.seed);
-    let groups = searched_groups(domain, &t);
-    let quiet = args.quiet || !std::io::stderr().is_terminal();
+    Ok(cfg)
+}
+
+/// What an invention checkpoint is of: the spec, the demonstrations, and every setting that
+/// changes the result (not the thread count, which does not).
+pub fn checkpoint_key(spec_text: &str, demos: &[u8], cfg: &InventConfig) -> String {
+    let mut c = cfg.clone();
+    c.unary.threads = 0;
+    c.binary.threads = 0;
+    crate::checkpoint::key(&[
+        spec_text.as_bytes(),
+        demos,
+        format!("{c:?}").as_bytes(),
+        ivntr_learner::pool_file::GROUP_SCHEMA.as_bytes(),
+    ])
+}
+
+/// Runs invention with a progress bar per group: the pool, the transitions and the seconds.
+/// Finished groups are taken from and handed to `store` (a checkpoint).
+pub fn run_invention(
+    domain: &ivntr_compiler::ir::Domain,
+    parsed: &[ivntr_planner::demos::Demo],
+    cfg: &InventConfig,
+    quiet: bool,
+    store: &mut dyn GroupStore,
+) -> Result<(Pool, Transitions, f64), Failure> {
+    let seed = cfg.unary.seed;
+    let t = Transitions::from_demos(parsed, seed);
+    let groups = groups_of(domain, &t, cfg);
+    let quiet = quiet || !std::io::stderr().is_terminal();
     let multi = MultiProgress::new();
     let bars: Vec<ProgressBar> = groups
         .iter()
@@ -127,15 +161,21 @@ pub fn run_invention(
         .collect();
     let bars = Mutex::new(bars);
     let start = std::time::Instant::now();
-    let pool = invent(domain, &t, &cfg, &|gi, _, p| {
-        if let Some(bar) = bars.lock().ok().as_ref().and_then(|b| b.get(gi).cloned()) {
-            bar.set_position(p.evaluated as u64);
-            bar.set_message(format!("{} accepted", p.accepted));
-            if p.evaluated >= p.budget {
-                bar.finish();
+    let pool = invent_with(
+        domain,
+        &t,
+        cfg,
+        &|gi, _, p| {
+            if let Some(bar) = bars.lock().ok().as_ref().and_then(|b| b.get(gi).cloned()) {
+                bar.set_position(p.evaluated as u64);
+                bar.set_message(format!("{} accepted", p.accepted));
+                if p.evaluated >= p.budget {
+                    bar.finish();
+                }
             }
-        }
-    })
+        },
+        store,
+    )
     .map_err(|e| Failure::user(format!("training failed: {e}")))?;
     for bar in bars.lock().map(|b| b.clone()).unwrap_or_default() {
         bar.finish_and_clear();
@@ -152,24 +192,43 @@ pub fn invent_cmd(
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let parsed = read_demos(&domain, demos, args.max_demos)?;
-    let (pool, t, seconds) = run_invention(&domain, &parsed, args)?;
+    crate::output::check_replaceable(output, crate::output::Kind::Pool, args.force)?;
+    let (parsed, bytes) = read_demos(&domain, demos, args.max_demos)?;
+    let cfg = invent_config(&domain, args)?;
+    let mut checkpoint = crate::checkpoint::Checkpoint::open(
+        &crate::checkpoint::beside(output),
+        &domain,
+        &checkpoint_key(&src.text, &bytes, &cfg),
+    )?;
+    let (pool, t, seconds) = run_invention(&domain, &parsed, &cfg, args.quiet, &mut checkpoint)?;
+    if checkpoint.resumed > 0 {
+        eprintln!(
+            "resumed {} finished groups from the checkpoint",
+            checkpoint.resumed
+        );
+    }
     let info = RunInfo {
         seed: args.seed,
         demos: parsed.len(),
         transitions: t.all.len(),
+        spec_hash: ivntr_learner::model_file::spec_hash(&src.text),
     };
     let manifest = pool_file::manifest(&domain, &pool, &info);
     let weights = pool_file::weights(&pool)
         .map_err(|e| Failure::user(format!("cannot encode the weights: {e}")))?;
-    std::fs::create_dir_all(output)
-        .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", output.display())))?;
     let mut text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| Failure::user(format!("cannot encode the manifest: {e}")))?;
     text.push('\n');
-    // Weights first: a manifest on disk always names weights that are there.
-    write_atomic(&output.join("pool.safetensors"), &weights)?;
-    write_atomic(&output.join("pool.json"), text.as_bytes())?;
+    crate::output::replace_dir(
+        output,
+        &[
+            ("pool.safetensors", weights.as_slice()),
+            ("pool.json", text.as_bytes()),
+        ],
+        crate::output::Kind::Pool,
+        args.force,
+    )?;
+    checkpoint.remove();
     if args.json {
         let timed = pool_file::with_timings(manifest, &pool, seconds);
         println!(

@@ -2,7 +2,7 @@
 //! written as a model directory; and loading one back for `--approach ivntr`.
 
 use crate::fail::Failure;
-use crate::invent::{InventArgs, read_demos, run_invention};
+use crate::invent::{InventArgs, checkpoint_key, invent_config, read_demos, run_invention};
 use crate::load;
 use ivntr_compiler::ir::Domain;
 use ivntr_learner::model::{LearnConfig, Model, learn};
@@ -27,12 +27,23 @@ pub fn learn_cmd(
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let parsed = read_demos(&domain, demos, args.max_demos)?;
+    crate::output::check_replaceable(output, crate::output::Kind::Model, args.force)?;
+    let (parsed, bytes) = read_demos(&domain, demos, args.max_demos)?;
     let start = std::time::Instant::now();
+    let mut checkpoint = None;
     let (pool, invent_s) = match reuse_pool {
-        Some(dir) => (load_model(&src, &domain, dir)?.pool, 0.0),
+        Some(dir) => (load_pool(&src, &domain, dir)?, 0.0),
         None => {
-            let (pool, _, s) = run_invention(&domain, &parsed, args)?;
+            let cfg = invent_config(&domain, args)?;
+            let c = checkpoint.insert(crate::checkpoint::Checkpoint::open(
+                &crate::checkpoint::beside(output),
+                &domain,
+                &checkpoint_key(&src.text, &bytes, &cfg),
+            )?);
+            let (pool, _, s) = run_invention(&domain, &parsed, &cfg, args.quiet, c)?;
+            if c.resumed > 0 {
+                eprintln!("resumed {} finished groups from the checkpoint", c.resumed);
+            }
             (pool, s)
         }
     };
@@ -46,15 +57,10 @@ pub fn learn_cmd(
     .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
     let files = model_file::encode(&domain, &model, &src.text, args.seed)
         .map_err(|e| Failure::user(format!("cannot encode the model: {e}")))?;
-    write_dir(
-        output,
-        &[
-            (FILES[0], files.manifest.as_bytes()),
-            (FILES[1], &files.classifiers),
-            (FILES[2], &files.samplers),
-            (FILES[3], files.domain_pddl.as_bytes()),
-        ],
-    )?;
+    write_model(output, &files, args.force)?;
+    if let Some(c) = checkpoint {
+        c.remove();
+    }
     let invented: Vec<&str> = model
         .predicates
         .iter()
@@ -73,47 +79,29 @@ pub fn learn_cmd(
     Ok(())
 }
 
-/// Writes the files into a fresh sibling directory, then swaps it in, so that an interrupted
-/// run leaves either the old model or the new one, never half of one.
-pub(crate) fn write_dir(output: &Path, files: &[(&str, &[u8])]) -> Result<(), Failure> {
-    let name = output
-        .file_name()
-        .ok_or_else(|| Failure::user(format!("`{}` is not a directory name", output.display())))?
-        .to_string_lossy()
-        .to_string();
-    let parent = output
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    std::fs::create_dir_all(parent)
-        .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", parent.display())))?;
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&tmp);
-    let fail = |e: std::io::Error, what: &Path| {
-        Failure::user(format!("cannot write `{}`: {e}", what.display()))
-    };
-    std::fs::create_dir(&tmp).map_err(|e| fail(e, &tmp))?;
-    for (f, bytes) in files {
-        let p = tmp.join(f);
-        std::fs::write(&p, bytes).map_err(|e| fail(e, &p))?;
-    }
-    if output.exists() {
-        let old = parent.join(format!(".{name}.old-{}", std::process::id()));
-        std::fs::rename(output, &old).map_err(|e| fail(e, output))?;
-        std::fs::rename(&tmp, output).map_err(|e| fail(e, output))?;
-        let _ = std::fs::remove_dir_all(&old);
-    } else {
-        std::fs::rename(&tmp, output).map_err(|e| fail(e, output))?;
-    }
-    Ok(())
+/// Writes a model directory, replacing an earlier model there atomically; a directory that
+/// holds anything else is refused unless `force`.
+pub(crate) fn write_model(
+    output: &Path,
+    files: &model_file::ModelFiles,
+    force: bool,
+) -> Result<(), Failure> {
+    crate::output::replace_dir(
+        output,
+        &[
+            (FILES[0], files.manifest.as_bytes()),
+            (FILES[1], &files.classifiers),
+            (FILES[2], &files.samplers),
+            (FILES[3], files.domain_pddl.as_bytes()),
+        ],
+        crate::output::Kind::Model,
+        force,
+    )
 }
 
 /// Loads a model directory for `domain`, checking it was learned from this spec.
 pub fn load_model(src: &load::Source, domain: &Domain, dir: &Path) -> Result<Model, Failure> {
-    let read = |f: &str| {
-        std::fs::read(dir.join(f))
-            .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", dir.join(f).display())))
-    };
+    let read = |f: &str| load::read_bounded(&dir.join(f), load::MAX_DATA_BYTES);
     let manifest = String::from_utf8(read(FILES[0])?)
         .map_err(|_| Failure::user(format!("`{}` is not UTF-8", dir.join(FILES[0]).display())))?;
     model_file::decode(
@@ -126,6 +114,31 @@ pub fn load_model(src: &load::Source, domain: &Domain, dir: &Path) -> Result<Mod
     .map_err(|e| Failure::user(format!("`{}`: {e}", dir.display())))
 }
 
+/// The candidate pool of a pool directory (from `ivntr invent`) or of a model directory.
+pub fn load_pool(
+    src: &load::Source,
+    domain: &Domain,
+    dir: &Path,
+) -> Result<ivntr_learner::pool::Pool, Failure> {
+    if crate::output::holds(dir, crate::output::Kind::Pool) {
+        let read = |f: &str| load::read_bounded(&dir.join(f), load::MAX_DATA_BYTES);
+        let manifest = String::from_utf8(read("pool.json")?).map_err(|_| {
+            Failure::user(format!(
+                "`{}` is not UTF-8",
+                dir.join("pool.json").display()
+            ))
+        })?;
+        return ivntr_learner::pool_file::read(
+            domain,
+            &src.text,
+            &manifest,
+            &read("pool.safetensors")?,
+        )
+        .map_err(|e| Failure::user(format!("`{}`: {e}", dir.display())));
+    }
+    load_model(src, domain, dir).map(|m| m.pool)
+}
+
 /// `ivntr export`: the learned domain and one problem per task, init atoms from the model.
 pub fn export_cmd(
     spec: &str,
@@ -136,8 +149,7 @@ pub fn export_cmd(
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let model = load_model(&src, &domain, model_dir)?;
-    let text = std::fs::read_to_string(tasks)
-        .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", tasks.display())))?;
+    let text = load::read_text(tasks)?;
     let tasks = ivntr_compiler::tasks_json::parse(&domain, &text)
         .map_err(|e| Failure::user(format!("{}: {e}", tasks.display())))?;
     std::fs::create_dir_all(output)

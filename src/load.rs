@@ -18,8 +18,7 @@ pub struct Source {
 pub fn source(spec: &str) -> Result<Source, Failure> {
     let path = Path::new(spec);
     if path.exists() {
-        let bytes =
-            std::fs::read(path).map_err(|e| Failure::user(format!("cannot read `{spec}`: {e}")))?;
+        let bytes = read_bounded(path, MAX_SPEC_BYTES)?;
         let text = String::from_utf8(bytes).map_err(|e| {
             Failure::user(format!(
                 "`{spec}` is not UTF-8 text (invalid byte at offset {})",
@@ -43,6 +42,49 @@ pub fn source(spec: &str) -> Result<Source, Failure> {
     Err(Failure::user(format!(
         "`{spec}` is neither a file nor a bundled domain; {hint}"
     )))
+}
+
+/// The largest data file (tasks, demonstrations) a command reads: 1 GiB. Parsing needs a few
+/// times the file's size in memory; past this a command stops with a message instead of
+/// running the machine out of memory.
+pub const MAX_DATA_BYTES: u64 = 1 << 30;
+
+/// The largest spec file read (the parser itself stops at 256 KiB, with a diagnostic).
+pub const MAX_SPEC_BYTES: u64 = 64 << 20;
+
+/// Reads a file of at most `max` bytes; a larger one is a clear error, read no further than
+/// `max + 1` bytes (so a pipe or a growing file cannot exhaust memory either).
+pub fn read_bounded(path: &Path, max: u64) -> Result<Vec<u8>, Failure> {
+    use std::io::Read;
+    let too_big = |n: String| {
+        Failure::user(format!(
+            "`{}` is {n}; ivntr reads files of at most {} MiB",
+            path.display(),
+            max >> 20
+        ))
+    };
+    let file = std::fs::File::open(path)
+        .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", path.display())))?;
+    if let Ok(m) = file.metadata()
+        && m.is_file()
+        && m.len() > max
+    {
+        return Err(too_big(format!("{} MiB", m.len() >> 20)));
+    }
+    let mut bytes = Vec::new();
+    file.take(max + 1)
+        .read_to_end(&mut bytes)
+        .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", path.display())))?;
+    if bytes.len() as u64 > max {
+        return Err(too_big("larger than that".into()));
+    }
+    Ok(bytes)
+}
+
+/// Reads a UTF-8 data file of at most [`MAX_DATA_BYTES`].
+pub fn read_text(path: &Path) -> Result<String, Failure> {
+    String::from_utf8(read_bounded(path, MAX_DATA_BYTES)?)
+        .map_err(|_| Failure::user(format!("`{}` is not UTF-8 text", path.display())))
 }
 
 /// How to draw diagnostics on stderr.

@@ -2,11 +2,13 @@
 
 mod bench;
 mod bench_training;
+mod checkpoint;
 mod cmd;
 mod fail;
 mod invent;
 mod learning;
 mod load;
+mod output;
 mod planning;
 mod render;
 mod run;
@@ -166,9 +168,10 @@ enum Command {
         /// Output directory (replaced atomically).
         #[arg(short, long)]
         output: PathBuf,
-        /// Skip invention: take the candidate pool of an earlier model of this spec (its
-        /// selection, operators and samplers are learned anew from --demos).
-        #[arg(long, value_name = "MODEL_DIR")]
+        /// Skip invention: take the candidate pool of an earlier pool (`ivntr invent`) or
+        /// model (`ivntr learn`) of this spec; selection, operators and samplers are learned
+        /// anew from --demos.
+        #[arg(long, value_name = "DIR")]
         reuse_pool: Option<PathBuf>,
         #[command(flatten)]
         args: invent::InventArgs,
@@ -257,16 +260,44 @@ impl From<DistArg> for ivntr_compiler::ir::Dist {
 /// Evaluation of hostile specs may recurse deeply; give it room.
 const MAIN_STACK_BYTES: usize = 256 << 20;
 
+/// Whether a panic is `print!` finding stdout closed (`ivntr plan … | head -1`).
+fn is_closed_stdout(message: &str) -> bool {
+    message.contains("failed printing to stdout") && message.contains("Broken pipe")
+}
+
+/// The text of a panic payload.
+fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
+    payload
+        .downcast_ref::<String>()
+        .cloned()
+        .or_else(|| payload.downcast_ref::<&str>().map(|s| s.to_string()))
+        .unwrap_or_default()
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    output::install_signal_cleanup();
+    // A reader that stops reading (`| head`) is not an error: `print!` panics on the closed
+    // pipe, and that one panic ends the command quietly with status 0, as `cat` would. Every
+    // other panic is reported as an internal error.
+    let default_hook = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        if !is_closed_stdout(&panic_text(info.payload())) {
+            default_hook(info);
+        }
+    }));
     let worker = std::thread::Builder::new()
         .name("ivntr".into())
         .stack_size(MAIN_STACK_BYTES)
         .spawn(move || run(cli));
     let result = match worker {
-        Ok(h) => h
-            .join()
-            .unwrap_or_else(|_| Err(fail::Failure::user("internal error; please report it"))),
+        Ok(h) => match h.join() {
+            Ok(r) => r,
+            Err(payload) if is_closed_stdout(&panic_text(payload.as_ref())) => {
+                return ExitCode::SUCCESS;
+            }
+            Err(_) => Err(fail::Failure::user("internal error; please report it")),
+        },
         Err(e) => Err(fail::Failure::user(format!("cannot start: {e}"))),
     };
     match result {

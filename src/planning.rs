@@ -3,7 +3,7 @@
 use crate::fail::{Failure, write_atomic};
 use crate::load;
 use indicatif::{ProgressBar, ProgressStyle};
-use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::eval::Machine;
 use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::state::Task;
 use ivntr_compiler::{taskgen, tasks_json};
@@ -14,7 +14,6 @@ use ivntr_planner::search::Algorithm;
 use ivntr_planner::{
     OracleSampler, Outcome, PlanResult, Settings, SpecAbstraction, TaskPlanner, fast_downward, plan,
 };
-use rand::SeedableRng;
 use std::io::IsTerminal;
 use std::path::Path;
 
@@ -204,7 +203,7 @@ pub(crate) fn solve_one(
             &mut machine,
             task,
             &result.actions,
-            &mut Rng::seed_from_u64(exec_seed),
+            &mut ivntr_planner::execute::execution_rng(exec_seed),
         )?
         .1
     } else {
@@ -239,8 +238,7 @@ pub fn plan_cmd(
 ) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
-    let text = std::fs::read_to_string(tasks)
-        .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", tasks.display())))?;
+    let text = load::read_text(tasks)?;
     let all = tasks_json::parse(&domain, &text)
         .map_err(|e| Failure::user(format!("{}: {e}", tasks.display())))?;
     let chosen: Vec<usize> = match index {

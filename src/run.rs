@@ -1,20 +1,34 @@
 //! `ivntr run`: the whole pipeline per seed — oracle demonstrations, invention, selection,
 //! operators and samplers, then evaluation on both distributions — with the Table I row beside
 //! the paper's, a markdown report and an SVG bar chart.
+//!
+//! Work is never lost. Each seed's model, its row in `run.json` and the report are written as
+//! soon as the seed finishes; a seed that fails is reported and the others go on (the command
+//! exits non-zero at the end); `--resume` keeps the finished seeds and computes the rest, an
+//! interrupted seed's invention picking up from its checkpoint (`.seedS.checkpoint/`).
 
+use crate::checkpoint::{Checkpoint, key};
 use crate::fail::{Failure, write_atomic};
-use crate::invent::{Budgets, InventArgs, run_invention};
+use crate::invent::{Budgets, InventArgs, checkpoint_key, invent_config, run_invention};
 use crate::load;
+use crate::output::{Kind, check_replaceable, holds};
 use crate::planning::{eval_seed, median, plan_failure, progress, solve_one};
 use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::state::{State, Task};
 use ivntr_compiler::taskgen;
-use ivntr_learner::model::{LearnConfig, Model, learn};
+use ivntr_learner::agreement::{Match, Recovery, recovery};
+use ivntr_learner::model::{LearnConfig, Model, Source, learn_timed};
 use ivntr_learner::model_file;
 use ivntr_planner::Settings;
 use ivntr_planner::demos::Demo;
-use serde_json::json;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Schema tag of `run.json`.
+pub const SCHEMA: &str = "ivntr.run/1";
 
 /// Settings of `ivntr run`.
 #[derive(clap::Args, Debug, Clone)]
@@ -28,11 +42,19 @@ pub struct RunArgs {
     /// Evaluation tasks per distribution and seed.
     #[arg(short, default_value_t = 50)]
     pub n: u64,
-    /// Output directory for the models, report.md and success.svg (default `ivntr-run-DOMAIN`).
+    /// Output directory for the models, run.json, report.md and success.svg (default
+    /// `ivntr-run-DOMAIN`).
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     #[command(flatten)]
     pub budgets: Budgets,
+    /// Continue the run in the output directory: keep the seeds that finished, compute the
+    /// others (an interrupted seed resumes its invention from its checkpoint).
+    #[arg(long)]
+    pub resume: bool,
+    /// Start over in an output directory that holds finished seeds, or anything else.
+    #[arg(long)]
+    pub force: bool,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -74,14 +96,99 @@ fn seeds(text: &str) -> Result<Vec<u64>, Failure> {
     }
 }
 
-/// One seed's figures.
+/// What a run was asked to do; `--resume` continues only a run of the same settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct RunSettings {
+    demos: u64,
+    n: u64,
+    unary_budget: Option<usize>,
+    binary_budget: Option<usize>,
+    binary_steps: Option<usize>,
+}
+
+/// `run.json`: the run's settings and its finished seeds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct RunFile {
+    schema: String,
+    domain: String,
+    spec_hash: String,
+    settings: RunSettings,
+    /// Finished seeds, ascending (failed seeds are not kept: a resumed run retries them).
+    seeds: Vec<SeedRow>,
+}
+
+/// Success on one distribution.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+struct DistRow {
+    tasks: u64,
+    solved: u64,
+    /// Per outcome of the unsolved tasks (`solved-not-reached` when a plan was found but
+    /// executing it missed the goal).
+    failures: BTreeMap<String, u64>,
+    median_plan_seconds: f64,
+    max_plan_seconds: f64,
+}
+
+impl DistRow {
+    fn percent(&self) -> f64 {
+        100.0 * self.solved as f64 / self.tasks.max(1) as f64
+    }
+}
+
+/// How well an invented predicate matches an oracle one on some states.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct MatchRow {
+    /// The pool candidate.
+    candidate: String,
+    /// The oracle predicate.
+    oracle: String,
+    accuracy: f64,
+    precision: f64,
+    recall: f64,
+    groundings: u64,
+}
+
+/// One oracle predicate's recovery: the best pool candidate and the best selected predicate,
+/// on held-out demonstrations and on test-distribution states.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct RecoveryRow {
+    oracle: String,
+    pool_heldout: Option<MatchRow>,
+    pool_test: Option<MatchRow>,
+    selected_heldout: Option<MatchRow>,
+    selected_test: Option<MatchRow>,
+}
+
+/// Wall time per stage, seconds.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+struct StageSeconds {
+    demos: f64,
+    invention: f64,
+    atoms: f64,
+    selection: f64,
+    operators: f64,
+    samplers: f64,
+    /// Demonstrations through samplers.
+    learning: f64,
+    eval_train: f64,
+    eval_test: f64,
+    /// Oracle plans of the test tasks and the agreement measurements.
+    agreement: f64,
+}
+
+/// One finished seed.
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct SeedRow {
     seed: u64,
-    train: f64,
-    test: f64,
-    learn_seconds: f64,
-    median_plan_seconds: f64,
+    demos: usize,
+    transitions: usize,
+    heldout_demos: usize,
+    candidates: usize,
     selected: Vec<String>,
+    train: DistRow,
+    test: DistRow,
+    recovery: Vec<RecoveryRow>,
+    seconds: StageSeconds,
 }
 
 fn oracle_demos(
@@ -115,26 +222,275 @@ fn oracle_demos(
 fn evaluate(
     src: &load::Source,
     domain: &Domain,
-    model: &Model,
-    dist: Dist,
-    n: u64,
+    model: Option<&Model>,
+    tasks: &[Task],
     seed: u64,
+    label: &str,
     quiet: bool,
-) -> Result<(f64, Vec<f64>), Failure> {
-    let tasks = taskgen::generate(domain, dist, n, eval_seed(seed)?)
-        .map_err(|e| Failure::user(e.to_string()))?;
+) -> Result<(DistRow, Vec<Vec<State>>), Failure> {
     let settings = Settings::from_domain(domain, seed);
-    let bar = progress(n, quiet, &format!("seed {seed}: {}", dist.name()));
-    let (mut solved, mut times) = (0u64, Vec::new());
-    for t in &tasks {
+    let bar = progress(tasks.len() as u64, quiet, label);
+    let mut row = DistRow {
+        tasks: tasks.len() as u64,
+        ..DistRow::default()
+    };
+    let mut times = Vec::new();
+    let mut paths = Vec::new();
+    for t in tasks {
         let (r, reached) =
-            solve_one(domain, t, &settings, seed, Some(model)).map_err(|e| plan_failure(src, e))?;
-        solved += reached as u64;
+            solve_one(domain, t, &settings, seed, model).map_err(|e| plan_failure(src, e))?;
         times.push(r.stats.seconds);
+        if reached {
+            row.solved += 1;
+            paths.push(r.states);
+        } else {
+            let why = if r.outcome == ivntr_planner::Outcome::Solved {
+                "solved-not-reached".to_string()
+            } else {
+                serde_json::to_value(r.outcome)
+                    .ok()
+                    .and_then(|v| v.as_str().map(String::from))
+                    .unwrap_or_default()
+            };
+            *row.failures.entry(why).or_default() += 1;
+        }
         bar.inc(1);
     }
     bar.finish_and_clear();
-    Ok((100.0 * solved as f64 / n.max(1) as f64, times))
+    row.max_plan_seconds = times.iter().copied().fold(0.0, f64::max);
+    row.median_plan_seconds = if times.is_empty() { 0.0 } else { median(times) };
+    Ok((row, paths))
+}
+
+fn match_row(domain: &Domain, model: &Model, m: &(usize, Match)) -> MatchRow {
+    let c = &m.1.confusion;
+    MatchRow {
+        candidate: model.pool.predicates[m.0].name.clone(),
+        oracle: domain.predicates[m.1.oracle].name.clone(),
+        accuracy: c.accuracy(),
+        precision: c.precision(),
+        recall: c.recall(),
+        groundings: c.total(),
+    }
+}
+
+/// Per oracle predicate, the best pool candidate and the best selected predicate on the two
+/// state sets.
+fn recovery_rows(
+    domain: &Domain,
+    model: &Model,
+    heldout: &[&State],
+    test: &[&State],
+) -> Result<Vec<RecoveryRow>, Failure> {
+    let all: Vec<usize> = (0..model.pool.predicates.len()).collect();
+    let selected: Vec<usize> = model
+        .predicates
+        .iter()
+        .filter_map(|p| match p.0 {
+            Source::Invented(i) => Some(i),
+            Source::Spec(_) => None,
+        })
+        .collect();
+    let fail = |e: ivntr_learner::classifier::Error| {
+        Failure::user(format!("measuring agreement failed: {e}"))
+    };
+    let sets: Vec<Vec<Recovery>> = [
+        (&all, heldout),
+        (&all, test),
+        (&selected, heldout),
+        (&selected, test),
+    ]
+    .into_iter()
+    .map(|(among, states)| recovery(domain, &model.pool, among, states).map_err(fail))
+    .collect::<Result<_, _>>()?;
+    let row = |k: usize, i: usize| {
+        sets[k][i]
+            .best
+            .as_ref()
+            .map(|m| match_row(domain, model, m))
+    };
+    Ok((0..sets[0].len())
+        .map(|i| RecoveryRow {
+            oracle: domain.predicates[sets[0][i].oracle].name.clone(),
+            pool_heldout: row(0, i),
+            pool_test: row(1, i),
+            selected_heldout: row(2, i),
+            selected_test: row(3, i),
+        })
+        .collect())
+}
+
+/// Everything one seed does; the model is written to `out/model-seedS` before evaluation.
+fn run_seed(
+    src: &load::Source,
+    domain: &Domain,
+    args: &RunArgs,
+    out: &Path,
+    seed: u64,
+    quiet: bool,
+) -> Result<SeedRow, Failure> {
+    let mut sec = StageSeconds::default();
+    let start = Instant::now();
+    let demos = oracle_demos(src, domain, args.demos, seed, quiet)?;
+    if demos.is_empty() {
+        return Err(Failure::user(format!(
+            "the oracle solved none of the {} train tasks of seed {seed}",
+            args.demos
+        )));
+    }
+    sec.demos = start.elapsed().as_secs_f64();
+    let iargs = InventArgs {
+        seed,
+        max_demos: None,
+        budgets: args.budgets.clone(),
+        threads: None,
+        json: false,
+        quiet,
+        force: false,
+    };
+    let cfg = invent_config(domain, &iargs)?;
+    // Demonstrations are a function of the spec, the seed and their number.
+    let demos_key = key(&[format!("oracle demos: {} of seed {seed}", args.demos).as_bytes()]);
+    let mut checkpoint = Checkpoint::open(
+        &out.join(format!(".seed{seed}.checkpoint")),
+        domain,
+        &checkpoint_key(&src.text, demos_key.as_bytes(), &cfg),
+    )?;
+    let (pool, transitions, invention) =
+        run_invention(domain, &demos, &cfg, quiet, &mut checkpoint)?;
+    sec.invention = invention;
+    let candidates = pool.predicates.len();
+    let (model, stages) = learn_timed(domain, &demos, pool, &LearnConfig::for_domain(domain, seed))
+        .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
+    sec.atoms = stages.atoms;
+    sec.selection = stages.selection;
+    sec.operators = stages.operators;
+    sec.samplers = stages.samplers;
+    sec.learning = start.elapsed().as_secs_f64();
+    let files = model_file::encode(domain, &model, &src.text, seed)
+        .map_err(|e| Failure::user(format!("cannot encode the model: {e}")))?;
+    crate::learning::write_model(&out.join(format!("model-seed{seed}")), &files, true)?;
+    checkpoint.remove();
+
+    let eseed = eval_seed(seed)?;
+    let tasks_of = |dist| {
+        taskgen::generate(domain, dist, args.n, eseed).map_err(|e| Failure::user(e.to_string()))
+    };
+    let (train_tasks, test_tasks) = (tasks_of(Dist::Train)?, tasks_of(Dist::Test)?);
+    let t = Instant::now();
+    let (train, _) = evaluate(
+        src,
+        domain,
+        Some(&model),
+        &train_tasks,
+        seed,
+        &format!("seed {seed}: train"),
+        quiet,
+    )?;
+    sec.eval_train = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let (test, _) = evaluate(
+        src,
+        domain,
+        Some(&model),
+        &test_tasks,
+        seed,
+        &format!("seed {seed}: test"),
+        quiet,
+    )?;
+    sec.eval_test = t.elapsed().as_secs_f64();
+
+    // Agreement on states the learner never trained on: the held-out demonstrations', and
+    // those of oracle plans of the test tasks (more objects than any demonstration).
+    let t = Instant::now();
+    let heldout: Vec<&State> = transitions
+        .val_demos
+        .iter()
+        .flat_map(|&k| demos[k].states.iter())
+        .collect();
+    let (_, oracle_paths) = evaluate(
+        src,
+        domain,
+        None,
+        &test_tasks,
+        seed,
+        &format!("seed {seed}: oracle test plans"),
+        quiet,
+    )?;
+    let test_states: Vec<&State> = oracle_paths.iter().flatten().collect();
+    let recovery = recovery_rows(domain, &model, &heldout, &test_states)?;
+    sec.agreement = t.elapsed().as_secs_f64();
+
+    Ok(SeedRow {
+        seed,
+        demos: demos.len(),
+        transitions: transitions.all.len(),
+        heldout_demos: transitions.val_demos.len(),
+        candidates,
+        selected: model
+            .predicates
+            .iter()
+            .filter(|p| matches!(p.0, Source::Invented(_)))
+            .map(|p| p.1.clone())
+            .collect(),
+        train,
+        test,
+        recovery,
+        seconds: sec,
+    })
+}
+
+/// Prepares the output directory; returns the rows kept from an earlier run (`--resume`).
+fn prepare(out: &Path, file: &RunFile, args: &RunArgs) -> Result<Vec<SeedRow>, Failure> {
+    let manifest = out.join("run.json");
+    if args.resume {
+        if !holds(out, Kind::Run) {
+            return Err(Failure::user(format!(
+                "--resume: `{}` holds no `ivntr run` (no run.json); run without --resume to start one",
+                out.display()
+            )));
+        }
+        let text = load::read_text(&manifest)?;
+        let old: RunFile = serde_json::from_str(&text)
+            .map_err(|e| Failure::user(format!("`{}`: {e}", manifest.display())))?;
+        if old.schema != SCHEMA || old.domain != file.domain || old.spec_hash != file.spec_hash {
+            return Err(Failure::user(format!(
+                "--resume: `{}` is a run of another spec or an older ivntr; start over with --force",
+                out.display()
+            )));
+        }
+        if old.settings != file.settings {
+            return Err(Failure::user(format!(
+                "--resume: `{}` was run with other settings ({:?}); resume with the same --demos, -n and budgets, or start over with --force",
+                out.display(),
+                old.settings
+            )));
+        }
+        // A finished seed is kept only with its model on disk.
+        return Ok(old
+            .seeds
+            .into_iter()
+            .filter(|r| holds(&out.join(format!("model-seed{}", r.seed)), Kind::Model))
+            .collect());
+    }
+    check_replaceable(out, Kind::Run, args.force)?;
+    if holds(out, Kind::Run) && !args.force {
+        let finished = load::read_text(&manifest)
+            .ok()
+            .and_then(|t| serde_json::from_str::<RunFile>(&t).ok())
+            .map_or(0, |f| f.seeds.len());
+        if finished > 0 {
+            return Err(Failure::user(format!(
+                "`{}` holds a run with {finished} finished seeds; continue it with --resume, or start over with --force",
+                out.display()
+            )));
+        }
+    }
+    if out.exists() {
+        std::fs::remove_dir_all(out)
+            .map_err(|e| Failure::user(format!("cannot clear `{}`: {e}", out.display())))?;
+    }
+    Ok(Vec::new())
 }
 
 /// `ivntr run`
@@ -146,146 +502,246 @@ pub fn run_cmd(spec: &str, args: &RunArgs) -> Result<(), Failure> {
         .output
         .clone()
         .unwrap_or_else(|| PathBuf::from(format!("ivntr-run-{}", domain.name)));
+    let mut file = RunFile {
+        schema: SCHEMA.into(),
+        domain: domain.name.clone(),
+        spec_hash: model_file::spec_hash(&src.text),
+        settings: RunSettings {
+            demos: args.demos,
+            n: args.n,
+            unary_budget: args.budgets.unary_budget,
+            binary_budget: args.budgets.binary_budget,
+            binary_steps: args.budgets.binary_steps,
+        },
+        seeds: Vec::new(),
+    };
+    file.seeds = prepare(&out, &file, args)?;
     std::fs::create_dir_all(&out)
         .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", out.display())))?;
     let quiet = args.quiet || args.json;
-    let mut rows = Vec::new();
+    let mut failed: Vec<(u64, String)> = Vec::new();
     for &seed in &seeds {
-        let start = std::time::Instant::now();
-        let demos = oracle_demos(&src, &domain, args.demos, seed, quiet)?;
-        let iargs = InventArgs {
-            seed,
-            max_demos: None,
-            budgets: args.budgets.clone(),
-            threads: None,
-            json: false,
-            quiet,
-        };
-        let (pool, _, _) = run_invention(&domain, &demos, &iargs)?;
-        let model = learn(
-            &domain,
-            &demos,
-            pool,
-            &LearnConfig::for_domain(&domain, seed),
-        )
-        .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
-        let learn_seconds = start.elapsed().as_secs_f64();
-        let files = model_file::encode(&domain, &model, &src.text, seed)
-            .map_err(|e| Failure::user(format!("cannot encode the model: {e}")))?;
-        crate::learning::write_dir(
-            &out.join(format!("model-seed{seed}")),
-            &[
-                ("model.json", files.manifest.as_bytes()),
-                ("classifiers.safetensors", &files.classifiers),
-                ("samplers.safetensors", &files.samplers),
-                ("domain.pddl", files.domain_pddl.as_bytes()),
-            ],
-        )?;
-        let (train, mut t1) = evaluate(&src, &domain, &model, Dist::Train, args.n, seed, quiet)?;
-        let (test, t2) = evaluate(&src, &domain, &model, Dist::Test, args.n, seed, quiet)?;
-        t1.extend(t2);
-        // Each selected invented predicate with the oracle predicate it agrees with best.
-        let selected = model
-            .predicates
-            .iter()
-            .filter_map(|p| match p.0 {
-                ivntr_learner::model::Source::Invented(i) => Some((i, &p.1)),
-                _ => None,
-            })
-            .map(|(i, name)| match &model.pool.predicates[i].agreement {
-                Some(a) => format!("{name} ≈ {} {:.1}%", a.predicate, 100.0 * a.fraction),
-                None => name.clone(),
-            })
-            .collect();
-        let row = SeedRow {
-            seed,
-            train,
-            test,
-            learn_seconds,
-            median_plan_seconds: median(t1),
-            selected,
-        };
-        if !args.json {
-            eprintln!(
-                "seed {seed}: train {train:.1}%, test {test:.1}%, learned in {learn_seconds:.0} s, median plan {:.3} s",
-                row.median_plan_seconds
-            );
+        if file.seeds.iter().any(|r| r.seed == seed) {
+            if !args.json {
+                eprintln!("seed {seed}: finished earlier, kept");
+            }
+            continue;
         }
-        rows.push(row);
+        match run_seed(&src, &domain, args, &out, seed, quiet) {
+            Ok(row) => {
+                if !args.json {
+                    eprintln!(
+                        "seed {seed}: train {:.1}%, test {:.1}%, learned in {:.0} s, median plan {:.3} s / {:.3} s",
+                        row.train.percent(),
+                        row.test.percent(),
+                        row.seconds.learning,
+                        row.train.median_plan_seconds,
+                        row.test.median_plan_seconds
+                    );
+                }
+                file.seeds.push(row);
+                file.seeds.sort_by_key(|r| r.seed);
+            }
+            Err(f) => {
+                eprintln!("seed {seed} failed: {}", f.message);
+                failed.push((seed, f.message));
+            }
+        }
+        write_outputs(&out, &domain.name, &file, &failed)?;
     }
-    let k = rows.len().max(1) as f64;
-    let mean_train = rows.iter().map(|r| r.train).sum::<f64>() / k;
-    let mean_test = rows.iter().map(|r| r.test).sum::<f64>() / k;
-    let drop = if mean_train > 0.0 {
-        1.0 - mean_test / mean_train
-    } else {
-        0.0
-    };
-    let report = report_md(&domain.name, &rows, mean_train, mean_test, drop);
-    write_atomic(&out.join("report.md"), report.as_bytes())?;
-    write_atomic(
-        &out.join("success.svg"),
-        chart(&domain.name, &rows).as_bytes(),
-    )?;
+    write_outputs(&out, &domain.name, &file, &failed)?;
+    let rows: Vec<&SeedRow> = seeds
+        .iter()
+        .filter_map(|s| file.seeds.iter().find(|r| r.seed == *s))
+        .collect();
+    let (mean_train, mean_test) = means(&rows);
     if args.json {
         println!(
             "{}",
-            json!({
+            serde_json::json!({
                 "domain": domain.name,
-                "seeds": rows.iter().map(|r| json!({
-                    "seed": r.seed, "train_success": r.train / 100.0, "test_success": r.test / 100.0,
-                    "learn_seconds": r.learn_seconds, "median_plan_seconds": r.median_plan_seconds,
-                    "selected": r.selected,
-                })).collect::<Vec<_>>(),
+                "seeds": rows,
+                "failed": failed.iter().map(|(s, m)| serde_json::json!({"seed": s, "error": m})).collect::<Vec<_>>(),
                 "mean_train_success": mean_train / 100.0,
                 "mean_test_success": mean_test / 100.0,
-                "paper": paper(&domain.name).map(|(a, b)| json!({"train": a / 100.0, "test": b / 100.0})),
+                "paper": paper(&domain.name).map(|(a, b)| serde_json::json!({"train": a / 100.0, "test": b / 100.0})),
             })
         );
     } else {
-        print!("{}", table_row(&domain.name, mean_train, mean_test, drop));
+        print!("{}", table_row(&domain.name, mean_train, mean_test));
         eprintln!("report: {}", out.join("report.md").display());
     }
-    Ok(())
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::user(format!(
+            "{} of {} seeds failed ({}); the others are in the report. Fix the cause and continue with --resume",
+            failed.len(),
+            seeds.len(),
+            failed
+                .iter()
+                .map(|(s, _)| s.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        )))
+    }
 }
 
-fn table_row(name: &str, train: f64, test: f64, drop: f64) -> String {
+fn means(rows: &[&SeedRow]) -> (f64, f64) {
+    let k = rows.len().max(1) as f64;
+    (
+        rows.iter().map(|r| r.train.percent()).sum::<f64>() / k,
+        rows.iter().map(|r| r.test.percent()).sum::<f64>() / k,
+    )
+}
+
+fn write_outputs(
+    out: &Path,
+    name: &str,
+    file: &RunFile,
+    failed: &[(u64, String)],
+) -> Result<(), Failure> {
+    let mut json = serde_json::to_string_pretty(file)
+        .map_err(|e| Failure::user(format!("cannot encode run.json: {e}")))?;
+    json.push('\n');
+    write_atomic(&out.join("run.json"), json.as_bytes())?;
+    write_atomic(
+        &out.join("report.md"),
+        report_md(name, file, failed).as_bytes(),
+    )?;
+    let rows: Vec<&SeedRow> = file.seeds.iter().collect();
+    write_atomic(&out.join("success.svg"), chart(name, &rows).as_bytes())
+}
+
+fn table_row(name: &str, train: f64, test: f64) -> String {
+    let drop = |a: f64, b: f64| if a > 0.0 { 1.0 - b / a } else { 0.0 };
     let mut s = String::new();
     let _ = writeln!(s, "| {name} | train % | test % | drop |");
     let _ = writeln!(s, "|---|---|---|---|");
-    let _ = writeln!(s, "| ivntr (ours) | {train:.1} | {test:.1} | {drop:.2} |");
+    let _ = writeln!(
+        s,
+        "| ivntr (ours) | {train:.1} | {test:.1} | {:.2} |",
+        drop(train, test)
+    );
     if let Some((a, b)) = paper(name) {
         let _ = writeln!(
             s,
             "| IVNTR (paper, Table I) | {a:.1} | {b:.1} | {:.2} |",
-            1.0 - b / a
+            drop(a, b)
         );
     }
     s
 }
 
-fn report_md(name: &str, rows: &[SeedRow], train: f64, test: f64, drop: f64) -> String {
+fn fmt_match(m: &Option<MatchRow>, with_name: bool) -> String {
+    match m {
+        None => "—".into(),
+        Some(m) => format!(
+            "{}{:.1} (P {:.2}, R {:.2})",
+            if with_name {
+                format!("{} ", m.candidate)
+            } else {
+                String::new()
+            },
+            100.0 * m.accuracy,
+            m.precision,
+            m.recall
+        ),
+    }
+}
+
+fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
+    let rows: Vec<&SeedRow> = file.seeds.iter().collect();
+    let (train, test) = means(&rows);
+    let st = &file.settings;
     let mut s = format!("# ivntr run: {name}\n\n");
-    s.push_str(&table_row(name, train, test, drop));
-    s.push_str("\n| seed | train % | test % | learn s | median plan s | invented predicates selected |\n|---|---|---|---|---|---|\n");
-    for r in rows {
+    let _ = writeln!(
+        s,
+        "{} demonstrations per seed; {} train and {} test tasks per seed, drawn with seed S + 10000 (never a demonstration task), planned with the learned model, executed in the simulator and goal-checked.\n",
+        st.demos, st.n, st.n
+    );
+    s.push_str(&table_row(name, train, test));
+    s.push_str("\n| seed | train % | test % | median plan s (train / test) | learn s | candidates | invented predicates selected |\n|---|---|---|---|---|---|---|\n");
+    for r in &rows {
         let _ = writeln!(
             s,
-            "| {} | {:.1} | {:.1} | {:.0} | {:.3} | {} |",
+            "| {} | {:.1} | {:.1} | {:.3} / {:.3} | {:.0} | {} | {} |",
             r.seed,
-            r.train,
-            r.test,
-            r.learn_seconds,
-            r.median_plan_seconds,
+            r.train.percent(),
+            r.test.percent(),
+            r.train.median_plan_seconds,
+            r.test.median_plan_seconds,
+            r.seconds.learning,
+            r.candidates,
             r.selected.join(", ")
         );
     }
-    s.push_str("\n![success per distribution](success.svg)\n\nPlans are executed in the simulator and the goal checked; evaluation tasks of seed S are drawn with seed S + 10000.\n");
+    for (seed, msg) in failed {
+        let _ = writeln!(
+            s,
+            "| {seed} | failed: {} | | | | | |",
+            msg.replace('|', "/")
+        );
+    }
+    let unsolved: Vec<String> = rows
+        .iter()
+        .filter(|r| !r.train.failures.is_empty() || !r.test.failures.is_empty())
+        .map(|r| {
+            let f = |m: &BTreeMap<String, u64>| {
+                m.iter()
+                    .map(|(k, v)| format!("{k} ×{v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            format!(
+                "seed {}: train {}; test {}",
+                r.seed,
+                f(&r.train.failures),
+                f(&r.test.failures)
+            )
+        })
+        .collect();
+    if !unsolved.is_empty() {
+        let _ = writeln!(s, "\nUnsolved tasks by outcome: {}.", unsolved.join("; "));
+    }
+    s.push_str("\n![success per distribution](success.svg)\n\n## Recovered predicates\n\nAgreement (accuracy over every grounding, with precision and recall on the oracle's positives) of the best pool candidate and of the best *selected* predicate with each oracle predicate, on the states of the held-out demonstrations (split by demonstration) and of oracle plans of the test tasks.\n\n| seed | oracle predicate | best candidate, held-out | best candidate, test | selected, held-out | selected, test |\n|---|---|---|---|---|---|\n");
+    for r in &rows {
+        for c in &r.recovery {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {} | {} |",
+                r.seed,
+                c.oracle,
+                fmt_match(&c.pool_heldout, true),
+                fmt_match(&c.pool_test, false),
+                fmt_match(&c.selected_heldout, true),
+                fmt_match(&c.selected_test, false)
+            );
+        }
+    }
+    s.push_str("\n## Stages (seconds)\n\n| seed | demos | invention | atoms | selection | operators | samplers | eval train | eval test | agreement |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    for r in &rows {
+        let t = &r.seconds;
+        let _ = writeln!(
+            s,
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            r.seed,
+            t.demos,
+            t.invention,
+            t.atoms,
+            t.selection,
+            t.operators,
+            t.samplers,
+            t.eval_train,
+            t.eval_test,
+            t.agreement
+        );
+    }
     s
 }
 
 /// A bar chart of train and test success per seed, as SVG.
-fn chart(name: &str, rows: &[SeedRow]) -> String {
+fn chart(name: &str, rows: &[&SeedRow]) -> String {
     let (w, h, pad) = (120 + 90 * rows.len().max(1), 260, 40);
     let mut s = format!(
         "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<text x=\"{pad}\" y=\"20\">{name}: success per seed (%)</text>\n"
@@ -299,9 +755,12 @@ fn chart(name: &str, rows: &[SeedRow]) -> String {
     );
     for (i, r) in rows.iter().enumerate() {
         let x = pad + 20 + 90 * i;
-        for (j, (v, color)) in [(r.train, "#4c78a8"), (r.test, "#f58518")]
-            .iter()
-            .enumerate()
+        for (j, (v, color)) in [
+            (r.train.percent(), "#4c78a8"),
+            (r.test.percent(), "#f58518"),
+        ]
+        .iter()
+        .enumerate()
         {
             let bh = (v * scale).round() as usize;
             let _ = writeln!(

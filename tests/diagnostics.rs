@@ -58,3 +58,40 @@ fn all_errors_of_a_file_are_reported() {
         assert!(found.contains(&code), "{code} missing from {found:?}");
     }
 }
+
+/// Which cycle a spec with several is reported by, and where, does not change between runs
+/// (each compile builds its maps anew, with new hash seeds): the search starts from the
+/// declarations in order.
+#[test]
+fn mutual_recursion_is_reported_the_same_way_every_time() {
+    let src = "domain d
+type ball { x: real }
+fn f(v: real) -> real = if v < 1 then 0 else g(v - 1)
+fn g(v: real) -> real = if v < 1 then 0 else h(v - 1)
+fn h(v: real) -> real = if v < 1 then 0 else f(v - 1)
+fn p(v: real) -> real = if v < 1 then 0 else q(v - 1)
+fn q(v: real) -> real = if v < 1 then 0 else p(v - 1)
+goal Far(b: ball) = f(b.x) + p(b.x) > 1
+controller Push(b: ball) {
+  params { dx in [0, 1] }
+  effect { b.x = b.x + dx }
+  oracle { add Far(b) sample { dx = uniform(0, 1) } }
+}
+tasks {
+  train { ball: 1 }
+  test  { ball: 2 }
+  init { for b: ball { b.x = uniform(0, 1) } }
+  goal { for b: ball { achieve Far(b) } }
+}
+";
+    let first = compile(src, &ivntr_domains::natives());
+    let text = render(&first.diagnostics, "cycles.ivn", src, Style::Plain);
+    assert!(text.contains("`f` calls itself"), "{text}");
+    for _ in 0..32 {
+        let again = compile(src, &ivntr_domains::natives());
+        assert_eq!(
+            render(&again.diagnostics, "cycles.ivn", src, Style::Plain),
+            text
+        );
+    }
+}

@@ -158,7 +158,7 @@ fn our_optimal_plans_match_fast_downward_and_pass_val() {
             let mut search =
                 SkeletonSearch::new(&abs, HeuristicKind::LmCut, Algorithm::Astar, 0, 1, 100);
             let ours = search
-                .next_skeleton(Instant::now() + Duration::from_secs(60))
+                .next_skeleton(Some(Instant::now() + Duration::from_secs(60)))
                 .expect("a plan");
             let ours_file = dir.join(format!("ours-{i:03}"));
             let text: String = ours

@@ -15,6 +15,7 @@
 //! This is the only crate that links candle.
 
 pub mod acceptance;
+pub mod agreement;
 pub mod classifier;
 pub mod group;
 pub mod labels;
@@ -27,6 +28,7 @@ pub mod pool_file;
 pub mod samplers;
 pub mod search;
 pub mod selection;
+pub mod tensors;
 pub mod training;
 pub mod transitions;
 pub mod variants;

@@ -76,6 +76,19 @@ impl LearnConfig {
     }
 }
 
+/// Wall time of the stages of [`learn_timed`], seconds (reported, never decided on).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Stages {
+    /// Evaluating the pool and the given predicates on every demonstration state.
+    pub atoms: f64,
+    /// Predicate selection (the hill climb on J).
+    pub selection: f64,
+    /// Operator learning.
+    pub operators: f64,
+    /// Sampler training (regressors and acceptors).
+    pub samplers: f64,
+}
+
 /// Selects predicates from the pool, learns operators over them and a sampler per operator.
 pub fn learn(
     domain: &Domain,
@@ -83,6 +96,23 @@ pub fn learn(
     pool: Pool,
     cfg: &LearnConfig,
 ) -> Result<Model, Error> {
+    learn_timed(domain, demos, pool, cfg).map(|(m, _)| m)
+}
+
+/// [`learn`], with the wall time of each stage.
+pub fn learn_timed(
+    domain: &Domain,
+    demos: &[Demo],
+    pool: Pool,
+    cfg: &LearnConfig,
+) -> Result<(Model, Stages), Error> {
+    let mut stages = Stages::default();
+    let clock = std::time::Instant::now();
+    let lap = |t: &mut f64, since: &mut std::time::Instant| {
+        *t = since.elapsed().as_secs_f64();
+        *since = std::time::Instant::now();
+    };
+    let mut since = clock;
     let given = given_predicates(domain);
     let states: Vec<&State> = demos.iter().flat_map(|d| d.states.iter()).collect();
     let pool_atoms = pool.atoms(domain, &states)?;
@@ -107,9 +137,10 @@ pub fn learn(
             effects: Some((p.vector.clone(), p.binding.clone())),
         });
     }
+    lap(&mut stages.atoms, &mut since);
     let start: Vec<usize> = (0..given.len()).collect();
     let candidates: Vec<usize> = (given.len()..choices.len()).collect();
-    let goal_of = |g: &ivntr_compiler::state::GroundAtom| given.iter().position(|&p| p == g.pred);
+    let goal_of = |pred: usize| given.iter().position(|&p| p == pred);
     let (chosen, best, climb) = select(
         domain,
         demos,
@@ -120,7 +151,9 @@ pub fn learn(
         &goal_of,
         &cfg.select,
     );
+    lap(&mut stages.selection, &mut since);
     let (operators, atoms) = operators_for(domain, demos, &choices, &table, &chosen);
+    lap(&mut stages.operators, &mut since);
     let mut samplers = Vec::new();
     for op in &operators {
         let steps: Vec<AcceptanceStep> = demos
@@ -167,13 +200,17 @@ pub fn learn(
             (source, choices[c].name.clone(), choices[c].types.clone())
         })
         .collect();
-    Ok(Model {
-        predicates,
-        operators,
-        samplers,
-        pool,
-        selection: (best, climb),
-    })
+    lap(&mut stages.samplers, &mut since);
+    Ok((
+        Model {
+            predicates,
+            operators,
+            samplers,
+            pool,
+            selection: (best, climb),
+        },
+        stages,
+    ))
 }
 
 impl Model {
@@ -244,6 +281,9 @@ impl Abstraction for LearnedAbstraction<'_> {
                 span: Default::default(),
             }),
         }
+    }
+    fn from_spec(&self, spec_pred: usize) -> Option<usize> {
+        self.model.spec_pred(spec_pred)
     }
 }
 

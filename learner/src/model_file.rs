@@ -1,31 +1,30 @@
-//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/2`: the
-//! spec's hash, the feature layout, predicates, the pool they come from, operators, samplers,
-//! the selection), `classifiers.safetensors` (the pool's base classifiers, names as in
-//! [`crate::pool_file`]), `samplers.safetensors` (operator `k`'s Gaussian regressor as
-//! `S{k}.l{l}.weight|bias`, `S{k}.shift|scale`, its acceptance classifier, when it has one, as
-//! `A{k}.…`) and `domain.pddl`. Loading checks the spec's hash and every tensor's shape, and fails with a
-//! message, never a panic, on a mismatch or a corrupt file.
+//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/3`: the
+//! spec's hash, the feature layout, predicates, the pool they come from — the body of an
+//! `ivntr.pool/2` manifest —, operators, samplers, the selection), `classifiers.safetensors`
+//! (the pool's base classifiers, names as in [`crate::pool_file`]), `samplers.safetensors`
+//! (operator `k`'s Gaussian regressor as `S{k}.l{l}.weight|bias`, `S{k}.shift|scale`, its
+//! acceptance classifier, when it has one, as `A{k}.…`) and `domain.pddl`.
+//!
+//! Loading trusts nothing in the files: besides the spec's hash and every tensor's shape it
+//! checks the feature layout against the spec, refuses predicates the learner may not use (the
+//! spec's `oracle` ones) or that are mistyped, operators whose variables are not their
+//! controller's arguments or whose atoms are mistyped, and samplers that do not fit their
+//! operator; each refusal is a message naming the field, never a panic.
 
-use crate::classifier::{Activation, Classifier, Error};
-use crate::group::Group;
-use crate::labels::{Effect, Encoder};
+use crate::classifier::Error;
 use crate::model::{Model, Source};
-use crate::pairs::Normaliser;
-use crate::pool::{Base, Invented, Pool};
-use crate::pool_file::effect_name;
+use crate::pool_file::Fields;
 use crate::samplers::{GaussianSampler, OperatorSampler};
 use crate::selection::Score;
-use crate::variants::{Form, Quantifier};
-use candle_core::{Device, Tensor};
+use crate::tensors::{Loaded, Named};
+use ivntr_compiler::Role;
 use ivntr_compiler::ir::{Domain, LiftedAtom};
 use ivntr_compiler::pddl;
 use ivntr_planner::LiftedOperator;
-use safetensors::tensor::{Dtype, TensorView};
 use serde_json::{Value, json};
-use std::collections::HashMap;
 
 /// Schema tag of `model.json`.
-pub const SCHEMA: &str = "ivntr.model/2";
+pub const SCHEMA: &str = "ivntr.model/3";
 
 /// FNV-1a (64 bit) of the spec's text, as recorded in and checked against `model.json`.
 pub fn spec_hash(text: &str) -> String {
@@ -55,27 +54,6 @@ fn atoms(v: &[LiftedAtom]) -> Value {
             .map(|a| json!([a.pred, a.args]))
             .collect::<Vec<_>>()
     )
-}
-
-fn tensor_bytes(named: &mut [(String, Vec<usize>, Vec<u8>)]) -> Result<Vec<u8>, Error> {
-    named.sort_by(|a, b| a.0.cmp(&b.0));
-    let views = named
-        .iter()
-        .map(|(n, shape, data)| {
-            TensorView::new(Dtype::F32, shape.clone(), data)
-                .map(|v| (n.clone(), v))
-                .map_err(|e| Error::Msg(format!("safetensors: {e}")))
-        })
-        .collect::<Result<Vec<_>, Error>>()?;
-    safetensors::serialize(views, None).map_err(|e| Error::Msg(format!("safetensors: {e}")))
-}
-
-fn le(t: &Tensor) -> Result<Vec<u8>, Error> {
-    Ok(t.flatten_all()?
-        .to_vec1::<f32>()?
-        .iter()
-        .flat_map(|x| x.to_le_bytes())
-        .collect())
 }
 
 /// The learned domain as PDDL: the model's predicates and operators.
@@ -139,6 +117,21 @@ pub fn domain_pddl(domain: &Domain, model: &Model) -> String {
     )
 }
 
+/// The spec's feature layout as recorded in `model.json`, and checked on loading.
+fn layout(domain: &Domain) -> Value {
+    json!(
+        domain
+            .types
+            .iter()
+            .map(|t| json!({
+                "type": t.name,
+                "width": t.width,
+                "features": t.features.iter().map(|f| json!([f.name, f.offset, f.kind.width()])).collect::<Vec<_>>(),
+            }))
+            .collect::<Vec<_>>()
+    )
+}
+
 /// Encodes a model. `spec_text` is hashed into the manifest; `seed` recorded.
 pub fn encode(
     domain: &Domain,
@@ -147,45 +140,6 @@ pub fn encode(
     seed: u64,
 ) -> Result<ModelFiles, Error> {
     let tname = |t: &usize| domain.types[*t].name.clone();
-    let effects =
-        |v: &[Effect]| -> Value { json!(v.iter().map(|e| effect_name(*e)).collect::<Vec<_>>()) };
-    let bases: Vec<Value> = model
-        .pool
-        .bases
-        .iter()
-        .map(|b| {
-            json!({
-                "types": b.group.types.iter().map(tname).collect::<Vec<_>>(),
-                "binding": b.group.binding,
-                "effects": effects(&b.vector),
-                "input_width": b.classifier.width(),
-                "hidden": b.classifier.hidden(),
-                "val_loss": b.classifier.val_loss,
-            })
-        })
-        .collect();
-    let q = |q: &Option<Quantifier>| match q {
-        Some(Quantifier::Forall) => json!("forall"),
-        Some(Quantifier::Exists) => json!("exists"),
-        None => Value::Null,
-    };
-    let candidates: Vec<Value> = model
-        .pool
-        .predicates
-        .iter()
-        .map(|p| {
-            json!({
-                "name": p.name,
-                "types": p.types.iter().map(tname).collect::<Vec<_>>(),
-                "binding": p.binding,
-                "base": p.base,
-                "negated": p.form.negated,
-                "quantified": p.form.quantified.iter().map(q).collect::<Vec<_>>(),
-                "effects": effects(&p.vector),
-                "guidance": p.guidance,
-            })
-        })
-        .collect();
     let predicates: Vec<Value> = model
         .predicates
         .iter()
@@ -212,69 +166,35 @@ pub fn encode(
             })
         })
         .collect();
-    let mut sampler_tensors = Vec::new();
-    // One network's layers and normaliser under `prefix`.
-    let mut push_net =
-        |prefix: String, layers: &[(Tensor, Tensor)], norm: &Normaliser| -> Result<(), Error> {
-            for (l, (w, b)) in layers.iter().enumerate() {
-                sampler_tensors.push((format!("{prefix}.l{l}.weight"), w.dims().to_vec(), le(w)?));
-                sampler_tensors.push((format!("{prefix}.l{l}.bias"), b.dims().to_vec(), le(b)?));
-            }
-            let f = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
-            sampler_tensors.push((
-                format!("{prefix}.shift"),
-                vec![norm.shift.len()],
-                f(&norm.shift),
-            ));
-            sampler_tensors.push((
-                format!("{prefix}.scale"),
-                vec![norm.scale.len()],
-                f(&norm.scale),
-            ));
-            Ok(())
+    let mut tensors = Named::default();
+    let mut samplers = Vec::new();
+    for (k, s) in model.samplers.iter().enumerate() {
+        let Some(s) = s else {
+            samplers.push(Value::Null);
+            continue;
         };
-    let samplers: Vec<Value> = model
-        .samplers
-        .iter()
-        .enumerate()
-        .map(|(k, s)| match s {
-            None => Ok(Value::Null),
-            Some(s) => {
-                let g = &s.gaussian;
-                push_net(format!("S{k}"), &g.layers, &g.normaliser)?;
-                let acceptor = match &s.acceptor {
-                    None => Value::Null,
-                    Some(a) => {
-                        push_net(format!("A{k}"), &a.layers, &a.normaliser)?;
-                        json!({
-                            "input_width": a.width(),
-                            "hidden": a.hidden(),
-                            "val_loss": a.val_loss,
-                        })
-                    }
-                };
-                Ok(json!({
-                    "controller": domain.controllers[g.controller].name,
-                    "input_width": g.normaliser.shift.len(),
-                    "hidden": g.layers[0].0.dims()[1],
-                    "bounds": g.bounds,
-                    "loss": g.loss,
-                    "acceptor": acceptor,
-                }))
+        let g = &s.gaussian;
+        tensors.push_network(&format!("S{k}"), &g.layers, &g.normaliser)?;
+        let acceptor = match &s.acceptor {
+            None => Value::Null,
+            Some(a) => {
+                tensors.push_network(&format!("A{k}"), &a.layers, &a.normaliser)?;
+                json!({
+                    "input_width": a.width(),
+                    "hidden": a.hidden(),
+                    "val_loss": a.val_loss,
+                })
             }
-        })
-        .collect::<Result<Vec<_>, Error>>()?;
-    let layout: Vec<Value> = domain
-        .types
-        .iter()
-        .map(|t| {
-            json!({
-                "type": t.name,
-                "width": t.width,
-                "features": t.features.iter().map(|f| json!([f.name, f.offset, f.kind.width()])).collect::<Vec<_>>(),
-            })
-        })
-        .collect();
+        };
+        samplers.push(json!({
+            "controller": domain.controllers[g.controller].name,
+            "input_width": g.normaliser.shift.len(),
+            "hidden": g.layers[0].0.dims()[1],
+            "bounds": g.bounds,
+            "loss": g.loss,
+            "acceptor": acceptor,
+        }));
+    }
     let (score, climb) = &model.selection;
     let manifest = json!({
         "schema": SCHEMA,
@@ -282,11 +202,11 @@ pub fn encode(
         "spec_hash": spec_hash(spec_text),
         "seed": seed,
         "ivntr_version": env!("CARGO_PKG_VERSION"),
-        "feature_layout": layout,
+        "feature_layout": layout(domain),
         "predicates": predicates,
         "operators": operators,
         "samplers": samplers,
-        "pool": {"bases": bases, "candidates": candidates},
+        "pool": crate::pool_file::body(domain, &model.pool),
         "selection": {
             "by_steps": score.by_steps,
             "by_length": score.by_length,
@@ -299,115 +219,13 @@ pub fn encode(
     Ok(ModelFiles {
         manifest: text,
         classifiers: crate::pool_file::weights(&model.pool)?,
-        samplers: tensor_bytes(&mut sampler_tensors)?,
+        samplers: tensors.serialize()?,
         domain_pddl: domain_pddl(domain, model),
     })
 }
 
 /// Why a model cannot be loaded.
 pub type LoadError = String;
-
-fn field<'a>(v: &'a Value, key: &str, what: &str) -> Result<&'a Value, LoadError> {
-    v.get(key)
-        .ok_or_else(|| format!("model.json: {what} has no `{key}`"))
-}
-
-fn usize_list(v: &Value, what: &str) -> Result<Vec<usize>, LoadError> {
-    v.as_array()
-        .ok_or_else(|| format!("model.json: {what} is not a list"))?
-        .iter()
-        .map(|x| {
-            x.as_u64()
-                .map(|n| n as usize)
-                .ok_or_else(|| format!("model.json: {what} holds a non-index"))
-        })
-        .collect()
-}
-
-fn type_list(domain: &Domain, v: &Value, what: &str) -> Result<Vec<usize>, LoadError> {
-    v.as_array()
-        .ok_or_else(|| format!("model.json: {what} is not a list"))?
-        .iter()
-        .map(|x| {
-            x.as_str()
-                .and_then(|n| domain.type_id(n))
-                .ok_or_else(|| format!("model.json: {what}: unknown type {x}"))
-        })
-        .collect()
-}
-
-fn effect_list(domain: &Domain, v: &Value, what: &str) -> Result<Vec<Effect>, LoadError> {
-    let list = v
-        .as_array()
-        .ok_or_else(|| format!("model.json: {what} is not a list"))?;
-    if list.len() != domain.controllers.len() {
-        return Err(format!(
-            "model.json: {what} has {} entries for {} controllers",
-            list.len(),
-            domain.controllers.len()
-        ));
-    }
-    list.iter()
-        .map(|e| match e.as_str() {
-            Some("none") => Ok(Effect::None),
-            Some("add") => Ok(Effect::Add),
-            Some("delete") => Ok(Effect::Del),
-            _ => Err(format!("model.json: {what}: bad effect {e}")),
-        })
-        .collect()
-}
-
-/// A tensor of the given shape from a loaded file.
-fn take(
-    tensors: &HashMap<String, Tensor>,
-    name: &str,
-    shape: &[usize],
-    file: &str,
-) -> Result<Tensor, LoadError> {
-    let t = tensors
-        .get(name)
-        .ok_or_else(|| format!("{file}: no tensor `{name}`"))?;
-    if t.dims() != shape {
-        return Err(format!(
-            "{file}: `{name}` has shape {:?}, the model says {shape:?}",
-            t.dims()
-        ));
-    }
-    t.to_dtype(candle_core::DType::F32)
-        .map_err(|e| format!("{file}: `{name}`: {e}"))
-}
-
-fn vec_of(t: &Tensor, file: &str) -> Result<Vec<f32>, LoadError> {
-    t.flatten_all()
-        .and_then(|t| t.to_vec1::<f32>())
-        .map_err(|e| format!("{file}: {e}"))
-}
-
-fn layers(
-    tensors: &HashMap<String, Tensor>,
-    prefix: &str,
-    sizes: &[usize],
-    file: &str,
-) -> Result<Vec<(Tensor, Tensor)>, LoadError> {
-    (0..sizes.len() - 1)
-        .map(|l| {
-            Ok((
-                take(
-                    tensors,
-                    &format!("{prefix}.l{l}.weight"),
-                    &[sizes[l], sizes[l + 1]],
-                    file,
-                )?,
-                take(
-                    tensors,
-                    &format!("{prefix}.l{l}.bias"),
-                    &[sizes[l + 1]],
-                    file,
-                )?,
-            ))
-        })
-        .collect()
-}
 
 /// Loads a model for `domain` (whose spec text is `spec_text`) from its files' contents.
 pub fn decode(
@@ -417,10 +235,18 @@ pub fn decode(
     classifiers: &[u8],
     samplers: &[u8],
 ) -> Result<Model, LoadError> {
+    let file = "model.json";
     let m: Value =
-        serde_json::from_str(manifest).map_err(|e| format!("model.json is not valid JSON: {e}"))?;
-    if m.get("schema").and_then(Value::as_str) != Some(SCHEMA) {
-        return Err(format!("model.json: not an `{SCHEMA}` model"));
+        serde_json::from_str(manifest).map_err(|e| format!("{file} is not valid JSON: {e}"))?;
+    let top = Fields::new(&m, file, "the model");
+    match m.get("schema").and_then(Value::as_str) {
+        Some(SCHEMA) => {}
+        Some(s) if s.starts_with("ivntr.model/") => {
+            return Err(format!(
+                "{file}: an `{s}` model, from an older ivntr; this one reads `{SCHEMA}`: learn it again with `ivntr learn`"
+            ));
+        }
+        _ => return Err(format!("{file}: not an `{SCHEMA}` model")),
     }
     let hash = spec_hash(spec_text);
     if m.get("spec_hash").and_then(Value::as_str) != Some(hash.as_str()) {
@@ -431,213 +257,85 @@ pub fn decode(
                 .unwrap_or("no hash")
         ));
     }
-    let dev = Device::Cpu;
-    let ct = candle_core::safetensors::load_buffer(classifiers, &dev)
-        .map_err(|e| format!("classifiers.safetensors is corrupt: {e}"))?;
-    let st = candle_core::safetensors::load_buffer(samplers, &dev)
-        .map_err(|e| format!("samplers.safetensors is corrupt: {e}"))?;
-    let pool_v = field(&m, "pool", "the model")?;
-    let mut pool = Pool::default();
-    let bases = field(pool_v, "bases", "the pool")?
-        .as_array()
-        .ok_or("model.json: pool.bases is not a list")?;
-    for (k, b) in bases.iter().enumerate() {
-        let what = format!("base {}", k + 1);
-        let types = type_list(domain, field(b, "types", &what)?, &what)?;
-        let binding = usize_list(field(b, "binding", &what)?, &what)?;
-        if types.is_empty() || types.len() > 2 || binding.len() != types.len() {
-            return Err(format!("model.json: {what} has a bad signature"));
-        }
-        let group = Group { types, binding };
-        let vector = effect_list(domain, field(b, "effects", &what)?, &what)?;
-        let width = Encoder::new(domain, &group).width();
-        let hidden = field(b, "hidden", &what)?
-            .as_u64()
-            .ok_or(format!("model.json: {what}: hidden is not a number"))?
-            as usize;
-        let file = "classifiers.safetensors";
-        let pre = format!("B{}", k + 1);
-        let layers = layers(&ct, &pre, &[width, hidden, hidden, 1], file)?;
-        let shift = vec_of(&take(&ct, &format!("{pre}.shift"), &[width], file)?, file)?;
-        let scale = vec_of(&take(&ct, &format!("{pre}.scale"), &[width], file)?, file)?;
-        if scale.iter().any(|x| !x.is_finite() || *x == 0.0) {
-            return Err(format!(
-                "{file}: `{pre}.scale` has a zero or non-finite entry"
-            ));
-        }
-        pool.bases.push(Base {
-            group,
-            vector,
-            classifier: Classifier {
-                activation: Activation::Relu,
-                normaliser: Normaliser { shift, scale },
-                layers,
-                val_loss: field(b, "val_loss", &what)?.as_f64().unwrap_or(f64::NAN) as f32,
-            },
-        });
+    if top.str("domain")? != domain.name {
+        return Err(top.err(format!("`domain` is not `{}`", domain.name)));
     }
-    let cands = field(pool_v, "candidates", "the pool")?
-        .as_array()
-        .ok_or("model.json: pool.candidates is not a list")?;
-    for (i, c) in cands.iter().enumerate() {
-        let what = format!("pool candidate {}", i + 1);
-        let base = field(c, "base", &what)?
-            .as_u64()
-            .ok_or(format!("model.json: {what}: base is not an index"))?
-            as usize;
-        let arity = pool
-            .bases
-            .get(base)
-            .ok_or(format!("model.json: {what}: no base {base}"))?
-            .group
-            .types
-            .len();
-        let quants = field(c, "quantified", &what)?
-            .as_array()
-            .ok_or(format!("model.json: {what}: quantified is not a list"))?;
-        let mut quantified = [None, None];
-        for (k, q) in quants.iter().enumerate().take(2) {
-            quantified[k] = match q.as_str() {
-                Some("forall") => Some(Quantifier::Forall),
-                Some("exists") => Some(Quantifier::Exists),
-                None => None,
-                Some(other) => return Err(format!("model.json: {what}: quantifier `{other}`")),
-            };
-        }
-        let form = Form {
-            negated: field(c, "negated", &what)?.as_bool().unwrap_or(false),
-            quantified,
-        };
-        let types = type_list(domain, field(c, "types", &what)?, &what)?;
-        if types.len() != form.free(arity).len() {
-            return Err(format!(
-                "model.json: {what}: arity does not match its formula"
-            ));
-        }
-        pool.predicates.push(Invented {
-            name: field(c, "name", &what)?
-                .as_str()
-                .unwrap_or_default()
-                .to_string(),
-            base,
-            form,
-            types,
-            binding: usize_list(field(c, "binding", &what)?, &what)?,
-            vector: effect_list(domain, field(c, "effects", &what)?, &what)?,
-            guidance: field(c, "guidance", &what)?.as_f64().unwrap_or(0.0),
-            agreement: None,
-        });
+    if *top.get("feature_layout")? != layout(domain) {
+        return Err(top.err(
+            "`feature_layout` does not match the spec's (types, features, offsets or widths differ)",
+        ));
     }
+    let ct = Loaded::parse(classifiers, "classifiers.safetensors")?;
+    let st = Loaded::parse(samplers, "samplers.safetensors")?;
+    let pool = crate::pool_file::decode(domain, top.get("pool")?, &ct, file)?;
     let mut predicates = Vec::new();
-    for (i, p) in field(&m, "predicates", "the model")?
-        .as_array()
-        .ok_or("model.json: predicates is not a list")?
-        .iter()
-        .enumerate()
-    {
-        let what = format!("predicate {}", i + 1);
-        let name = field(p, "name", &what)?
-            .as_str()
-            .unwrap_or_default()
-            .to_string();
-        let types = type_list(domain, field(p, "types", &what)?, &what)?;
-        let src = field(p, "source", &what)?;
-        let source = if let Some(n) = src.get("spec").and_then(Value::as_str) {
-            let id = domain.pred_id(n).ok_or(format!(
-                "model.json: {what}: the spec has no predicate `{n}`"
-            ))?;
-            Source::Spec(id)
-        } else if let Some(k) = src.get("pool").and_then(Value::as_u64) {
-            if k as usize >= pool.predicates.len() {
-                return Err(format!("model.json: {what}: no pool candidate {k}"));
+    for (i, p) in top.list("predicates")?.iter().enumerate() {
+        let f = Fields::new(p, file, format!("predicate {}", i + 1));
+        let name = f.str("name")?.to_string();
+        let types = f.types(domain, "types")?;
+        let src = Fields::new(
+            f.get("source")?,
+            file,
+            format!("predicate {}'s source", i + 1),
+        );
+        let source = if let Some(n) = src.value_str("spec") {
+            let id = domain
+                .pred_id(n)
+                .ok_or_else(|| src.err(format!("the spec has no predicate `{n}`")))?;
+            let spec = &domain.predicates[id];
+            if spec.role == Role::Oracle {
+                return Err(src.err(format!(
+                    "`{n}` is an oracle predicate of the spec: a learned model may use only the given, goal and static ones"
+                )));
             }
-            Source::Invented(k as usize)
+            let want: Vec<usize> = spec.params.iter().map(|(_, t)| *t).collect();
+            if types != want || name != spec.name {
+                return Err(f.err(format!("its name and types are not the spec's `{n}`'s")));
+            }
+            Source::Spec(id)
+        } else if let Ok(k) = src.index("pool") {
+            let c = pool
+                .predicates
+                .get(k)
+                .ok_or_else(|| src.err(format!("no pool candidate {k}")))?;
+            if types != c.types || name != c.name {
+                return Err(f.err(format!(
+                    "its name and types are not pool candidate {k}'s (`{}`)",
+                    c.name
+                )));
+            }
+            Source::Invented(k)
         } else {
-            return Err(format!("model.json: {what}: bad source"));
+            return Err(src.err("neither `spec` nor `pool`"));
         };
+        if predicates.iter().any(|(s, _, _)| *s == source) {
+            return Err(f.err("the same predicate twice"));
+        }
         predicates.push((source, name, types));
     }
-    let mut operators = Vec::new();
-    for (i, o) in field(&m, "operators", "the model")?
-        .as_array()
-        .ok_or("model.json: operators is not a list")?
-        .iter()
-        .enumerate()
-    {
-        let what = format!("operator {}", i + 1);
-        let cname = field(o, "controller", &what)?.as_str().unwrap_or_default();
-        let controller = domain
-            .controllers
-            .iter()
-            .position(|c| c.name == cname)
-            .ok_or(format!("model.json: {what}: no controller `{cname}`"))?;
-        let vars: Vec<(String, usize)> = field(o, "vars", &what)?
-            .as_array()
-            .ok_or(format!("model.json: {what}: vars is not a list"))?
-            .iter()
-            .map(|v| {
-                let n = v.get(0).and_then(Value::as_str);
-                let t = v
-                    .get(1)
-                    .and_then(Value::as_str)
-                    .and_then(|t| domain.type_id(t));
-                match (n, t) {
-                    (Some(n), Some(t)) => Ok((n.to_string(), t)),
-                    _ => Err(format!("model.json: {what}: bad variable {v}")),
-                }
-            })
-            .collect::<Result<_, _>>()?;
-        let lifted = |key: &str| -> Result<Vec<LiftedAtom>, LoadError> {
-            field(o, key, &what)?
-                .as_array()
-                .ok_or(format!("model.json: {what}: {key} is not a list"))?
-                .iter()
-                .map(|a| {
-                    let pred = a.get(0).and_then(Value::as_u64).map(|p| p as usize);
-                    let args = a.get(1).map(|v| usize_list(v, &what)).transpose()?;
-                    match (pred, args) {
-                        (Some(p), Some(args))
-                            if p < predicates.len()
-                                && args.len() == predicates[p].2.len()
-                                && args.iter().all(|&v| v < vars.len()) =>
-                        {
-                            Ok(LiftedAtom { pred: p, args })
-                        }
-                        _ => Err(format!("model.json: {what}: bad atom {a} in {key}")),
-                    }
-                })
-                .collect()
-        };
-        let distinct = field(o, "distinct", &what)?
-            .as_array()
-            .ok_or(format!("model.json: {what}: distinct is not a list"))?
-            .iter()
-            .map(|p| {
-                let v = usize_list(p, &what)?;
-                match v.as_slice() {
-                    [i, j] if *i < vars.len() && *j < vars.len() => Ok((*i, *j)),
-                    _ => Err(format!("model.json: {what}: bad distinct pair {p}")),
-                }
-            })
-            .collect::<Result<_, _>>()?;
-        operators.push(LiftedOperator {
-            name: field(o, "name", &what)?
-                .as_str()
-                .unwrap_or_default()
-                .to_string(),
-            controller,
-            pre: lifted("pre")?,
-            add: lifted("add")?,
-            del: lifted("del")?,
-            vars,
-            distinct,
-        });
+    for (id, p) in domain.predicates.iter().enumerate() {
+        if p.role == Role::Goal && !predicates.iter().any(|(s, _, _)| *s == Source::Spec(id)) {
+            return Err(top.err(format!(
+                "`predicates` lacks the goal predicate `{}`: the model could not state a task's goal",
+                p.name
+            )));
+        }
     }
-    let sampler_list = field(&m, "samplers", "the model")?
-        .as_array()
-        .ok_or("model.json: samplers is not a list")?;
+    let mut operators = Vec::new();
+    for (i, o) in top.list("operators")?.iter().enumerate() {
+        operators.push(operator(
+            domain,
+            &predicates,
+            &Fields::new(o, file, format!("operator {}", i + 1)),
+        )?);
+    }
+    let sampler_list = top.list("samplers")?;
     if sampler_list.len() != operators.len() {
-        return Err("model.json: one sampler entry per operator expected".into());
+        return Err(top.err(format!(
+            "{} samplers for {} operators (one entry per operator, `null` for none)",
+            sampler_list.len(),
+            operators.len()
+        )));
     }
     let mut samplers = Vec::new();
     for (k, (s, op)) in sampler_list.iter().zip(&operators).enumerate() {
@@ -645,59 +343,15 @@ pub fn decode(
             samplers.push(None);
             continue;
         }
-        let what = format!("sampler {k}");
-        let file = "samplers.safetensors";
-        let params = domain.controllers[op.controller].params.len();
-        let width: usize = op.vars.iter().map(|(_, t)| domain.types[*t].width).sum();
-        let hidden = field(s, "hidden", &what)?
-            .as_u64()
-            .ok_or(format!("model.json: {what}: hidden is not a number"))?
-            as usize;
-        let net = |prefix: &str, sizes: &[usize]| -> Result<_, LoadError> {
-            let w = sizes[0];
-            Ok((
-                layers(&st, prefix, sizes, file)?,
-                Normaliser {
-                    shift: vec_of(&take(&st, &format!("{prefix}.shift"), &[w], file)?, file)?,
-                    scale: vec_of(&take(&st, &format!("{prefix}.scale"), &[w], file)?, file)?,
-                },
-            ))
-        };
-        let (regressor, normaliser) = net(&format!("S{k}"), &[width, hidden, hidden, 2 * params])?;
-        let acceptor = match s.get("acceptor") {
-            None | Some(Value::Null) => None,
-            Some(a) => {
-                let what = format!("{what}'s acceptor");
-                let hidden = field(a, "hidden", &what)?
-                    .as_u64()
-                    .ok_or(format!("model.json: {what}: hidden is not a number"))?
-                    as usize;
-                let (layers, normaliser) =
-                    net(&format!("A{k}"), &[width + params, hidden, hidden, 1])?;
-                Some(Classifier {
-                    activation: Activation::Relu,
-                    normaliser,
-                    layers,
-                    val_loss: field(a, "val_loss", &what)?.as_f64().unwrap_or(f64::NAN) as f32,
-                })
-            }
-        };
-        samplers.push(Some(OperatorSampler {
-            gaussian: GaussianSampler {
-                controller: op.controller,
-                normaliser,
-                bounds: domain.controllers[op.controller]
-                    .params
-                    .iter()
-                    .map(|b| (b.lo, b.hi))
-                    .collect(),
-                layers: regressor,
-                loss: field(s, "loss", &what)?.as_f64().unwrap_or(f64::NAN) as f32,
-            },
-            acceptor,
-        }));
+        samplers.push(Some(sampler(
+            domain,
+            op,
+            &st,
+            k,
+            &Fields::new(s, file, format!("sampler {k}")),
+        )?));
     }
-    let sel = field(&m, "selection", "the model")?;
+    let sel = top.get("selection")?;
     Ok(Model {
         predicates,
         operators,
@@ -716,6 +370,176 @@ pub fn decode(
             },
             Vec::new(),
         ),
+    })
+}
+
+/// An operator of `model.json`, checked against its controller and the model's predicates.
+fn operator(
+    domain: &Domain,
+    predicates: &[(Source, String, Vec<usize>)],
+    f: &Fields,
+) -> Result<LiftedOperator, LoadError> {
+    let cname = f.str("controller")?;
+    let controller = domain
+        .controllers
+        .iter()
+        .position(|c| c.name == cname)
+        .ok_or_else(|| f.err(format!("the spec has no controller `{cname}`")))?;
+    let vars: Vec<(String, usize)> = f
+        .list("vars")?
+        .iter()
+        .map(|v| {
+            let n = v.get(0).and_then(Value::as_str);
+            let t = v
+                .get(1)
+                .and_then(Value::as_str)
+                .and_then(|t| domain.type_id(t));
+            match (n, t) {
+                (Some(n), Some(t)) => Ok((n.to_string(), t)),
+                _ => Err(f.err(format!("bad variable {v}"))),
+            }
+        })
+        .collect::<Result<_, _>>()?;
+    let args = &domain.controllers[controller].args;
+    if vars.len() != args.len() || vars.iter().zip(args).any(|(v, a)| v.1 != a.1) {
+        return Err(f.err(format!(
+            "its variables do not match the arguments of controller `{cname}` ({})",
+            args.iter()
+                .map(|(n, t)| format!("{n}: {}", domain.types[*t].name))
+                .collect::<Vec<_>>()
+                .join(", ")
+        )));
+    }
+    let lifted = |key: &str| -> Result<Vec<LiftedAtom>, LoadError> {
+        f.list(key)?
+            .iter()
+            .map(|a| {
+                let pred = a
+                    .get(0)
+                    .and_then(Value::as_u64)
+                    .and_then(|p| usize::try_from(p).ok());
+                let args: Option<Vec<usize>> = a.get(1).and_then(Value::as_array).and_then(|l| {
+                    l.iter()
+                        .map(|x| x.as_u64().and_then(|n| usize::try_from(n).ok()))
+                        .collect()
+                });
+                let (Some(p), Some(args)) = (pred, args) else {
+                    return Err(f.err(format!("bad atom {a} in `{key}`")));
+                };
+                let Some((_, pname, ptypes)) = predicates.get(p) else {
+                    return Err(f.err(format!("`{key}`: no predicate {p}")));
+                };
+                let typed = args.len() == ptypes.len()
+                    && args
+                        .iter()
+                        .zip(ptypes)
+                        .all(|(&v, &t)| vars.get(v).is_some_and(|x| x.1 == t));
+                if !typed {
+                    return Err(f.err(format!(
+                        "`{key}`: the atom {a} does not fit `{pname}`'s argument types"
+                    )));
+                }
+                Ok(LiftedAtom { pred: p, args })
+            })
+            .collect()
+    };
+    let distinct = f
+        .list("distinct")?
+        .iter()
+        .map(|p| {
+            let v: Option<Vec<usize>> = p.as_array().and_then(|l| {
+                l.iter()
+                    .map(|x| x.as_u64().and_then(|n| usize::try_from(n).ok()))
+                    .collect()
+            });
+            match v.as_deref() {
+                Some([i, j]) if *i < vars.len() && *j < vars.len() && i != j => Ok((*i, *j)),
+                _ => Err(f.err(format!("bad distinct pair {p}"))),
+            }
+        })
+        .collect::<Result<_, _>>()?;
+    Ok(LiftedOperator {
+        name: f.str("name")?.to_string(),
+        controller,
+        pre: lifted("pre")?,
+        add: lifted("add")?,
+        del: lifted("del")?,
+        vars,
+        distinct,
+    })
+}
+
+/// Operator `k`'s sampler, checked against the operator and its controller's parameter box.
+fn sampler(
+    domain: &Domain,
+    op: &LiftedOperator,
+    st: &Loaded,
+    k: usize,
+    f: &Fields,
+) -> Result<OperatorSampler, LoadError> {
+    let ctrl = &domain.controllers[op.controller];
+    if f.str("controller")? != ctrl.name {
+        return Err(f.err(format!(
+            "its controller is not its operator's (`{}`)",
+            ctrl.name
+        )));
+    }
+    let params = ctrl.params.len();
+    if params == 0 {
+        return Err(f.err(format!(
+            "controller `{}` has no parameters to sample",
+            ctrl.name
+        )));
+    }
+    let bounds: Vec<(f64, f64)> = ctrl.params.iter().map(|b| (b.lo, b.hi)).collect();
+    let recorded: Option<Vec<(f64, f64)>> = f.get("bounds")?.as_array().and_then(|l| {
+        l.iter()
+            .map(|b| Some((b.get(0)?.as_f64()?, b.get(1)?.as_f64()?)))
+            .collect()
+    });
+    if recorded.as_ref() != Some(&bounds) {
+        return Err(f.err(format!(
+            "`bounds` are not controller `{}`'s parameter box",
+            ctrl.name
+        )));
+    }
+    let width: usize = op.vars.iter().map(|(_, t)| domain.types[*t].width).sum();
+    if f.index("input_width")? != width {
+        return Err(f.err(format!(
+            "input_width {} is not the width of its operator's objects' features ({width})",
+            f.index("input_width")?
+        )));
+    }
+    let hidden = f.index("hidden")?;
+    if hidden == 0 || hidden > crate::tensors::MAX_HIDDEN {
+        return Err(f.err(format!("hidden width {hidden} out of range")));
+    }
+    let (layers, normaliser) =
+        st.network(&format!("S{k}"), &[width, hidden, hidden, 2 * params])?;
+    let acceptor = match f.get("acceptor")? {
+        Value::Null => None,
+        a => {
+            let af = Fields::new(a, "model.json", format!("sampler {k}'s acceptor"));
+            if af.index("input_width")? != width + params {
+                return Err(af.err("input_width is not the features' and parameters' width"));
+            }
+            Some(st.classifier(
+                &format!("A{k}"),
+                width + params,
+                af.index("hidden")?,
+                af.num("val_loss")? as f32,
+            )?)
+        }
+    };
+    Ok(OperatorSampler {
+        gaussian: GaussianSampler {
+            controller: op.controller,
+            normaliser,
+            bounds,
+            layers,
+            loss: f.num("loss")? as f32,
+        },
+        acceptor,
     })
 }
 

@@ -9,8 +9,6 @@ use crate::labels::{Effect, EffectVector, Encoder, groundings};
 use crate::search::{GroupData, SearchConfig, SearchProgress, search_group};
 use crate::transitions::Transitions;
 use crate::variants::{Form, Table, distil, operated_free};
-use ivntr_compiler::Role;
-use ivntr_compiler::eval::Machine;
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
 use ivntr_compiler::types::TypeId;
@@ -207,7 +205,7 @@ fn states<'a>(t: &'a Transitions, chosen: &'a [usize]) -> impl Iterator<Item = &
 }
 
 /// The base classifier's tables over the given states.
-fn tables(domain: &Domain, base: &Base, states: &[&State]) -> Result<Vec<Table>, Error> {
+pub(crate) fn tables(domain: &Domain, base: &Base, states: &[&State]) -> Result<Vec<Table>, Error> {
     let encoder = Encoder::new(domain, &base.group);
     let mut rows = Vec::new();
     let mut all = Vec::new();
@@ -229,7 +227,7 @@ fn tables(domain: &Domain, base: &Base, states: &[&State]) -> Result<Vec<Table>,
 }
 
 /// Every grounding of argument types in a state (distinct objects).
-fn free_groundings(types: &[TypeId], state: &State) -> Vec<Vec<ObjId>> {
+pub(crate) fn free_groundings(types: &[TypeId], state: &State) -> Vec<Vec<ObjId>> {
     match types {
         [] => vec![Vec::new()],
         _ => groundings(
@@ -242,6 +240,105 @@ fn free_groundings(types: &[TypeId], state: &State) -> Vec<Vec<ObjId>> {
     }
 }
 
+/// An accepted basic predicate of a group's search.
+#[derive(Clone, Debug)]
+pub struct Accepted {
+    /// Its effect vector.
+    pub vector: EffectVector,
+    /// Its classifier.
+    pub classifier: Classifier,
+    /// Its summed guidance.
+    pub guidance: f64,
+}
+
+/// What the search of one group produced: its report and its accepted candidates. The pool is
+/// a function of these (in group order) and the transitions, so a run can keep them as it goes
+/// ([`GroupStore`]) and pick up where it stopped.
+#[derive(Clone, Debug)]
+pub struct GroupResult {
+    /// What the search did.
+    pub report: GroupReport,
+    /// The accepted candidates, in the order they were evaluated.
+    pub accepted: Vec<Accepted>,
+}
+
+/// Where finished groups are kept between runs (an invention checkpoint). Invention asks the
+/// store before searching a group and hands it every group it finishes; the store decides
+/// where the bytes go ([`crate::pool_file::encode_group`]). The learner does no I/O itself.
+pub trait GroupStore {
+    /// The result of group `index` (of [`searched_groups`]) from an earlier run, if kept.
+    fn load(&mut self, index: usize, group: &Group) -> Option<GroupResult>;
+    /// Keeps the result of group `index`.
+    fn save(&mut self, index: usize, result: &GroupResult) -> Result<(), String>;
+}
+
+/// A store that keeps nothing.
+pub struct NoStore;
+
+impl GroupStore for NoStore {
+    fn load(&mut self, _: usize, _: &Group) -> Option<GroupResult> {
+        None
+    }
+    fn save(&mut self, _: usize, _: &GroupResult) -> Result<(), String> {
+        Ok(())
+    }
+}
+
+/// The groups an invention run searches, in order.
+pub fn groups_of(domain: &Domain, t: &Transitions, cfg: &InventConfig) -> Vec<Group> {
+    match &cfg.groups {
+        Some(g) => g.clone(),
+        None => searched_groups(domain, t),
+    }
+}
+
+/// Searches one group (index `gi` of [`groups_of`], for the progress reports).
+pub fn search_one(
+    domain: &Domain,
+    t: &Transitions,
+    cfg: &InventConfig,
+    gi: usize,
+    group: &Group,
+    progress: &(dyn Fn(usize, &Group, SearchProgress) + Sync),
+) -> Result<GroupResult, Error> {
+    let start = std::time::Instant::now();
+    let scfg = if group.types.len() == 2 {
+        &cfg.binary
+    } else {
+        &cfg.unary
+    };
+    let data = GroupData::new(domain, t, group, scfg);
+    let found = search_group(&data, scfg, &|p| progress(gi, group, p))?;
+    let report = GroupReport {
+        group: group.clone(),
+        evaluated: found.len(),
+        accepted: found.iter().filter(|c| c.accepted).count(),
+        // Reported, never decided on: the pool does not depend on it.
+        seconds: start.elapsed().as_secs_f64(),
+        tried: found
+            .iter()
+            .map(|c| {
+                (
+                    c.vector.clone(),
+                    c.guidance.iter().sum(),
+                    c.classifier.val_loss,
+                    c.accepted,
+                )
+            })
+            .collect(),
+    };
+    let accepted = found
+        .into_iter()
+        .filter(|c| c.accepted)
+        .map(|c| Accepted {
+            guidance: c.guidance.iter().sum(),
+            vector: c.vector,
+            classifier: c.classifier,
+        })
+        .collect();
+    Ok(GroupResult { report, accepted })
+}
+
 /// Runs the search of every group, then builds the pool. `progress` hears from each group
 /// (its index in [`searched_groups`]) after every trained batch.
 pub fn invent(
@@ -250,38 +347,62 @@ pub fn invent(
     cfg: &InventConfig,
     progress: &(dyn Fn(usize, &Group, SearchProgress) + Sync),
 ) -> Result<Pool, Error> {
-    let mut pool = Pool::default();
-    let groups = match &cfg.groups {
-        Some(g) => g.clone(),
-        None => searched_groups(domain, t),
-    };
-    for (gi, group) in groups.into_iter().enumerate() {
-        let start = std::time::Instant::now();
-        let scfg = if group.types.len() == 2 {
-            &cfg.binary
-        } else {
-            &cfg.unary
+    invent_with(domain, t, cfg, progress, &mut NoStore)
+}
+
+/// [`invent`], taking finished groups from `store` and handing it each group it searches. The
+/// pool is the same bytes whether a group was searched now or loaded.
+pub fn invent_with(
+    domain: &Domain,
+    t: &Transitions,
+    cfg: &InventConfig,
+    progress: &(dyn Fn(usize, &Group, SearchProgress) + Sync),
+    store: &mut dyn GroupStore,
+) -> Result<Pool, Error> {
+    let mut results = Vec::new();
+    for (gi, group) in groups_of(domain, t, cfg).into_iter().enumerate() {
+        let result = match store.load(gi, &group) {
+            Some(r) if r.report.group == group => {
+                let scfg = if group.types.len() == 2 {
+                    &cfg.binary
+                } else {
+                    &cfg.unary
+                };
+                progress(
+                    gi,
+                    &group,
+                    SearchProgress {
+                        evaluated: scfg.budget,
+                        accepted: r.accepted.len(),
+                        budget: scfg.budget,
+                    },
+                );
+                r
+            }
+            _ => {
+                let r = search_one(domain, t, cfg, gi, &group, progress)?;
+                store.save(gi, &r).map_err(Error::Msg)?;
+                r
+            }
         };
-        let data = GroupData::new(domain, t, &group, scfg);
-        let found = search_group(&data, scfg, &|p| progress(gi, &group, p))?;
-        pool.groups.push(GroupReport {
-            group: group.clone(),
-            evaluated: found.len(),
-            accepted: found.iter().filter(|c| c.accepted).count(),
-            seconds: start.elapsed().as_secs_f64(),
-            tried: found
-                .iter()
-                .map(|c| {
-                    (
-                        c.vector.clone(),
-                        c.guidance.iter().sum(),
-                        c.classifier.val_loss,
-                        c.accepted,
-                    )
-                })
-                .collect(),
-        });
-        for c in found.into_iter().filter(|c| c.accepted) {
+        results.push(result);
+    }
+    assemble(domain, t, cfg, results)
+}
+
+/// The pool from the groups' results, in group order: every accepted candidate as a base with
+/// its variants, equivalent candidates pruned, names given, agreement with the oracle measured.
+pub fn assemble(
+    domain: &Domain,
+    t: &Transitions,
+    cfg: &InventConfig,
+    results: Vec<GroupResult>,
+) -> Result<Pool, Error> {
+    let mut pool = Pool::default();
+    for GroupResult { report, accepted } in results {
+        let group = report.group.clone();
+        pool.groups.push(report);
+        for c in accepted {
             let base = pool.bases.len();
             pool.predicates.push(Invented {
                 name: String::new(),
@@ -290,7 +411,7 @@ pub fn invent(
                 types: group.types.clone(),
                 binding: group.binding.clone(),
                 vector: c.vector.clone(),
-                guidance: c.guidance.iter().sum(),
+                guidance: c.guidance,
                 agreement: None,
             });
             pool.bases.push(Base {
@@ -424,57 +545,18 @@ fn dedup(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error>
     Ok(())
 }
 
-/// Each predicate's best agreement with an oracle predicate on the validation states.
+/// Each predicate's best agreement with an oracle predicate on the validation states (the
+/// held-out demonstrations').
 fn agreements(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error> {
     let states: Vec<&State> = states(t, &t.val).collect();
-    let mut cache = std::collections::HashMap::new();
-    let mut machine = Machine::new(domain);
-    let mut found = Vec::new();
-    for p in &pool.predicates {
-        let sig = signature(domain, pool, p, &states, &mut cache)?;
-        let mut best: Option<Agreement> = None;
-        for (pid, o) in domain.predicates.iter().enumerate() {
-            if o.role != Role::Oracle || o.params.len() != p.types.len() {
-                continue;
-            }
-            let orders: Vec<Vec<usize>> = match p.types.len() {
-                2 => vec![vec![0, 1], vec![1, 0]],
-                1 => vec![vec![0]],
-                _ => vec![Vec::new()],
-            };
-            for order in orders {
-                if order
-                    .iter()
-                    .zip(&o.params)
-                    .any(|(&k, (_, ty))| p.types[k] != *ty)
-                {
-                    continue;
-                }
-                let (mut same, mut total) = (0usize, 0usize);
-                let mut v = sig.iter();
-                for s in &states {
-                    for g in free_groundings(&p.types, s) {
-                        let args: Vec<ObjId> = order.iter().map(|&k| g[k]).collect();
-                        let ours = *v.next().unwrap_or(&false);
-                        let theirs = machine.predicate(pid, &args, s).unwrap_or(false);
-                        same += (ours == theirs) as usize;
-                        total += 1;
-                    }
-                }
-                let fraction = same as f64 / total.max(1) as f64;
-                if best.as_ref().is_none_or(|b| fraction > b.fraction) {
-                    best = Some(Agreement {
-                        predicate: o.name.clone(),
-                        order: order.clone(),
-                        fraction,
-                    });
-                }
-            }
-        }
-        found.push(best);
-    }
-    for (p, a) in pool.predicates.iter_mut().zip(found) {
-        p.agreement = a;
+    let all: Vec<usize> = (0..pool.predicates.len()).collect();
+    let found = crate::agreement::best_matches(domain, pool, &all, &states)?;
+    for (p, m) in pool.predicates.iter_mut().zip(found) {
+        p.agreement = m.map(|m| Agreement {
+            predicate: domain.predicates[m.oracle].name.clone(),
+            order: m.order,
+            fraction: m.confusion.accuracy(),
+        });
     }
     Ok(())
 }

@@ -4,16 +4,17 @@
 //! Tensor names: `B{k}.shift`, `B{k}.scale` (the normaliser, `[width]`), and per layer `l`
 //! `B{k}.l{l}.weight` (`[in, out]`) and `B{k}.l{l}.bias` (`[out]`), f32 little-endian.
 
-use crate::classifier::Error;
-use crate::labels::{Effect, Encoder};
-use crate::pool::Pool;
-use crate::variants::Quantifier;
+use crate::classifier::{Activation, Error};
+use crate::group::Group;
+use crate::labels::{Effect, EffectVector, Encoder};
+use crate::pool::{Accepted, Agreement, Base, GroupReport, GroupResult, Invented, Pool};
+use crate::tensors::{Loaded, Named};
+use crate::variants::{Form, Quantifier};
 use ivntr_compiler::ir::Domain;
-use safetensors::tensor::{Dtype, TensorView};
 use serde_json::{Value, json};
 
 /// Schema tag of the manifest.
-pub const SCHEMA: &str = "ivntr.pool/2";
+pub const SCHEMA: &str = "ivntr.pool/3";
 
 /// Facts about the run recorded in the manifest.
 #[derive(Clone, Debug, PartialEq)]
@@ -24,6 +25,9 @@ pub struct RunInfo {
     pub demos: usize,
     /// Transitions used.
     pub transitions: usize,
+    /// The spec's hash ([`crate::model_file::spec_hash`]): a pool is read back only with the
+    /// spec it was invented for.
+    pub spec_hash: String,
 }
 
 /// `none`, `add` or `delete`.
@@ -38,6 +42,21 @@ pub fn effect_name(e: Effect) -> &'static str {
 /// The manifest of a pool. It holds no timings, so the same inputs and seed give the same
 /// bytes; [`with_timings`] adds them for a report.
 pub fn manifest(domain: &Domain, pool: &Pool, info: &RunInfo) -> Value {
+    let mut m = serde_json::Map::new();
+    m.insert("schema".into(), json!(SCHEMA));
+    m.insert("domain".into(), json!(domain.name));
+    m.insert("spec_hash".into(), json!(info.spec_hash));
+    m.insert("seed".into(), json!(info.seed));
+    m.insert("demos".into(), json!(info.demos));
+    m.insert("transitions".into(), json!(info.transitions));
+    if let Value::Object(body) = body(domain, pool) {
+        m.extend(body);
+    }
+    Value::Object(m)
+}
+
+/// The pool's `candidates`, `bases` and `groups`: the part of the manifest a model embeds.
+pub fn body(domain: &Domain, pool: &Pool) -> Value {
     let ty = |t: &usize| domain.types[*t].name.clone();
     let effects = |v: &[Effect]| -> Value {
         let mut m = serde_json::Map::new();
@@ -120,11 +139,6 @@ pub fn manifest(domain: &Domain, pool: &Pool, info: &RunInfo) -> Value {
         })
         .collect();
     json!({
-        "schema": SCHEMA,
-        "domain": domain.name,
-        "seed": info.seed,
-        "demos": info.demos,
-        "transitions": info.transitions,
         "candidates": candidates,
         "bases": bases,
         "groups": groups,
@@ -134,43 +148,12 @@ pub fn manifest(domain: &Domain, pool: &Pool, info: &RunInfo) -> Value {
 /// The base classifiers' weights as safetensors bytes (names sorted, so the bytes depend only
 /// on the weights).
 pub fn weights(pool: &Pool) -> Result<Vec<u8>, Error> {
-    let mut named: Vec<(String, Vec<usize>, Vec<u8>)> = Vec::new();
-    let bytes = |v: &[f32]| v.iter().flat_map(|x| x.to_le_bytes()).collect::<Vec<u8>>();
+    let mut named = Named::default();
     for (k, b) in pool.bases.iter().enumerate() {
         let c = &b.classifier;
-        for (l, (w, bias)) in c.layers.iter().enumerate() {
-            named.push((
-                format!("B{}.l{l}.weight", k + 1),
-                w.dims().to_vec(),
-                bytes(&w.flatten_all()?.to_vec1::<f32>()?),
-            ));
-            named.push((
-                format!("B{}.l{l}.bias", k + 1),
-                bias.dims().to_vec(),
-                bytes(&bias.to_vec1::<f32>()?),
-            ));
-        }
-        named.push((
-            format!("B{}.shift", k + 1),
-            vec![c.normaliser.shift.len()],
-            bytes(&c.normaliser.shift),
-        ));
-        named.push((
-            format!("B{}.scale", k + 1),
-            vec![c.normaliser.scale.len()],
-            bytes(&c.normaliser.scale),
-        ));
+        named.push_network(&format!("B{}", k + 1), &c.layers, &c.normaliser)?;
     }
-    named.sort_by(|a, b| a.0.cmp(&b.0));
-    let views = named
-        .iter()
-        .map(|(n, shape, data)| {
-            TensorView::new(Dtype::F32, shape.clone(), data)
-                .map(|v| (n.clone(), v))
-                .map_err(|e| Error::Msg(format!("safetensors: {e}")))
-        })
-        .collect::<Result<Vec<_>, Error>>()?;
-    safetensors::serialize(views, None).map_err(|e| Error::Msg(format!("safetensors: {e}")))
+    named.serialize()
 }
 
 /// The manifest with the wall time of the run and of each group's search (seconds).
@@ -186,4 +169,439 @@ pub fn with_timings(mut manifest: Value, pool: &Pool, seconds: f64) -> Value {
         }
     }
     manifest
+}
+
+/// Why a pool, group or model file cannot be read: a message naming the file and field.
+pub type ReadError = String;
+
+/// Fields of a JSON object, with messages that say where.
+pub(crate) struct Fields<'v> {
+    value: &'v Value,
+    file: &'v str,
+    what: String,
+}
+
+impl<'v> Fields<'v> {
+    /// The object `value` of `file`, described as `what` in messages.
+    pub(crate) fn new(value: &'v Value, file: &'v str, what: impl Into<String>) -> Self {
+        Fields {
+            value,
+            file,
+            what: what.into(),
+        }
+    }
+    pub(crate) fn err(&self, msg: impl std::fmt::Display) -> ReadError {
+        format!("{}: {}: {msg}", self.file, self.what)
+    }
+    pub(crate) fn get(&self, key: &str) -> Result<&'v Value, ReadError> {
+        self.value
+            .get(key)
+            .ok_or_else(|| self.err(format!("no `{key}`")))
+    }
+    pub(crate) fn list(&self, key: &str) -> Result<&'v Vec<Value>, ReadError> {
+        self.get(key)?
+            .as_array()
+            .ok_or_else(|| self.err(format!("`{key}` is not a list")))
+    }
+    pub(crate) fn str(&self, key: &str) -> Result<&'v str, ReadError> {
+        self.get(key)?
+            .as_str()
+            .ok_or_else(|| self.err(format!("`{key}` is not a string")))
+    }
+    pub(crate) fn num(&self, key: &str) -> Result<f64, ReadError> {
+        self.get(key)?
+            .as_f64()
+            .ok_or_else(|| self.err(format!("`{key}` is not a number")))
+    }
+    /// `key` as a string, if it is one.
+    pub(crate) fn value_str(&self, key: &str) -> Option<&'v str> {
+        self.value.get(key).and_then(Value::as_str)
+    }
+    pub(crate) fn index(&self, key: &str) -> Result<usize, ReadError> {
+        self.get(key)?
+            .as_u64()
+            .and_then(|n| usize::try_from(n).ok())
+            .ok_or_else(|| self.err(format!("`{key}` is not an index")))
+    }
+    pub(crate) fn bool(&self, key: &str) -> Result<bool, ReadError> {
+        self.get(key)?
+            .as_bool()
+            .ok_or_else(|| self.err(format!("`{key}` is not true or false")))
+    }
+    pub(crate) fn indices(&self, key: &str) -> Result<Vec<usize>, ReadError> {
+        self.list(key)?
+            .iter()
+            .map(|x| {
+                x.as_u64()
+                    .and_then(|n| usize::try_from(n).ok())
+                    .ok_or_else(|| self.err(format!("`{key}` holds a non-index")))
+            })
+            .collect()
+    }
+    /// A list of type names, as type ids of `domain`.
+    pub(crate) fn types(&self, domain: &Domain, key: &str) -> Result<Vec<usize>, ReadError> {
+        self.list(key)?
+            .iter()
+            .map(|x| {
+                x.as_str()
+                    .and_then(|n| domain.type_id(n))
+                    .ok_or_else(|| self.err(format!("`{key}`: the spec has no type {x}")))
+            })
+            .collect()
+    }
+    /// An effect vector: an object from every controller's name to `none`/`add`/`delete`.
+    pub(crate) fn effects(&self, domain: &Domain, key: &str) -> Result<EffectVector, ReadError> {
+        let m = self
+            .get(key)?
+            .as_object()
+            .ok_or_else(|| self.err(format!("`{key}` is not an object")))?;
+        if m.len() != domain.controllers.len() {
+            return Err(self.err(format!(
+                "`{key}` has {} entries for the spec's {} controllers",
+                m.len(),
+                domain.controllers.len()
+            )));
+        }
+        domain
+            .controllers
+            .iter()
+            .map(|c| match m.get(&c.name).and_then(Value::as_str) {
+                Some("none") => Ok(Effect::None),
+                Some("add") => Ok(Effect::Add),
+                Some("delete") => Ok(Effect::Del),
+                Some(other) => Err(self.err(format!("`{key}`: bad effect `{other}`"))),
+                None => Err(self.err(format!("`{key}` has no entry for `{}`", c.name))),
+            })
+            .collect()
+    }
+}
+
+/// Most arguments of type `ty` any controller has (at least 1): a binding must be below it.
+fn binding_limit(domain: &Domain, ty: usize) -> usize {
+    domain
+        .controllers
+        .iter()
+        .map(|c| c.args.iter().filter(|(_, u)| *u == ty).count())
+        .max()
+        .unwrap_or(0)
+        .max(1)
+}
+
+/// A group (`types`, `binding`) from fields, checked against the domain.
+fn group_of(domain: &Domain, f: &Fields) -> Result<Group, ReadError> {
+    let types = f.types(domain, "types")?;
+    let binding = f.indices("binding")?;
+    if types.is_empty() || types.len() > 2 || binding.len() != types.len() {
+        return Err(f.err("a group has one or two types, each with a binding"));
+    }
+    for (&t, &b) in types.iter().zip(&binding) {
+        if b >= binding_limit(domain, t) {
+            return Err(f.err(format!(
+                "binding {b} of type `{}`: no controller has that many arguments of it",
+                domain.types[t].name
+            )));
+        }
+    }
+    if types.len() == 2 && types[0] == types[1] && binding[0] == binding[1] {
+        return Err(f.err("a binary group binds both arguments to the same object"));
+    }
+    Ok(Group { types, binding })
+}
+
+fn quantifier(v: &Value, f: &Fields) -> Result<Option<Quantifier>, ReadError> {
+    match v {
+        Value::Null => Ok(None),
+        Value::String(s) if s == "forall" => Ok(Some(Quantifier::Forall)),
+        Value::String(s) if s == "exists" => Ok(Some(Quantifier::Exists)),
+        other => Err(f.err(format!("bad quantifier {other}"))),
+    }
+}
+
+/// A base's `B{k}` name as its index.
+fn base_index(name: &str, bases: usize, f: &Fields) -> Result<usize, ReadError> {
+    name.strip_prefix('B')
+        .and_then(|k| k.parse::<usize>().ok())
+        .filter(|&k| k >= 1 && k <= bases)
+        .map(|k| k - 1)
+        .ok_or_else(|| f.err(format!("no base `{name}`")))
+}
+
+/// Reads a pool manifest (`pool.json` text, or the `pool` object of a model) with its weights.
+/// Every field is checked against the spec: types, bindings, effect vectors, the formula of
+/// each candidate against its base, input widths against the feature layout, tensor shapes.
+pub fn decode(
+    domain: &Domain,
+    manifest: &Value,
+    weights: &Loaded,
+    file: &str,
+) -> Result<Pool, ReadError> {
+    let top = Fields::new(manifest, file, "the pool");
+    let mut pool = Pool::default();
+    let bases = top.list("bases")?;
+    for (k, b) in bases.iter().enumerate() {
+        let f = Fields::new(b, file, format!("base B{}", k + 1));
+        let group = group_of(domain, &f)?;
+        let vector = f.effects(domain, "effects")?;
+        let width = Encoder::new(domain, &group).width();
+        if f.index("input_width")? != width {
+            return Err(f.err(format!(
+                "input_width {} does not match the spec's feature layout ({width})",
+                f.index("input_width")?
+            )));
+        }
+        let activation = match b.get("activation").and_then(Value::as_str) {
+            None | Some("relu") => Activation::Relu,
+            Some("gelu") => Activation::Gelu,
+            Some(other) => return Err(f.err(format!("unknown activation `{other}`"))),
+        };
+        let mut classifier = weights.classifier(
+            &format!("B{}", k + 1),
+            width,
+            f.index("hidden")?,
+            f.num("val_loss")? as f32,
+        )?;
+        classifier.activation = activation;
+        pool.bases.push(Base {
+            group,
+            vector,
+            classifier,
+        });
+    }
+    for (i, c) in top.list("candidates")?.iter().enumerate() {
+        let f = Fields::new(c, file, format!("candidate {}", i + 1));
+        let base = base_index(f.str("base")?, pool.bases.len(), &f)?;
+        let bg = &pool.bases[base].group;
+        let arity = bg.types.len();
+        let quants = f.list("quantified")?;
+        if quants.len() != arity {
+            return Err(f.err(format!(
+                "`quantified` has {} entries for a base of {arity} arguments",
+                quants.len()
+            )));
+        }
+        let mut quantified = [None, None];
+        for (k, q) in quants.iter().enumerate() {
+            quantified[k] = quantifier(q, &f)?;
+        }
+        if arity == 1 && quantified[0].is_some() {
+            return Err(f.err("a unary base cannot be quantified"));
+        }
+        let qs: Vec<Quantifier> = quantified.iter().flatten().copied().collect();
+        if qs.len() == 2 && qs[0] != qs[1] {
+            return Err(f.err("both arguments quantified must use the same quantifier"));
+        }
+        let form = Form {
+            negated: f.bool("negated")?,
+            quantified,
+        };
+        let free = form.free(arity);
+        let types = f.types(domain, "types")?;
+        let expect: Vec<usize> = free.iter().map(|&k| bg.types[k]).collect();
+        if types != expect {
+            return Err(f.err("its types are not the free arguments of its base"));
+        }
+        let binding = f.indices("binding")?;
+        if binding.len() != types.len()
+            || types
+                .iter()
+                .zip(&binding)
+                .any(|(&t, &b)| b >= binding_limit(domain, t))
+        {
+            return Err(f.err("a bad binding"));
+        }
+        let agreement = match c.get("agreement") {
+            None | Some(Value::Null) => None,
+            Some(a) => {
+                let af = Fields::new(a, file, format!("candidate {}'s agreement", i + 1));
+                Some(Agreement {
+                    predicate: af.str("predicate")?.to_string(),
+                    order: af.indices("args")?,
+                    fraction: af.num("fraction")?,
+                })
+            }
+        };
+        pool.predicates.push(Invented {
+            name: f.str("name")?.to_string(),
+            base,
+            form,
+            types,
+            binding,
+            vector: f.effects(domain, "effects")?,
+            guidance: f.num("guidance")?,
+            agreement,
+        });
+    }
+    for (i, g) in top.list("groups")?.iter().enumerate() {
+        let f = Fields::new(g, file, format!("group {}", i + 1));
+        let group = group_of(domain, &f)?;
+        let tried = f
+            .list("tried")?
+            .iter()
+            .enumerate()
+            .map(|(j, t)| {
+                let tf = Fields::new(t, file, format!("group {} vector {}", i + 1, j + 1));
+                Ok((
+                    tf.effects(domain, "effects")?,
+                    tf.num("guidance")?,
+                    tf.num("val_loss")? as f32,
+                    tf.bool("accepted")?,
+                ))
+            })
+            .collect::<Result<Vec<_>, ReadError>>()?;
+        pool.groups.push(GroupReport {
+            group,
+            evaluated: f.index("evaluated")?,
+            accepted: f.index("accepted")?,
+            seconds: g.get("seconds").and_then(Value::as_f64).unwrap_or(0.0),
+            tried,
+        });
+    }
+    Ok(pool)
+}
+
+/// Reads `pool.json` and `pool.safetensors` (their contents) for `domain`, whose spec text is
+/// `spec_text`.
+pub fn read(
+    domain: &Domain,
+    spec_text: &str,
+    manifest: &str,
+    weights: &[u8],
+) -> Result<Pool, ReadError> {
+    let m: Value =
+        serde_json::from_str(manifest).map_err(|e| format!("pool.json is not valid JSON: {e}"))?;
+    if m.get("schema").and_then(Value::as_str) != Some(SCHEMA) {
+        return Err(format!("pool.json: not an `{SCHEMA}` pool"));
+    }
+    let hash = crate::model_file::spec_hash(spec_text);
+    if m.get("spec_hash").and_then(Value::as_str) != Some(hash.as_str()) {
+        return Err(format!(
+            "this pool was invented for a different spec (pool.json records {}, the spec given hashes to {hash})",
+            m.get("spec_hash")
+                .and_then(Value::as_str)
+                .unwrap_or("no hash")
+        ));
+    }
+    if m.get("domain").and_then(Value::as_str) != Some(domain.name.as_str()) {
+        return Err(format!(
+            "pool.json: a pool of another domain ({}), not `{}`",
+            m.get("domain").unwrap_or(&Value::Null),
+            domain.name
+        ));
+    }
+    let w = Loaded::parse(weights, "pool.safetensors")?;
+    decode(domain, &m, &w, "pool.json")
+}
+
+/// Schema tag of an invention checkpoint's group file.
+pub const GROUP_SCHEMA: &str = "ivntr.group/1";
+
+/// One group's search result as a checkpoint: JSON and safetensors bytes (the accepted
+/// candidates' classifiers as `C{k}`). Losses are stored as their bits as well, so a resumed
+/// run rebuilds the pool byte for byte.
+pub fn encode_group(domain: &Domain, r: &GroupResult) -> Result<(String, Vec<u8>), Error> {
+    let ty = |t: &usize| domain.types[*t].name.clone();
+    let effects = |v: &[Effect]| -> Value {
+        let mut m = serde_json::Map::new();
+        for (c, e) in domain.controllers.iter().zip(v) {
+            m.insert(c.name.clone(), json!(effect_name(*e)));
+        }
+        Value::Object(m)
+    };
+    let mut named = Named::default();
+    let mut accepted = Vec::new();
+    for (k, a) in r.accepted.iter().enumerate() {
+        let c = &a.classifier;
+        named.push_network(&format!("C{}", k + 1), &c.layers, &c.normaliser)?;
+        accepted.push(json!({
+            "effects": effects(&a.vector),
+            "guidance": a.guidance,
+            "val_loss_bits": c.val_loss.to_bits(),
+            "hidden": c.hidden(),
+            "input_width": c.width(),
+        }));
+    }
+    let g = &r.report;
+    let v = json!({
+        "schema": GROUP_SCHEMA,
+        "types": g.group.types.iter().map(ty).collect::<Vec<_>>(),
+        "binding": g.group.binding,
+        "evaluated": g.evaluated,
+        "accepted": g.accepted,
+        "seconds": g.seconds,
+        "tried": g.tried.iter().map(|(v, guidance, loss, acc)| json!({
+            "effects": effects(v),
+            "guidance": guidance,
+            "val_loss_bits": loss.to_bits(),
+            "accepted": acc,
+        })).collect::<Vec<_>>(),
+        "candidates": accepted,
+    });
+    let mut text = serde_json::to_string(&v).map_err(|e| Error::Msg(format!("checkpoint: {e}")))?;
+    text.push('\n');
+    Ok((text, named.serialize()?))
+}
+
+/// Reads a group checkpoint written by [`encode_group`].
+pub fn decode_group(domain: &Domain, text: &str, bytes: &[u8]) -> Result<GroupResult, ReadError> {
+    let file = "group checkpoint";
+    let v: Value =
+        serde_json::from_str(text).map_err(|e| format!("{file} is not valid JSON: {e}"))?;
+    let f = Fields::new(&v, file, "the group");
+    if f.str("schema")? != GROUP_SCHEMA {
+        return Err(f.err(format!("not an `{GROUP_SCHEMA}` file")));
+    }
+    let group = group_of(domain, &f)?;
+    let bits = |x: &Fields| -> Result<f32, ReadError> {
+        x.get("val_loss_bits")?
+            .as_u64()
+            .and_then(|b| u32::try_from(b).ok())
+            .map(f32::from_bits)
+            .ok_or_else(|| x.err("`val_loss_bits` is not a u32"))
+    };
+    let tried = f
+        .list("tried")?
+        .iter()
+        .map(|t| {
+            let tf = Fields::new(t, file, "a tried vector");
+            Ok((
+                tf.effects(domain, "effects")?,
+                tf.num("guidance")?,
+                bits(&tf)?,
+                tf.bool("accepted")?,
+            ))
+        })
+        .collect::<Result<Vec<_>, ReadError>>()?;
+    let w = Loaded::parse(bytes, "group checkpoint weights")?;
+    let width = Encoder::new(domain, &group).width();
+    let accepted = f
+        .list("candidates")?
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let cf = Fields::new(c, file, format!("candidate {}", k + 1));
+            if cf.index("input_width")? != width {
+                return Err(cf.err("input_width does not match the spec's feature layout"));
+            }
+            Ok(Accepted {
+                vector: cf.effects(domain, "effects")?,
+                guidance: cf.num("guidance")?,
+                classifier: w.classifier(
+                    &format!("C{}", k + 1),
+                    width,
+                    cf.index("hidden")?,
+                    bits(&cf)?,
+                )?,
+            })
+        })
+        .collect::<Result<Vec<_>, ReadError>>()?;
+    Ok(GroupResult {
+        report: GroupReport {
+            group,
+            evaluated: f.index("evaluated")?,
+            accepted: f.index("accepted")?,
+            seconds: f.num("seconds")?,
+            tried,
+        },
+        accepted,
+    })
 }

@@ -17,20 +17,25 @@ use crate::operators::{AtomStep, GroundAtom, OperatorPredicate, learn_operators}
 use ivntr_compiler::Role;
 use ivntr_compiler::eval::{Machine, RuntimeError};
 use ivntr_compiler::ir::Domain;
-use ivntr_compiler::state::{GroundAtom as SpecAtom, State};
+use ivntr_compiler::state::State;
 use ivntr_compiler::types::TypeId;
 use ivntr_compiler::value::ObjId;
+use ivntr_planner::abstraction::goal_atoms;
 use ivntr_planner::demos::Demo;
 use ivntr_planner::ground::AbstractTask;
 use ivntr_planner::heuristic::HeuristicKind;
 use ivntr_planner::search::{Algorithm, SkeletonSearch};
 use ivntr_planner::{Abstraction, LiftedOperator};
 use std::collections::BTreeSet;
-use std::time::{Duration, Instant};
 
 /// Expected nodes charged for a demonstration not solved (reference
 /// `neupi_aaai_expected_nodes_upper_bound`).
 pub const UPPER_BOUND: f64 = 1e5;
+
+/// Default [`SelectConfig::max_expanded`]. A demonstration's skeletons take tens to hundreds of
+/// expansions under a useful predicate set; sets that leave the goal unreachable in few steps
+/// are charged the upper bound once this is spent.
+pub const DEFAULT_MAX_EXPANDED: u64 = 5_000;
 
 /// A predicate selection may choose or must keep.
 #[derive(Clone, Debug, PartialEq)]
@@ -49,8 +54,10 @@ pub struct Choice {
 pub struct SelectConfig {
     /// Skeletons considered per demonstration.
     pub max_skeletons: u64,
-    /// Task-planning time per demonstration.
-    pub timeout: Duration,
+    /// Search nodes expanded per demonstration at most, over all its skeletons. A node budget,
+    /// not a deadline, so that J — and the selected set — is the same on a busy machine as on
+    /// an idle one.
+    pub max_expanded: u64,
     /// Stop once J is below this (reference `domain_aaai_thresh`).
     pub good_enough: f64,
     /// Seed of the search's tie-breaking.
@@ -63,7 +70,7 @@ impl Default for SelectConfig {
     fn default() -> Self {
         SelectConfig {
             max_skeletons: 8,
-            timeout: Duration::from_secs(1),
+            max_expanded: DEFAULT_MAX_EXPANDED,
             good_enough: 0.0,
             seed: 0,
             max_demos: 100,
@@ -148,6 +155,8 @@ pub fn tuples(types: &[TypeId], s: &State) -> Vec<Vec<ObjId>> {
 struct TableAbstraction<'a> {
     names: Vec<String>,
     types: Vec<Vec<TypeId>>,
+    /// Per spec predicate, its id here.
+    spec: Vec<Option<usize>>,
     truth: &'a BTreeSet<GroundAtom>,
 }
 
@@ -163,6 +172,9 @@ impl Abstraction for TableAbstraction<'_> {
     }
     fn holds(&mut self, pred: usize, args: &[ObjId], _: &State) -> Result<bool, RuntimeError> {
         Ok(self.truth.contains(&(pred, args.to_vec())))
+    }
+    fn from_spec(&self, spec_pred: usize) -> Option<usize> {
+        self.spec.get(spec_pred).copied().flatten()
     }
 }
 
@@ -234,14 +246,14 @@ impl Score {
     }
 }
 
-/// J of a set of chosen predicates. `goal_of` maps a spec goal atom to its choice index.
+/// J of a set of chosen predicates. `goal_of` maps a spec predicate id to its choice index.
 pub fn score(
     domain: &Domain,
     demos: &[Demo],
     choices: &[Choice],
     table: &AtomTable,
     chosen: &[usize],
-    goal_of: &dyn Fn(&SpecAtom) -> Option<usize>,
+    goal_of: &dyn Fn(usize) -> Option<usize>,
     cfg: &SelectConfig,
 ) -> Score {
     let (ops, atoms) = operators_for(domain, demos, choices, table, chosen);
@@ -251,29 +263,22 @@ pub fn score(
     }
     let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
     let types: Vec<Vec<TypeId>> = chosen.iter().map(|&c| choices[c].types.clone()).collect();
+    let spec: Vec<Option<usize>> = (0..domain.predicates.len())
+        .map(|p| goal_of(p).and_then(|c| local[c]))
+        .collect();
     let p: f64 = 1.0 - 1e-5;
     let mut total = Score::default();
     for (d, per) in demos.iter().zip(&atoms) {
-        let goal: Option<Vec<SpecAtom>> = d
-            .task
-            .goal
-            .iter()
-            .map(|g| {
-                goal_of(g).and_then(|c| local[c]).map(|l| SpecAtom {
-                    pred: l,
-                    args: g.args.clone(),
-                })
-            })
-            .collect();
-        let Some(goal) = goal else {
-            total.by_steps += UPPER_BOUND;
-            total.by_length += UPPER_BOUND;
-            continue;
-        };
         let mut abs = TableAbstraction {
             names: names.clone(),
             types: types.clone(),
+            spec: spec.clone(),
             truth: &per[0],
+        };
+        let Ok(goal) = goal_atoms(domain, &abs, &d.task.goal) else {
+            total.by_steps += UPPER_BOUND;
+            total.by_length += UPPER_BOUND;
+            continue;
         };
         let Ok(task) = AbstractTask::new(&mut abs, &ops, &d.states[0], &goal) else {
             total.by_steps += UPPER_BOUND;
@@ -288,7 +293,7 @@ pub fn score(
             cfg.max_skeletons,
             domain.plan.horizon,
         );
-        let deadline = Instant::now() + cfg.timeout;
+        search.limit_expansions(cfg.max_expanded);
         // The demonstration's steps as a multiset of (controller, objects).
         let mut demo: Vec<(usize, Vec<ObjId>)> = d
             .actions
@@ -299,7 +304,7 @@ pub fn score(
         let (mut miss_len, mut miss_set) = (1.0, 1.0);
         let (mut exp_len, mut exp_set) = (0.0, 0.0);
         let mut k = 0;
-        while let Ok(plan) = search.next_skeleton(deadline) {
+        while let Ok(plan) = search.next_skeleton(None) {
             let nodes = search.stats.expanded as f64;
             let backtrack = if k > 0 { 1e3 } else { 0.0 };
             // The reference's distance: the difference in length.
@@ -373,7 +378,7 @@ pub fn select(
     table: &AtomTable,
     start: &[usize],
     candidates: &[usize],
-    goal_of: &dyn Fn(&SpecAtom) -> Option<usize>,
+    goal_of: &dyn Fn(usize) -> Option<usize>,
     cfg: &SelectConfig,
 ) -> (Vec<usize>, Score, Vec<Step>) {
     // Score on the first demonstrations only: the reference scores all of them, which on 500

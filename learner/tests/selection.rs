@@ -27,7 +27,7 @@ fn check(name: &str, n: u64) {
         })
         .collect();
     let table = AtomTable::new(&d, &demos, &all, Vec::new()).unwrap();
-    let goal_of = |g: &ivntr_compiler::state::GroundAtom| all.iter().position(|&p| p == g.pred);
+    let goal_of = |pred: usize| all.iter().position(|&p| p == pred);
     let start: Vec<usize> = (0..given.len()).collect();
     let candidates: Vec<usize> = (given.len()..all.len()).collect();
     let cfg = SelectConfig::default();

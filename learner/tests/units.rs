@@ -69,6 +69,8 @@ fn stack_transition(d: &Domain) -> (Transitions, Vec<ObjId>) {
         }],
         train: vec![0],
         val: vec![],
+        demo: vec![0],
+        val_demos: vec![],
     };
     (t, blocks)
 }

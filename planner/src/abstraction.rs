@@ -3,7 +3,7 @@
 
 use ivntr_compiler::eval::{Machine, RuntimeError};
 use ivntr_compiler::ir::{Domain, LiftedAtom, Operator};
-use ivntr_compiler::state::State;
+use ivntr_compiler::state::{GroundAtom, State};
 use ivntr_compiler::types::TypeId;
 use ivntr_compiler::value::ObjId;
 
@@ -21,6 +21,35 @@ pub trait Abstraction {
     fn arg_types(&self, pred: usize) -> &[TypeId];
     /// Whether `pred(args)` holds in `state`.
     fn holds(&mut self, pred: usize, args: &[ObjId], state: &State) -> Result<bool, RuntimeError>;
+    /// This abstraction's id of the spec's predicate `spec_pred` (an index into
+    /// `Domain::predicates`), if it has that predicate. Task goals are stated in the spec's ids;
+    /// an abstraction numbers its own predicates (a learned one: the given predicates without
+    /// the oracle ones, then invented ones), so every goal crosses over through this.
+    fn from_spec(&self, spec_pred: usize) -> Option<usize>;
+}
+
+/// A goal stated in the spec's predicate ids, in `abstraction`'s ids; the error names the first
+/// goal predicate the abstraction lacks.
+pub fn goal_atoms(
+    domain: &Domain,
+    abstraction: &dyn Abstraction,
+    goal: &[GroundAtom],
+) -> Result<Vec<GroundAtom>, String> {
+    goal.iter()
+        .map(|g| match abstraction.from_spec(g.pred) {
+            Some(pred) => Ok(GroundAtom {
+                pred,
+                args: g.args.clone(),
+            }),
+            None => Err(format!(
+                "the abstraction has no predicate for the goal predicate `{}`",
+                domain
+                    .predicates
+                    .get(g.pred)
+                    .map_or("?", |p| p.name.as_str())
+            )),
+        })
+        .collect()
 }
 
 /// A lifted operator: the controller it explains, typed variables (the controller's arguments
@@ -95,5 +124,8 @@ impl Abstraction for SpecAbstraction<'_> {
     }
     fn holds(&mut self, pred: usize, args: &[ObjId], state: &State) -> Result<bool, RuntimeError> {
         self.machine.predicate(pred, args, state)
+    }
+    fn from_spec(&self, spec_pred: usize) -> Option<usize> {
+        (spec_pred < self.types.len()).then_some(spec_pred)
     }
 }

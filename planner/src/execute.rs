@@ -5,6 +5,19 @@ use ivntr_compiler::abstraction::goal_holds;
 use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::simulator::{SimError, step};
 use ivntr_compiler::state::{State, Task};
+use rand::SeedableRng;
+
+/// The RNG stream execution draws its noise from. Refinement of the k-th skeleton of a call with
+/// seed S draws from stream k of S (`sesame::plan`); execution, which must meet noise the plan
+/// did not see, draws from this stream of S, which no skeleton index reaches.
+pub const EXECUTION_STREAM: u64 = u64::MAX;
+
+/// The RNG of executing a plan found with seed `seed` ([`EXECUTION_STREAM`]).
+pub fn execution_rng(seed: u64) -> Rng {
+    let mut rng = Rng::seed_from_u64(seed);
+    rng.set_stream(EXECUTION_STREAM);
+    rng
+}
 
 /// Executes `actions` from the task's initial state; returns the final state and whether every
 /// goal atom holds in it. Steps whose guard fails are executed as the no-ops they are.

@@ -63,6 +63,8 @@ pub enum SearchEnd {
     Timeout,
     /// The skeleton limit was reached.
     Limit,
+    /// The expansion limit was reached ([`SkeletonSearch::limit_expansions`]).
+    NodeLimit,
 }
 
 /// A resumable skeleton generator.
@@ -77,6 +79,7 @@ pub struct SkeletonSearch<'t> {
     h_cache: HashMap<AbstractState, u32>,
     rng: Rng,
     max_skeletons: u64,
+    max_expanded: u64,
     horizon: u32,
     /// Counters so far.
     pub stats: SearchStats,
@@ -102,6 +105,7 @@ impl<'t> SkeletonSearch<'t> {
             h_cache: HashMap::new(),
             rng: Rng::seed_from_u64(seed),
             max_skeletons,
+            max_expanded: u64::MAX,
             horizon: horizon.min(u32::MAX as u64) as u32,
             stats: SearchStats::default(),
         };
@@ -154,15 +158,27 @@ impl<'t> SkeletonSearch<'t> {
         ops
     }
 
-    /// The next skeleton, or why there is none.
-    pub fn next_skeleton(&mut self, deadline: Instant) -> Result<Vec<OpId>, SearchEnd> {
+    /// Stops the search once it has expanded `n` nodes in all (over every skeleton): a budget
+    /// that, unlike a deadline, gives the same answer on a busy machine as on an idle one.
+    pub fn limit_expansions(&mut self, n: u64) {
+        self.max_expanded = n;
+    }
+
+    /// The next skeleton, or why there is none. `deadline: None` searches without a clock
+    /// (bounded by the expansion limit, the horizon and the skeleton limit only).
+    pub fn next_skeleton(&mut self, deadline: Option<Instant>) -> Result<Vec<OpId>, SearchEnd> {
         if self.stats.skeletons >= self.max_skeletons {
             return Err(SearchEnd::Limit);
         }
         while let Some(Reverse((_, _, _, _, n))) = self.open.pop() {
-            if self.stats.expanded.is_multiple_of(16) && Instant::now() >= deadline {
+            let late = || deadline.is_some_and(|d| Instant::now() >= d);
+            if self.stats.expanded.is_multiple_of(16) && late() {
                 self.open.push(Reverse((0, 0, 0, 0, n)));
                 return Err(SearchEnd::Timeout);
+            }
+            if self.stats.expanded >= self.max_expanded {
+                self.open.push(Reverse((0, 0, 0, 0, n)));
+                return Err(SearchEnd::NodeLimit);
             }
             let (state, g) = {
                 let node = &self.tree[n];

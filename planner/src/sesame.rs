@@ -139,6 +139,10 @@ pub enum PlanError {
     /// Fast Downward failed.
     #[error("{0}")]
     External(String),
+    /// The abstraction cannot state the task's goal (a learned model without one of the
+    /// goal's predicates).
+    #[error("{0}")]
+    Goal(String),
 }
 
 /// Plans for `task` with an abstraction, its operators and a sampler.
@@ -164,7 +168,11 @@ pub fn plan(
         r.stats.seconds = start.elapsed().as_secs_f64();
         Ok(r)
     };
-    let abs_task = match AbstractTask::new(abstraction, operators, &task.init, &task.goal) {
+    // The goal in the abstraction's predicate ids, not the spec's (they differ for learned
+    // models whenever an oracle predicate is declared before a given one).
+    let goal =
+        crate::abstraction::goal_atoms(domain, abstraction, &task.goal).map_err(PlanError::Goal)?;
+    let abs_task = match AbstractTask::new(abstraction, operators, &task.init, &goal) {
         Ok(t) => t,
         Err(GroundError::Unreachable { missing }) => {
             result.outcome = Outcome::Unreachable;
@@ -226,7 +234,7 @@ pub fn plan(
             );
             let mut k = 0;
             let outcome = loop {
-                let next = search.next_skeleton(deadline);
+                let next = search.next_skeleton(Some(deadline));
                 result.stats.expanded = search.stats.expanded;
                 result.stats.created = search.stats.created;
                 result.stats.evaluated = search.stats.evaluated;
@@ -239,7 +247,10 @@ pub fn plan(
                     }
                     Err(SearchEnd::Limit) => break Outcome::SkeletonLimit,
                     Err(SearchEnd::Timeout) => break Outcome::Timeout,
-                    Err(SearchEnd::Exhausted) => break Outcome::SearchExhausted,
+                    // No expansion limit is set here: planning is bounded by its deadline.
+                    Err(SearchEnd::Exhausted | SearchEnd::NodeLimit) => {
+                        break Outcome::SearchExhausted;
+                    }
                 }
             };
             result.outcome = outcome;

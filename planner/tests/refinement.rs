@@ -97,7 +97,7 @@ fn skeletons_are_distinct_and_in_order() {
     let mut search = SkeletonSearch::new(&abs, HeuristicKind::LmCut, Algorithm::Astar, 0, 10, 100);
     let deadline = Instant::now() + Duration::from_secs(30);
     let mut seen = Vec::new();
-    while let Ok(s) = search.next_skeleton(deadline) {
+    while let Ok(s) = search.next_skeleton(Some(deadline)) {
         // Each skeleton reaches the goal in the abstraction.
         let mut state = abs.init.clone();
         for &o in &s {

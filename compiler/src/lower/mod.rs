@@ -548,7 +548,10 @@ impl<'n> Lowerer<'n> {
 
     fn check_recursion(&mut self) {
         // Depth-first search for a cycle through each node.
-        let nodes: Vec<(u8, usize)> = self.calls.keys().copied().collect();
+        // In declaration order (functions, then predicates), not the map's: which cycle is
+        // reported, and where, must not change from run to run.
+        let mut nodes: Vec<(u8, usize)> = self.calls.keys().copied().collect();
+        nodes.sort_unstable();
         let mut state: HashMap<(u8, usize), u8> = HashMap::new();
         let mut reported = false;
         for n in nodes {

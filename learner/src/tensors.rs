@@ -1,0 +1,164 @@
+//! Named f32 tensors in safetensors files: what the pool, the model and invention checkpoints
+//! store their networks as. A network under prefix `P` is `P.l{l}.weight` (`[in, out]`) and
+//! `P.l{l}.bias` (`[out]`) per layer, and its input normaliser `P.shift`, `P.scale` (`[width]`).
+//! Names are sorted before writing, so the bytes depend only on the tensors.
+
+use crate::classifier::{Activation, Classifier, Error};
+use crate::pairs::Normaliser;
+use candle_core::{Device, Tensor};
+use safetensors::tensor::{Dtype, TensorView};
+use std::collections::HashMap;
+
+/// Tensors to write: name, shape, little-endian f32 bytes.
+#[derive(Default)]
+pub struct Named(Vec<(String, Vec<usize>, Vec<u8>)>);
+
+fn le(v: &[f32]) -> Vec<u8> {
+    v.iter().flat_map(|x| x.to_le_bytes()).collect()
+}
+
+impl Named {
+    /// A vector.
+    pub fn push_vec(&mut self, name: String, v: &[f32]) {
+        self.0.push((name, vec![v.len()], le(v)));
+    }
+
+    /// A tensor, as f32.
+    pub fn push_tensor(&mut self, name: String, t: &Tensor) -> Result<(), Error> {
+        let data = t.flatten_all()?.to_vec1::<f32>()?;
+        self.0.push((name, t.dims().to_vec(), le(&data)));
+        Ok(())
+    }
+
+    /// A network's layers and normaliser under `prefix`.
+    pub fn push_network(
+        &mut self,
+        prefix: &str,
+        layers: &[(Tensor, Tensor)],
+        normaliser: &Normaliser,
+    ) -> Result<(), Error> {
+        for (l, (w, b)) in layers.iter().enumerate() {
+            self.push_tensor(format!("{prefix}.l{l}.weight"), w)?;
+            self.push_tensor(format!("{prefix}.l{l}.bias"), b)?;
+        }
+        self.push_vec(format!("{prefix}.shift"), &normaliser.shift);
+        self.push_vec(format!("{prefix}.scale"), &normaliser.scale);
+        Ok(())
+    }
+
+    /// The safetensors bytes, names sorted.
+    pub fn serialize(mut self) -> Result<Vec<u8>, Error> {
+        self.0.sort_by(|a, b| a.0.cmp(&b.0));
+        let views = self
+            .0
+            .iter()
+            .map(|(n, shape, data)| {
+                TensorView::new(Dtype::F32, shape.clone(), data)
+                    .map(|v| (n.clone(), v))
+                    .map_err(|e| Error::Msg(format!("safetensors: {e}")))
+            })
+            .collect::<Result<Vec<_>, Error>>()?;
+        safetensors::serialize(views, None).map_err(|e| Error::Msg(format!("safetensors: {e}")))
+    }
+}
+
+/// Tensors read from a file named `file` (for messages).
+pub struct Loaded<'f> {
+    tensors: HashMap<String, Tensor>,
+    file: &'f str,
+}
+
+impl<'f> Loaded<'f> {
+    /// Parses safetensors bytes; a corrupt file is an error naming `file`.
+    pub fn parse(bytes: &[u8], file: &'f str) -> Result<Self, String> {
+        let tensors = candle_core::safetensors::load_buffer(bytes, &Device::Cpu)
+            .map_err(|e| format!("{file} is corrupt: {e}"))?;
+        Ok(Loaded { tensors, file })
+    }
+
+    /// The tensor `name`, which must have `shape`, as f32.
+    pub fn take(&self, name: &str, shape: &[usize]) -> Result<Tensor, String> {
+        let file = self.file;
+        let t = self
+            .tensors
+            .get(name)
+            .ok_or_else(|| format!("{file}: no tensor `{name}`"))?;
+        if t.dims() != shape {
+            return Err(format!(
+                "{file}: `{name}` has shape {:?}, the manifest says {shape:?}",
+                t.dims()
+            ));
+        }
+        let t = t
+            .to_dtype(candle_core::DType::F32)
+            .map_err(|e| format!("{file}: `{name}`: {e}"))?;
+        let finite = t
+            .flatten_all()
+            .and_then(|f| f.to_vec1::<f32>())
+            .map_err(|e| format!("{file}: `{name}`: {e}"))?
+            .iter()
+            .all(|x| x.is_finite());
+        if !finite {
+            return Err(format!("{file}: `{name}` holds a non-finite value"));
+        }
+        Ok(t)
+    }
+
+    /// The vector `name` of length `n`.
+    pub fn vector(&self, name: &str, n: usize) -> Result<Vec<f32>, String> {
+        self.take(name, &[n])?
+            .to_vec1::<f32>()
+            .map_err(|e| format!("{}: `{name}`: {e}", self.file))
+    }
+
+    /// A network under `prefix` with layer widths `sizes` (input first) and its normaliser.
+    pub fn network(
+        &self,
+        prefix: &str,
+        sizes: &[usize],
+    ) -> Result<(Vec<(Tensor, Tensor)>, Normaliser), String> {
+        let layers = (0..sizes.len().saturating_sub(1))
+            .map(|l| {
+                Ok((
+                    self.take(&format!("{prefix}.l{l}.weight"), &[sizes[l], sizes[l + 1]])?,
+                    self.take(&format!("{prefix}.l{l}.bias"), &[sizes[l + 1]])?,
+                ))
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        let w = sizes.first().copied().unwrap_or(0);
+        let shift = self.vector(&format!("{prefix}.shift"), w)?;
+        let scale = self.vector(&format!("{prefix}.scale"), w)?;
+        if scale.iter().any(|x| *x == 0.0) {
+            return Err(format!("{}: `{prefix}.scale` has a zero entry", self.file));
+        }
+        Ok((layers, Normaliser { shift, scale }))
+    }
+
+    /// A classifier `Linear(width, hidden) → ReLU → Linear(hidden, hidden) → ReLU →
+    /// Linear(hidden, 1)` under `prefix`.
+    pub fn classifier(
+        &self,
+        prefix: &str,
+        width: usize,
+        hidden: usize,
+        val_loss: f32,
+    ) -> Result<Classifier, String> {
+        if hidden == 0 || hidden > MAX_HIDDEN {
+            return Err(format!(
+                "{}: `{prefix}` has hidden width {hidden} (1 to {MAX_HIDDEN})",
+                self.file
+            ));
+        }
+        let (layers, normaliser) = self.network(prefix, &[width, hidden, hidden, 1])?;
+        Ok(Classifier {
+            activation: Activation::Relu,
+            normaliser,
+            layers,
+            val_loss,
+        })
+    }
+}
+
+/// The widest hidden layer a file may declare: far above any we train, and small enough that a
+/// hostile manifest cannot make the loader allocate gigabytes for one layer.
+pub const MAX_HIDDEN: usize = 4096;
