@@ -7,14 +7,25 @@ use ivntr_compiler::{Severity, compile, pddl, render, taskgen, tasks_json};
 use std::path::Path;
 use std::time::Instant;
 
-/// `ivntr check`
-pub fn check(spec: &str, json: bool) -> Result<(), Failure> {
+/// `ivntr check`, and with `dynamics` the oracle checked against the controllers
+/// (`ivntr check --dynamics`, `ivntr_planner::dynamics`).
+pub fn check(
+    spec: &str,
+    json: bool,
+    dynamics: Option<&ivntr_planner::dynamics::Options>,
+) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let start = Instant::now();
     let out = compile(&src.text, &ivntr_domains::natives());
     let elapsed = start.elapsed();
     let errors = out.diagnostics.iter().filter(|d| d.is_error()).count();
     let warnings = out.diagnostics.len() - errors;
+    let dyn_start = Instant::now();
+    let report = match (&out.domain, dynamics) {
+        (Some(d), Some(options)) => Some(ivntr_planner::dynamics::check(d, options)),
+        _ => None,
+    };
+    let dyn_elapsed = dyn_start.elapsed();
     if json {
         let diags: Vec<serde_json::Value> = out
             .diagnostics
@@ -39,6 +50,12 @@ pub fn check(spec: &str, json: bool) -> Result<(), Failure> {
             "diagnostics": diags,
             "seconds": elapsed.as_secs_f64(),
         });
+        let mut obj = obj;
+        if let Some(r) = &report {
+            obj["dynamics"] = serde_json::to_value(r)
+                .map_err(|e| Failure::user(format!("cannot encode the report: {e}")))?;
+            obj["dynamics"]["seconds"] = dyn_elapsed.as_secs_f64().into();
+        }
         println!("{obj}");
     } else if !out.diagnostics.is_empty() {
         eprint!(
@@ -61,7 +78,44 @@ pub fn check(spec: &str, json: bool) -> Result<(), Failure> {
                     elapsed.as_secs_f64() * 1e3
                 );
             }
-            Ok(())
+            let Some(r) = report else { return Ok(()) };
+            if !json {
+                println!("{r} — {:.1} s", dyn_elapsed.as_secs_f64());
+                // Runtime errors with a place in the spec, drawn against it.
+                for f in r.findings.iter().filter(|f| f.span.is_some()) {
+                    let (start, end) = f.span.unwrap_or_default();
+                    let diag = ivntr_compiler::Diagnostic::error(
+                        "runtime::error",
+                        format!(
+                            "{} task {}, {}: {}",
+                            f.dist.name(),
+                            f.task,
+                            f.context,
+                            f.message
+                        ),
+                        ivntr_grammar::ast::Span { start, end },
+                        "while evaluating this",
+                    );
+                    eprint!("{}", render(&[diag], &src.file, &src.text, load::style()));
+                }
+            }
+            if r.is_clean() {
+                Ok(())
+            } else if json {
+                Err(Failure::rendered(String::new()))
+            } else {
+                Err(Failure::rendered(if r.discrepancies() > 0 {
+                    format!(
+                        "error: the oracle of {} disagrees with its dynamics (report above)",
+                        src.file
+                    )
+                } else {
+                    format!(
+                        "error: the dynamics check of {} met runtime errors (above)",
+                        src.file
+                    )
+                }))
+            }
         }
         None if json => Err(Failure::rendered(String::new())),
         None => Err(Failure::rendered(format!(

@@ -37,6 +37,17 @@ enum Command {
         /// Print the result as one JSON object on stdout.
         #[arg(long)]
         json: bool,
+        /// Also check the oracle against the dynamics: execute oracle plan steps and random
+        /// applicable oracle operators, and list each operator whose add or delete effects or
+        /// preconditions disagree with what its controller does (exit 1 when one does).
+        #[arg(long)]
+        dynamics: bool,
+        /// With --dynamics: train and test tasks to draw (each).
+        #[arg(long, default_value_t = 10, requires = "dynamics")]
+        tasks: u64,
+        /// With --dynamics: seed of the tasks, the planner and the random steps.
+        #[arg(long, default_value_t = 0, requires = "dynamics")]
+        seed: u64,
     },
     /// Compile a spec to PDDL: the oracle domain and, with --tasks, one problem per task.
     Compile {
@@ -315,7 +326,20 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<(), fail::Failure> {
     match cli.command {
-        Command::Check { spec, json } => cmd::check(&spec, json),
+        Command::Check {
+            spec,
+            json,
+            dynamics,
+            tasks,
+            seed,
+        } => {
+            let options = ivntr_planner::dynamics::Options {
+                tasks,
+                seed,
+                ..Default::default()
+            };
+            cmd::check(&spec, json, dynamics.then_some(&options))
+        }
         Command::Compile {
             spec,
             emit: Emit::Pddl,

@@ -156,3 +156,19 @@ fn every_controller_occurs_in_the_demonstrations_of_every_example() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn every_example_agrees_with_its_dynamics() {
+    for path in examples() {
+        let out = ivntr(&[
+            "check",
+            path.to_str().unwrap(),
+            "--dynamics",
+            "--tasks",
+            "5",
+        ]);
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        assert_eq!(out.status.code(), Some(0), "{}:\n{stdout}", path.display());
+        assert!(stdout.contains("no discrepancy"), "{stdout}");
+    }
+}

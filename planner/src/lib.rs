@@ -9,6 +9,7 @@
 
 pub mod abstraction;
 pub mod demos;
+pub mod dynamics;
 pub mod execute;
 pub mod fast_downward;
 pub mod ground;
