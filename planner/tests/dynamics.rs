@@ -43,6 +43,9 @@ fn found(r: &Report) -> Vec<(String, Kind, String)> {
         .collect()
 }
 
+/// With seed 0. (Other seeds find rare disagreements off the plans: for most of seeds 3–9 a
+/// random walk in Blocks re-marks a pair the other way round, and AchieveGoal does not delete
+/// the old GoalAchieved(bottom, top); see docs/language.md.)
 #[test]
 fn satellites_blocks_and_measure_mul_agree_with_their_dynamics() {
     for name in ["satellites", "blocks", "measure-mul"] {
