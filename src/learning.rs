@@ -5,7 +5,7 @@ use crate::fail::Failure;
 use crate::invent::{InventArgs, checkpoint_key, invent_config, read_demos, run_invention};
 use crate::load;
 use ivntr_compiler::ir::Domain;
-use ivntr_learner::model::{LearnConfig, Model, learn};
+use ivntr_learner::model::{LearnConfig, Model, learn_timed};
 use ivntr_learner::model_file;
 use std::path::Path;
 
@@ -48,7 +48,7 @@ pub fn learn_cmd(
         }
     };
     let candidates = pool.predicates.len();
-    let model = learn(
+    let (model, stages) = learn_timed(
         &domain,
         &parsed,
         pool,
@@ -68,11 +68,15 @@ pub fn learn_cmd(
         .map(|p| p.1.as_str())
         .collect();
     eprintln!(
-        "{}: {} of {candidates} candidates selected ({}), {} operators; invention {invent_s:.1} s, total {:.1} s → {}",
+        "{}: {} of {candidates} candidates selected ({}), {} operators; invention {invent_s:.1} s, atoms {:.1} s, selection {:.1} s, operators {:.1} s, samplers {:.1} s, total {:.1} s → {}",
         domain.name,
         invented.len(),
         invented.join(", "),
         model.operators.len(),
+        stages.atoms,
+        stages.selection,
+        stages.operators,
+        stages.samplers,
         start.elapsed().as_secs_f64(),
         output.display()
     );

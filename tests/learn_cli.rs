@@ -165,6 +165,85 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     j["pool"]["bases"][0]["hidden"] = serde_json::json!(999);
     std::fs::write(m.join("model.json"), serde_json::to_vec(&j).unwrap()).unwrap();
     refused(&eval_with("satellites", &m), "shape");
+    // The strict loader: each tampering is refused with a message naming what is wrong.
+    let tamper = |name: &str, edit: &dyn Fn(&mut serde_json::Value), needle: &str| {
+        let t = copy(&a, &dir.join(name));
+        let mut j: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(t.join("model.json")).unwrap()).unwrap();
+        edit(&mut j);
+        std::fs::write(t.join("model.json"), serde_json::to_vec(&j).unwrap()).unwrap();
+        refused(&eval_with("satellites", &t), needle);
+    };
+    let given = |j: &serde_json::Value, n: &str| {
+        j["predicates"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .position(|p| p["source"]["spec"] == n)
+            .unwrap()
+    };
+    tamper(
+        "oracle",
+        &|j| {
+            let k = given(j, "HasCamera");
+            j["predicates"][k]["source"]["spec"] = "IsCalibrated".into();
+            j["predicates"][k]["name"] = "IsCalibrated".into();
+        },
+        "is an oracle predicate",
+    );
+    tamper(
+        "unknown",
+        &|j| j["predicates"][0]["source"]["spec"] = "Nope".into(),
+        "has no predicate `Nope`",
+    );
+    tamper(
+        "mistyped-pred",
+        &|j| {
+            let k = given(j, "HasCamera");
+            j["predicates"][k]["types"] = serde_json::json!(["object"]);
+        },
+        "name and types",
+    );
+    tamper(
+        "no-goal",
+        &|j| {
+            let k = given(j, "CameraReadingTaken");
+            j["predicates"].as_array_mut().unwrap().remove(k);
+        },
+        "lacks the goal predicate `CameraReadingTaken`",
+    );
+    tamper(
+        "vars",
+        &|j| j["operators"][0]["vars"][0][1] = "object".into(),
+        "do not match the arguments of controller",
+    );
+    tamper(
+        "atom",
+        &|j| {
+            // HasCamera(satellite) applied to the operator's object variable.
+            let k = given(j, "HasCamera");
+            j["operators"][0]["pre"] = serde_json::json!([[k, [1]]]);
+        },
+        "does not fit",
+    );
+    tamper(
+        "layout",
+        &|j| j["feature_layout"][0]["width"] = 99.into(),
+        "feature_layout",
+    );
+    tamper(
+        "bounds",
+        &|j| {
+            let k = j["samplers"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .position(|x| !x.is_null())
+                .unwrap();
+            j["samplers"][k]["bounds"] = serde_json::json!([[0.0, 2.0], [0.0, 1.0]]);
+        },
+        "parameter box",
+    );
     // Not JSON at all.
     std::fs::write(m.join("model.json"), b"{ not json").unwrap();
     refused(&eval_with("satellites", &m), "not valid JSON");
@@ -202,23 +281,82 @@ fn run_reports_the_table_row_and_writes_the_report() {
     assert_eq!(v["domain"], "satellites");
     let seeds = v["seeds"].as_array().unwrap();
     assert_eq!(seeds.len(), 1);
-    assert_eq!(seeds[0]["seed"], 3);
-    for key in [
-        "train_success",
-        "test_success",
-        "learn_seconds",
-        "median_plan_seconds",
-    ] {
-        let x = seeds[0][key].as_f64().unwrap();
-        assert!(x >= 0.0, "{key}: {x}");
+    let row = &seeds[0];
+    assert_eq!(row["seed"], 3);
+    assert!(row["demos"].as_u64().unwrap() >= 19, "{row}");
+    assert!(row["heldout_demos"].as_u64().unwrap() >= 1);
+    for d in ["train", "test"] {
+        assert_eq!(row[d]["tasks"], 2, "{row}");
+        let solved = row[d]["solved"].as_u64().unwrap();
+        let failed: u64 = row[d]["failures"]
+            .as_object()
+            .unwrap()
+            .values()
+            .map(|x| x.as_u64().unwrap())
+            .sum();
+        assert_eq!(
+            solved + failed,
+            2,
+            "every task is solved or has an outcome: {row}"
+        );
     }
-    assert!(seeds[0]["train_success"].as_f64().unwrap() <= 1.0);
+    // Every oracle predicate of Satellites has a recovery row, with a pool match on held-out
+    // states whose accuracy is a fraction.
+    let rec = row["recovery"].as_array().unwrap();
+    let names: Vec<&str> = rec.iter().map(|r| r["oracle"].as_str().unwrap()).collect();
+    assert_eq!(
+        names,
+        ["Sees", "ViewClear", "IsCalibrated", "HasChemX", "HasChemY"]
+    );
+    for r in rec {
+        if let Some(a) = r["pool_heldout"]["accuracy"].as_f64() {
+            assert!((0.0..=1.0).contains(&a), "{r}");
+        }
+    }
+    assert!(row["seconds"]["invention"].as_f64().unwrap() > 0.0);
+    assert!(
+        row["seconds"]["learning"].as_f64().unwrap()
+            >= row["seconds"]["invention"].as_f64().unwrap()
+    );
     assert_eq!(v["paper"]["test"], 0.932);
+    // The run's train figure is what `ivntr eval` gives with the model it wrote, on the same
+    // tasks and seed (compared unless a timeout made either depend on the machine's load).
+    let model = dir.join("model-seed3");
+    let e: serde_json::Value = serde_json::from_slice(
+        &ok(ivntr(&[
+            "eval",
+            "satellites",
+            "--approach",
+            "ivntr",
+            "--model",
+            model.to_str().unwrap(),
+            "--dist",
+            "train",
+            "-n",
+            "2",
+            "--seed",
+            "3",
+            "--json",
+        ]))
+        .stdout,
+    )
+    .unwrap();
+    let timed_out = |x: &serde_json::Value| x.to_string().contains("timeout");
+    if !timed_out(&row["train"]["failures"]) && !timed_out(&e["failures"]) {
+        assert_eq!(e["solved"], row["train"]["solved"], "{e} vs {row}");
+    }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(report.contains("IVNTR (paper, Table I)"), "{report}");
+    assert!(
+        report.contains("## Recovered predicates") && report.contains("| 3 | Sees |"),
+        "{report}"
+    );
     let svg = std::fs::read_to_string(dir.join("success.svg")).unwrap();
     assert!(svg.starts_with("<svg") && svg.contains("seed 3"));
     assert!(dir.join("model-seed3/model.json").exists());
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("run.json")).unwrap()).unwrap();
+    assert_eq!(manifest["schema"], "ivntr.run/1");
     refused(&ivntr(&["run", "satellites", "--seeds", "5..2"]), "--seeds");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -63,6 +63,7 @@ impl LearnConfig {
             select: SelectConfig {
                 max_skeletons: domain.plan.skeletons.max(1),
                 seed,
+                threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
                 ..SelectConfig::default()
             },
             sampler: TrainConfig {

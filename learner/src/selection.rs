@@ -32,6 +32,11 @@ use std::collections::BTreeSet;
 /// `neupi_aaai_expected_nodes_upper_bound`).
 pub const UPPER_BOUND: f64 = 1e5;
 
+/// A demonstration's skeleton stream stops once the probability that the demonstrated skeleton
+/// was not yet found is below this for both distances (after the first skeleton with the
+/// demonstration's steps and length, it is 10⁻⁵).
+pub const MISS_STOP: f64 = 1e-4;
+
 /// Default [`SelectConfig::max_expanded`]. A demonstration's skeletons take tens to hundreds of
 /// expansions under a useful predicate set; sets that leave the goal unreachable in few steps
 /// are charged the upper bound once this is spent.
@@ -62,8 +67,15 @@ pub struct SelectConfig {
     pub good_enough: f64,
     /// Seed of the search's tie-breaking.
     pub seed: u64,
-    /// Demonstrations scored at most (the first ones): J plans each one per candidate set.
+    /// Demonstrations scored at most (the first ones; default all): J plans each one per
+    /// candidate set.
     pub max_demos: usize,
+    /// A predicate is added only if it lowers J by more than this many expected nodes per
+    /// scored demonstration ([`Score::improves`]): gains below it are noise in the objective,
+    /// and each added predicate is one more classifier that can be wrong on new states.
+    pub min_gain: f64,
+    /// Worker threads scoring the candidates of a round (the result does not depend on it).
+    pub threads: usize,
 }
 
 impl Default for SelectConfig {
@@ -73,7 +85,9 @@ impl Default for SelectConfig {
             max_expanded: DEFAULT_MAX_EXPANDED,
             good_enough: 0.0,
             seed: 0,
-            max_demos: 100,
+            max_demos: usize::MAX,
+            min_gain: 0.01,
+            threads: 1,
         }
     }
 }
@@ -244,6 +258,14 @@ impl Score {
     pub fn better(&self, other: &Score) -> bool {
         (self.by_steps, self.by_length) < (other.by_steps, other.by_length)
     }
+
+    /// Whether `self` improves on `other` by more than `tol`: `by_steps` lower by more than
+    /// `tol`, or within `tol` of it and `by_length` lower by more than `tol`.
+    pub fn improves(&self, other: &Score, tol: f64) -> bool {
+        self.by_steps < other.by_steps - tol
+            || ((self.by_steps - other.by_steps).abs() <= tol
+                && self.by_length < other.by_length - tol)
+    }
 }
 
 /// J of a set of chosen predicates. `goal_of` maps a spec predicate id to its choice index.
@@ -256,7 +278,37 @@ pub fn score(
     goal_of: &dyn Fn(usize) -> Option<usize>,
     cfg: &SelectConfig,
 ) -> Score {
+    score_within(domain, demos, choices, table, chosen, goal_of, cfg, None).unwrap_or(Score {
+        by_steps: f64::INFINITY,
+        by_length: f64::INFINITY,
+    })
+}
+
+/// What one demonstration contributes to J is a function of its abstract task and its steps:
+/// the initial atoms, the goal, the objects and the demonstrated steps. Demonstrations that
+/// agree on all four are planned once.
+type DemoKey = (
+    BTreeSet<GroundAtom>,
+    Vec<(usize, Vec<ObjId>)>,
+    Vec<TypeId>,
+    Vec<(usize, Vec<ObjId>)>,
+);
+
+/// [`score`], abandoned (`None`) as soon as its partial sum is worse than `bound` in
+/// `by_steps`: J only grows with each demonstration, so such a set cannot beat the bound.
+#[allow(clippy::too_many_arguments)]
+fn score_within(
+    domain: &Domain,
+    demos: &[Demo],
+    choices: &[Choice],
+    table: &AtomTable,
+    chosen: &[usize],
+    goal_of: &dyn Fn(usize) -> Option<usize>,
+    cfg: &SelectConfig,
+    bound: Option<&Score>,
+) -> Option<Score> {
     let (ops, atoms) = operators_for(domain, demos, choices, table, chosen);
+    let mut memo: std::collections::HashMap<DemoKey, (f64, f64)> = Default::default();
     let mut local = vec![None; choices.len()];
     for (l, &c) in chosen.iter().enumerate() {
         local[c] = Some(l);
@@ -269,31 +321,9 @@ pub fn score(
     let p: f64 = 1.0 - 1e-5;
     let mut total = Score::default();
     for (d, per) in demos.iter().zip(&atoms) {
-        let mut abs = TableAbstraction {
-            names: names.clone(),
-            types: types.clone(),
-            spec: spec.clone(),
-            truth: &per[0],
-        };
-        let Ok(goal) = goal_atoms(domain, &abs, &d.task.goal) else {
-            total.by_steps += UPPER_BOUND;
-            total.by_length += UPPER_BOUND;
-            continue;
-        };
-        let Ok(task) = AbstractTask::new(&mut abs, &ops, &d.states[0], &goal) else {
-            total.by_steps += UPPER_BOUND;
-            total.by_length += UPPER_BOUND;
-            continue;
-        };
-        let mut search = SkeletonSearch::new(
-            &task,
-            HeuristicKind::LmCut,
-            Algorithm::Astar,
-            cfg.seed,
-            cfg.max_skeletons,
-            domain.plan.horizon,
-        );
-        search.limit_expansions(cfg.max_expanded);
+        if bound.is_some_and(|b| total.by_steps > b.by_steps) {
+            return None;
+        }
         // The demonstration's steps as a multiset of (controller, objects).
         let mut demo: Vec<(usize, Vec<ObjId>)> = d
             .actions
@@ -301,39 +331,90 @@ pub fn score(
             .map(|a| (a.controller, a.objects.clone()))
             .collect();
         demo.sort();
-        let (mut miss_len, mut miss_set) = (1.0, 1.0);
-        let (mut exp_len, mut exp_set) = (0.0, 0.0);
-        let mut k = 0;
-        while let Ok(plan) = search.next_skeleton(None) {
-            let nodes = search.stats.expanded as f64;
-            let backtrack = if k > 0 { 1e3 } else { 0.0 };
-            // The reference's distance: the difference in length.
-            let rho = p * (1.0 - p).powi(plan.len().abs_diff(d.actions.len()) as i32);
-            let pk = miss_len * rho;
-            exp_len += pk * (nodes + backtrack);
-            miss_len *= 1.0 - rho;
-            // Ours: steps in one skeleton and not the other (as multisets, so a reordering of
-            // independent steps still matches).
-            let mut steps: Vec<(usize, Vec<ObjId>)> = plan
+        let key: DemoKey = (
+            per[0].clone(),
+            d.task
+                .goal
                 .iter()
-                .map(|&o| {
-                    let g = &task.ops[o];
-                    let c = task.lifted[g.lifted].controller;
-                    let n = domain.controllers[c].args.len().min(g.objects.len());
-                    (c, g.objects[..n].to_vec())
-                })
-                .collect();
-            steps.sort();
-            let rho = p * (1.0 - p).powi(multiset_distance(&steps, &demo) as i32);
-            let pk = miss_set * rho;
-            exp_set += pk * (nodes + backtrack);
-            miss_set *= 1.0 - rho;
-            k += 1;
+                .map(|g| (g.pred, g.args.clone()))
+                .collect(),
+            d.states[0].objects.types.clone(),
+            demo.clone(),
+        );
+        if let Some(&(by_steps, by_length)) = memo.get(&key) {
+            total.by_steps += by_steps;
+            total.by_length += by_length;
+            continue;
         }
-        total.by_length += exp_len + miss_len * UPPER_BOUND;
-        total.by_steps += exp_set + miss_set * UPPER_BOUND;
+        let contribution = (|| {
+            let mut abs = TableAbstraction {
+                names: names.clone(),
+                types: types.clone(),
+                spec: spec.clone(),
+                truth: &per[0],
+            };
+            let Ok(goal) = goal_atoms(domain, &abs, &d.task.goal) else {
+                return (UPPER_BOUND, UPPER_BOUND);
+            };
+            let Ok(task) = AbstractTask::new(&mut abs, &ops, &d.states[0], &goal) else {
+                return (UPPER_BOUND, UPPER_BOUND);
+            };
+            let mut search = SkeletonSearch::new(
+                &task,
+                HeuristicKind::LmCut,
+                Algorithm::Astar,
+                cfg.seed,
+                cfg.max_skeletons,
+                domain.plan.horizon,
+            );
+            search.limit_expansions(cfg.max_expanded);
+            let (mut miss_len, mut miss_set) = (1.0, 1.0);
+            let (mut exp_len, mut exp_set) = (0.0, 0.0);
+            let mut k = 0;
+            // Once both distances have found the demonstration (each miss probability below
+            // MISS_STOP), further skeletons change this demonstration's J by less than
+            // MISS_STOP · (nodes + 10³) each; the stream stops there instead of running to
+            // `max_skeletons`, which made selection enumerate ~40 skeletons per demonstration.
+            while miss_len >= MISS_STOP || miss_set >= MISS_STOP {
+                let Ok(plan) = search.next_skeleton(None) else {
+                    break;
+                };
+                let nodes = search.stats.expanded as f64;
+                let backtrack = if k > 0 { 1e3 } else { 0.0 };
+                // The reference's distance: the difference in length.
+                let rho = p * (1.0 - p).powi(plan.len().abs_diff(d.actions.len()) as i32);
+                let pk = miss_len * rho;
+                exp_len += pk * (nodes + backtrack);
+                miss_len *= 1.0 - rho;
+                // Ours: steps in one skeleton and not the other (as multisets, so a reordering of
+                // independent steps still matches).
+                let mut steps: Vec<(usize, Vec<ObjId>)> = plan
+                    .iter()
+                    .map(|&o| {
+                        let g = &task.ops[o];
+                        let c = task.lifted[g.lifted].controller;
+                        let n = domain.controllers[c].args.len().min(g.objects.len());
+                        (c, g.objects[..n].to_vec())
+                    })
+                    .collect();
+                steps.sort();
+                let rho = p * (1.0 - p).powi(multiset_distance(&steps, &demo) as i32);
+                let pk = miss_set * rho;
+                exp_set += pk * (nodes + backtrack);
+                miss_set *= 1.0 - rho;
+                k += 1;
+            }
+
+            (
+                exp_set + miss_set * UPPER_BOUND,
+                exp_len + miss_len * UPPER_BOUND,
+            )
+        })();
+        memo.insert(key, contribution);
+        total.by_steps += contribution.0;
+        total.by_length += contribution.1;
     }
-    total
+    Some(total)
 }
 
 /// Elements in one sorted list and not the other, with multiplicity.
@@ -367,9 +448,82 @@ pub struct Step {
     pub score: Score,
 }
 
+/// The best of `left` to add to `chosen` (its index in `left`, and J with it): lowest J, the
+/// lower index on ties; `None` when none can improve on `best` by more than `tol`.
+///
+/// Candidates are scored on `cfg.threads` workers. Each score is abandoned part way once its
+/// partial sum exceeds what could still matter — the best found so far in the round, or what
+/// would improve on `best` — which is exact, as J only grows demonstration by demonstration:
+/// the answer is the same for every thread count and order of completion.
+#[allow(clippy::too_many_arguments)]
+fn best_addition(
+    domain: &Domain,
+    demos: &[Demo],
+    choices: &[Choice],
+    table: &AtomTable,
+    chosen: &[usize],
+    left: &[usize],
+    goal_of: &(dyn Fn(usize) -> Option<usize> + Sync),
+    cfg: &SelectConfig,
+    best: &Score,
+    tol: f64,
+) -> Option<(usize, Score)> {
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let round: std::sync::Mutex<Option<(usize, Score)>> = std::sync::Mutex::new(None);
+    // What a candidate must not exceed (in `by_steps`) to matter.
+    let ceiling = Score {
+        by_steps: best.by_steps + tol,
+        by_length: f64::INFINITY,
+    };
+    let work = || {
+        loop {
+            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            let Some(&c) = left.get(i) else { break };
+            let bound = {
+                let r = round.lock().unwrap_or_else(|p| p.into_inner());
+                match *r {
+                    Some((_, b)) if b.by_steps < ceiling.by_steps => b,
+                    _ => ceiling,
+                }
+            };
+            let mut with = chosen.to_vec();
+            with.push(c);
+            let Some(j) = score_within(
+                domain,
+                demos,
+                choices,
+                table,
+                &with,
+                goal_of,
+                cfg,
+                Some(&bound),
+            ) else {
+                continue;
+            };
+            let mut r = round.lock().unwrap_or_else(|p| p.into_inner());
+            let wins = match *r {
+                None => true,
+                Some((k, b)) => j.better(&b) || (!b.better(&j) && i < k),
+            };
+            if wins {
+                *r = Some((i, j));
+            }
+        }
+    };
+    std::thread::scope(|s| {
+        for _ in 1..cfg.threads.max(1) {
+            s.spawn(work);
+        }
+        work();
+    });
+    let r = round.into_inner().unwrap_or_else(|p| p.into_inner());
+    r.filter(|(_, j)| j.by_steps <= ceiling.by_steps)
+}
+
 /// Hill climbing from `start` (always kept): at each level add the candidate that improves the
-/// objective most ([`Score::better`]); stop when none improves it or `by_steps` is good
-/// enough. Returns the chosen indices, the final objective and the climb.
+/// objective most ([`Score::better`]), if it improves it by more than `cfg.min_gain` per
+/// demonstration ([`Score::improves`]); stop when none does or `by_steps` is good enough.
+/// Returns the chosen indices, the final objective and the climb.
 #[allow(clippy::too_many_arguments)]
 pub fn select(
     domain: &Domain,
@@ -378,7 +532,7 @@ pub fn select(
     table: &AtomTable,
     start: &[usize],
     candidates: &[usize],
-    goal_of: &dyn Fn(usize) -> Option<usize>,
+    goal_of: &(dyn Fn(usize) -> Option<usize> + Sync),
     cfg: &SelectConfig,
 ) -> (Vec<usize>, Score, Vec<Step>) {
     // Score on the first demonstrations only: the reference scores all of them, which on 500
@@ -390,22 +544,17 @@ pub fn select(
             atoms: table.atoms[..k].to_vec(),
         },
     );
+    let tol = cfg.min_gain * demos.len() as f64;
     let mut chosen = start.to_vec();
     let mut best = score(domain, demos, choices, table, &chosen, goal_of, cfg);
     let mut steps = Vec::new();
     let mut left: Vec<usize> = candidates.to_vec();
     while best.by_steps > cfg.good_enough && !left.is_empty() {
-        let mut round: Option<(usize, Score)> = None;
-        for (i, &c) in left.iter().enumerate() {
-            let mut with = chosen.clone();
-            with.push(c);
-            let j = score(domain, demos, choices, table, &with, goal_of, cfg);
-            if round.is_none_or(|(_, b)| j.better(&b)) {
-                round = Some((i, j));
-            }
-        }
+        let round = best_addition(
+            domain, demos, choices, table, &chosen, &left, goal_of, cfg, &best, tol,
+        );
         match round {
-            Some((i, j)) if j.better(&best) => {
+            Some((i, j)) if j.improves(&best, tol) => {
                 let c = left.remove(i);
                 chosen.push(c);
                 best = j;
