@@ -48,13 +48,8 @@ pub fn learn_cmd(
         }
     };
     let candidates = pool.predicates.len();
-    let (model, stages) = learn_timed(
-        &domain,
-        &parsed,
-        pool,
-        &LearnConfig::for_domain(&domain, args.seed),
-    )
-    .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
+    let (model, stages) = learn_timed(&domain, &parsed, pool, &learn_config(&domain, args))
+        .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
     let files = model_file::encode(&domain, &model, &src.text, args.seed)
         .map_err(|e| Failure::user(format!("cannot encode the model: {e}")))?;
     write_model(output, &files, args.force)?;
@@ -81,6 +76,15 @@ pub fn learn_cmd(
         output.display()
     );
     Ok(())
+}
+
+/// Model-learning settings for the spec: its defaults, with `--threads` for selection too.
+pub(crate) fn learn_config(domain: &Domain, args: &InventArgs) -> LearnConfig {
+    let mut cfg = LearnConfig::for_domain(domain, args.seed);
+    if let Some(t) = args.threads {
+        cfg.select.threads = t.max(1);
+    }
+    cfg
 }
 
 /// Writes a model directory, replacing an earlier model there atomically; a directory that

@@ -171,12 +171,13 @@ pub(crate) fn plan_failure(src: &load::Source, e: ivntr_planner::sesame::PlanErr
 }
 
 /// Plans one task with the oracle or a learned model and executes the plan: (result, goal
-/// reached).
+/// reached). Task `index` of a run is executed with its own noise
+/// ([`ivntr_planner::execute::execution_rng`]).
 pub(crate) fn solve_one(
     domain: &Domain,
     task: &Task,
     settings: &Settings,
-    exec_seed: u64,
+    index: u64,
     model: Option<&ivntr_learner::model::Model>,
 ) -> Result<(PlanResult, bool), ivntr_planner::sesame::PlanError> {
     let result = match model {
@@ -203,7 +204,7 @@ pub(crate) fn solve_one(
             &mut machine,
             task,
             &result.actions,
-            &mut ivntr_planner::execute::execution_rng(exec_seed),
+            &mut ivntr_planner::execute::execution_rng(settings.seed, index),
         )?
         .1
     } else {
@@ -256,7 +257,7 @@ pub fn plan_cmd(
     let model = args.model(&src, &domain)?;
     let mut out = Vec::new();
     for i in chosen {
-        let (r, reached) = solve_one(&domain, &all[i], &settings, seed, model.as_ref())
+        let (r, reached) = solve_one(&domain, &all[i], &settings, i as u64, model.as_ref())
             .map_err(|e| plan_failure(&src, e))?;
         if let Some(dir) = render {
             crate::render::render_plan(&domain, dir, i, &all[i], &r.actions, seed)?;
@@ -359,7 +360,7 @@ pub fn eval_cmd(
     let mut solved = 0u64;
     let mut failures = Vec::new();
     for (i, t) in tasks.iter().enumerate() {
-        let (r, reached) = solve_one(&domain, t, &settings, seed, model.as_ref())
+        let (r, reached) = solve_one(&domain, t, &settings, i as u64, model.as_ref())
             .map_err(|e| plan_failure(&src, e))?;
         times.push(r.stats.seconds);
         if reached {
@@ -445,7 +446,7 @@ pub fn demos_cmd(
     };
     let mut transitions = 0;
     for (i, t) in tasks.into_iter().enumerate() {
-        let (r, reached) = solve_one(&domain, &t, &settings, seed, model.as_ref())
+        let (r, reached) = solve_one(&domain, &t, &settings, i as u64, model.as_ref())
             .map_err(|e| plan_failure(&src, e))?;
         if reached {
             transitions += r.actions.len();

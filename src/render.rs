@@ -9,14 +9,13 @@
 //! Constants named `MAP` or `HULL_*` holding four corners (`vec[8]`) are the allowed regions.
 
 use crate::fail::{Failure, write_atomic};
-use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::eval::Machine;
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::simulator::step;
 use ivntr_compiler::state::{State, Task};
 use ivntr_compiler::types::FeatureKind;
 use ivntr_compiler::value::Value;
 use ivntr_planner::refine::Action;
-use rand::SeedableRng;
 use std::fmt::Write;
 use std::path::Path;
 
@@ -296,7 +295,7 @@ pub fn render_plan(
     std::fs::create_dir_all(dir)
         .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", dir.display())))?;
     let mut machine = Machine::new(domain);
-    let mut rng = Rng::seed_from_u64(exec_seed);
+    let mut rng = ivntr_planner::execute::execution_rng(exec_seed, index as u64);
     let mut state = task.init.clone();
     let names = &task.init.objects.names;
     let write = |k: usize, state: &State, caption: String| {

@@ -17,7 +17,7 @@ use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::state::{State, Task};
 use ivntr_compiler::taskgen;
 use ivntr_learner::agreement::{Match, Recovery, recovery};
-use ivntr_learner::model::{LearnConfig, Model, Source, learn_timed};
+use ivntr_learner::model::{Model, Source, learn_timed};
 use ivntr_learner::model_file;
 use ivntr_planner::Settings;
 use ivntr_planner::demos::Demo;
@@ -203,9 +203,9 @@ fn oracle_demos(
     let settings = Settings::from_domain(domain, seed);
     let bar = progress(n, quiet, &format!("seed {seed}: demos"));
     let mut out = Vec::new();
-    for t in tasks {
+    for (i, t) in tasks.into_iter().enumerate() {
         let (r, reached) =
-            solve_one(domain, &t, &settings, seed, None).map_err(|e| plan_failure(src, e))?;
+            solve_one(domain, &t, &settings, i as u64, None).map_err(|e| plan_failure(src, e))?;
         if reached {
             out.push(Demo {
                 task: t,
@@ -236,9 +236,9 @@ fn evaluate(
     };
     let mut times = Vec::new();
     let mut paths = Vec::new();
-    for t in tasks {
+    for (i, t) in tasks.iter().enumerate() {
         let (r, reached) =
-            solve_one(domain, t, &settings, seed, model).map_err(|e| plan_failure(src, e))?;
+            solve_one(domain, t, &settings, i as u64, model).map_err(|e| plan_failure(src, e))?;
         times.push(r.stats.seconds);
         if reached {
             row.solved += 1;
@@ -360,8 +360,13 @@ fn run_seed(
         run_invention(domain, &demos, &cfg, quiet, &mut checkpoint)?;
     sec.invention = invention;
     let candidates = pool.predicates.len();
-    let (model, stages) = learn_timed(domain, &demos, pool, &LearnConfig::for_domain(domain, seed))
-        .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
+    let (model, stages) = learn_timed(
+        domain,
+        &demos,
+        pool,
+        &crate::learning::learn_config(domain, &iargs),
+    )
+    .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
     sec.atoms = stages.atoms;
     sec.selection = stages.selection;
     sec.operators = stages.operators;

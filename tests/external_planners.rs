@@ -312,3 +312,56 @@ fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Concurrent Fast Downward calls in one process each work in a directory of their own (the
+/// reference wrote `sas_plan` into a shared working directory, and concurrent runs read each
+/// other's plans): four threads solve four different Blocks tasks at once, and each plan is a
+/// valid plan of its own task.
+#[test]
+fn concurrent_fast_downward_calls_do_not_share_files() {
+    use ivntr_planner::ground::AbstractTask;
+    use ivntr_planner::{SpecAbstraction, fast_downward};
+    let Some(fd) = tool("IVNTR_FAST_DOWNWARD") else {
+        eprintln!("skipped: set IVNTR_FAST_DOWNWARD (see .ci/run)");
+        return;
+    };
+    let domain = ivntr_compiler::compile(
+        ivntr_domains::find("blocks").unwrap().source,
+        &ivntr_domains::natives(),
+    )
+    .domain
+    .unwrap();
+    let ops = SpecAbstraction::oracle_operators(&domain);
+    let tasks =
+        ivntr_compiler::taskgen::generate(&domain, ivntr_compiler::ir::Dist::Test, 4, 3).unwrap();
+    std::thread::scope(|s| {
+        for task in &tasks {
+            let (domain, ops, fd) = (&domain, &ops, &fd);
+            s.spawn(move || {
+                let mut abs = SpecAbstraction::new(domain);
+                let t = AbstractTask::new(&mut abs, ops, &task.init, &task.goal).unwrap();
+                let deadline = std::time::Instant::now() + std::time::Duration::from_secs(120);
+                let plan = fast_downward::solve(
+                    fd,
+                    "astar(lmcut())",
+                    domain,
+                    &abs,
+                    &t,
+                    &task.init.objects,
+                    deadline,
+                )
+                .unwrap()
+                .expect("a plan");
+                let mut state = t.init.clone();
+                for &o in &plan {
+                    assert!(t.applicable(o, &state), "a step of another task's plan");
+                    state = t.apply(o, &state);
+                }
+                assert!(
+                    t.is_goal(&state),
+                    "the plan does not reach this task's goal"
+                );
+            });
+        }
+    });
+}

@@ -360,3 +360,65 @@ fn run_reports_the_table_row_and_writes_the_report() {
     refused(&ivntr(&["run", "satellites", "--seeds", "5..2"]), "--seeds");
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Same seed, same model bytes: alone with one thread, or with two threads while another
+/// learner loads the machine. No decision of learning reads a clock (selection counts expanded
+/// nodes), and every network's initialisation and mini-batches have their own seeded stream.
+#[test]
+fn same_seed_same_model_bytes_busy_or_idle_at_any_thread_count() {
+    let dir = std::env::temp_dir().join(format!("ivntr-determinism-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let demos = dir.join("demos.json");
+    ok(ivntr(&[
+        "demos",
+        "satellites",
+        "-n",
+        "40",
+        "--quiet",
+        "-o",
+        demos.to_str().unwrap(),
+    ]));
+    let (idle, busy) = (dir.join("idle"), dir.join("busy"));
+    learn(&demos, &idle, &["--threads", "1"]);
+    // Another learner beside it, on the other spec.
+    let blocks = dir.join("blocks.json");
+    ok(ivntr(&[
+        "demos",
+        "blocks",
+        "-n",
+        "30",
+        "--quiet",
+        "-o",
+        blocks.to_str().unwrap(),
+    ]));
+    let mut load = Command::new(env!("CARGO_BIN_EXE_ivntr"))
+        .args([
+            "learn",
+            "blocks",
+            "--demos",
+            blocks.to_str().unwrap(),
+            "-o",
+            dir.join("load").to_str().unwrap(),
+            "--quiet",
+        ])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    learn(&demos, &busy, &["--threads", "2"]);
+    let _ = load.kill();
+    let _ = load.wait();
+    for f in [
+        "model.json",
+        "classifiers.safetensors",
+        "samplers.safetensors",
+        "domain.pddl",
+    ] {
+        assert_eq!(
+            std::fs::read(idle.join(f)).unwrap(),
+            std::fs::read(busy.join(f)).unwrap(),
+            "{f} differs between an idle 1-thread and a busy 2-thread run"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

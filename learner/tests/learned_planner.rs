@@ -22,7 +22,33 @@ use rand::SeedableRng;
 
 #[test]
 fn a_learned_satellites_model_solves_train_tasks() {
-    let d = domain("satellites");
+    solves_train_tasks(domain("satellites"));
+}
+
+/// The spec with its declarations reordered (types reversed, oracle predicates first, given
+/// ones interleaved, goal predicates last): the learned model's predicate ids then differ from
+/// the spec's, and the goal must cross over by name, not by id (planning with the spec's ids
+/// saw the goal as already true and returned the empty plan).
+#[test]
+fn a_learned_model_of_a_reordered_spec_solves_train_tasks() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../tests/fixtures/reordered/satellites.ivn"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let d = ivntr_compiler::compile(&text, &ivntr_domains::natives())
+        .domain
+        .unwrap();
+    let oracle = d.pred_id("Sees").unwrap();
+    let goal = d.pred_id("CameraReadingTaken").unwrap();
+    assert!(
+        oracle < goal,
+        "the fixture declares an oracle predicate first"
+    );
+    solves_train_tasks(d);
+}
+
+fn solves_train_tasks(d: ivntr_compiler::ir::Domain) {
     let demos = demos(&d, 100);
     let t = Transitions::from_demos(&demos, 0);
     let (sat, obj) = (

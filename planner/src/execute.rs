@@ -9,12 +9,14 @@ use rand::SeedableRng;
 
 /// The RNG stream execution draws its noise from. Refinement of the k-th skeleton of a call with
 /// seed S draws from stream k of S (`sesame::plan`); execution, which must meet noise the plan
-/// did not see, draws from this stream of S, which no skeleton index reaches.
+/// did not see, draws from this stream, which no skeleton index reaches.
 pub const EXECUTION_STREAM: u64 = u64::MAX;
 
-/// The RNG of executing a plan found with seed `seed` ([`EXECUTION_STREAM`]).
-pub fn execution_rng(seed: u64) -> Rng {
-    let mut rng = Rng::seed_from_u64(seed);
+/// The RNG of executing the plan of task `index` of a run with planning seed `seed`: ChaCha8
+/// seeded with `seed + index`, stream [`EXECUTION_STREAM`]. Each task meets its own noise, and
+/// `ivntr plan --task i --seed S` replays exactly what `ivntr eval --seed S` executed.
+pub fn execution_rng(seed: u64, index: u64) -> Rng {
+    let mut rng = Rng::seed_from_u64(seed.wrapping_add(index));
     rng.set_stream(EXECUTION_STREAM);
     rng
 }

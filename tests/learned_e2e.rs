@@ -1,0 +1,95 @@
+//! The whole learned pipeline through the CLI on a reduced budget — demonstrations, invention,
+//! selection, operators and samplers, then planning held-out tasks, every plan executed and its
+//! goal checked — with a success floor, for the bundled Satellites and for the same domain with
+//! its declarations in other orders (oracle predicates first, given ones interleaved, goal
+//! predicates last, types reversed).
+//!
+//! Heavy (a few minutes on two cores): `#[ignore]`d in the default tier, run by `.ci/run` with
+//! `cargo test --workspace --release -- --ignored heavy_`.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn ivntr(args: &[&str]) -> Output {
+    let out = Command::new(env!("CARGO_BIN_EXE_ivntr"))
+        .args(args)
+        .output()
+        .expect("runs");
+    assert!(
+        out.status.success(),
+        "ivntr {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// Learns `spec` from 60 demonstrations of seed 1 with 400 steps per binary candidate (the
+/// other budgets are the defaults) and returns the tasks solved of 10 train and 10 test tasks.
+fn learned_success(spec: &str, dir: &Path) -> (u64, u64) {
+    std::fs::create_dir_all(dir).unwrap();
+    let (demos, model) = (dir.join("demos.json"), dir.join("model"));
+    let s = |p: &Path| p.to_str().unwrap().to_string();
+    ivntr(&[
+        "demos",
+        spec,
+        "-n",
+        "60",
+        "--seed",
+        "1",
+        "--quiet",
+        "-o",
+        &s(&demos),
+    ]);
+    ivntr(&[
+        "learn",
+        spec,
+        "--demos",
+        &s(&demos),
+        "-o",
+        &s(&model),
+        "--seed",
+        "1",
+        "--binary-steps",
+        "400",
+        "--quiet",
+    ]);
+    let solved = |dist: &str| {
+        let out = ivntr(&[
+            "eval",
+            spec,
+            "--approach",
+            "ivntr",
+            "--model",
+            &s(&model),
+            "--dist",
+            dist,
+            "-n",
+            "10",
+            "--seed",
+            "1",
+            "--json",
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        eprintln!("{spec} {dist}: {v}");
+        v["solved"].as_u64().unwrap()
+    };
+    (solved("train"), solved("test"))
+}
+
+#[test]
+#[ignore = "heavy: learns two models"]
+fn heavy_learned_satellites_plans_held_out_tasks_whatever_the_declaration_order() {
+    let root = std::env::temp_dir().join(format!("ivntr-e2e-{}", std::process::id()));
+    let reordered = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/reordered/satellites.ivn"
+    );
+    // Floors well under what these budgets reach (10/10 and 9/10 for both when written), far
+    // above what a broken pipeline gets (0/10 with the goal read in the spec's predicate ids).
+    for (spec, dir) in [("satellites", "bundled"), (reordered, "reordered")] {
+        let (train, test) = learned_success(spec, &root.join(dir));
+        assert!(train >= 8, "{dir}: {train}/10 train tasks");
+        assert!(test >= 7, "{dir}: {test}/10 test tasks");
+    }
+    std::fs::remove_dir_all(&root).ok();
+}
