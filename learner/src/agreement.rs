@@ -137,8 +137,8 @@ pub fn compare(
     let mut out = Vec::new();
     for &pi in which {
         let p = &pool.predicates[pi];
-        if !tabs.contains_key(&p.base) {
-            tabs.insert(p.base, tables(domain, &pool.bases[p.base], states)?);
+        if let std::collections::btree_map::Entry::Vacant(e) = tabs.entry(p.base) {
+            e.insert(tables(domain, &pool.bases[p.base], states)?);
         }
         let vals = values(pool, pi, states, &tabs[&p.base]);
         let mut row = Vec::new();

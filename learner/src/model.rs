@@ -283,7 +283,7 @@ impl Abstraction for LearnedAbstraction<'_> {
             }),
         }
     }
-    fn from_spec(&self, spec_pred: usize) -> Option<usize> {
+    fn spec_id(&self, spec_pred: usize) -> Option<usize> {
         self.model.spec_pred(spec_pred)
     }
 }

@@ -187,7 +187,7 @@ impl Abstraction for TableAbstraction<'_> {
     fn holds(&mut self, pred: usize, args: &[ObjId], _: &State) -> Result<bool, RuntimeError> {
         Ok(self.truth.contains(&(pred, args.to_vec())))
     }
-    fn from_spec(&self, spec_pred: usize) -> Option<usize> {
+    fn spec_id(&self, spec_pred: usize) -> Option<usize> {
         self.spec.get(spec_pred).copied().flatten()
     }
 }

@@ -128,7 +128,7 @@ impl<'f> Loaded<'f> {
         let w = sizes.first().copied().unwrap_or(0);
         let shift = self.vector(&format!("{prefix}.shift"), w)?;
         let scale = self.vector(&format!("{prefix}.scale"), w)?;
-        if scale.iter().any(|x| *x == 0.0) {
+        if scale.contains(&0.0) {
             return Err(format!("{}: `{prefix}.scale` has a zero entry", self.file));
         }
         Ok((layers, Normaliser { shift, scale }))

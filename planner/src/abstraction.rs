@@ -25,7 +25,7 @@ pub trait Abstraction {
     /// `Domain::predicates`), if it has that predicate. Task goals are stated in the spec's ids;
     /// an abstraction numbers its own predicates (a learned one: the given predicates without
     /// the oracle ones, then invented ones), so every goal crosses over through this.
-    fn from_spec(&self, spec_pred: usize) -> Option<usize>;
+    fn spec_id(&self, spec_pred: usize) -> Option<usize>;
 }
 
 /// A goal stated in the spec's predicate ids, in `abstraction`'s ids; the error names the first
@@ -36,7 +36,7 @@ pub fn goal_atoms(
     goal: &[GroundAtom],
 ) -> Result<Vec<GroundAtom>, String> {
     goal.iter()
-        .map(|g| match abstraction.from_spec(g.pred) {
+        .map(|g| match abstraction.spec_id(g.pred) {
             Some(pred) => Ok(GroundAtom {
                 pred,
                 args: g.args.clone(),
@@ -125,7 +125,7 @@ impl Abstraction for SpecAbstraction<'_> {
     fn holds(&mut self, pred: usize, args: &[ObjId], state: &State) -> Result<bool, RuntimeError> {
         self.machine.predicate(pred, args, state)
     }
-    fn from_spec(&self, spec_pred: usize) -> Option<usize> {
+    fn spec_id(&self, spec_pred: usize) -> Option<usize> {
         (spec_pred < self.types.len()).then_some(spec_pred)
     }
 }
