@@ -286,6 +286,12 @@ fn panic_text(payload: &(dyn std::any::Any + Send)) -> String {
 }
 
 fn main() -> ExitCode {
+    // candle asks for its thread count on every matmul and, without RAYON_NUM_THREADS, reads
+    // /proc/cpuinfo each time to find it: a quarter of invention's time went there. ivntr
+    // parallelises across networks on its own worker threads, so candle's kernels run on one
+    // (which also keeps their float reductions in one order, whatever the machine).
+    // SAFETY: no other thread exists yet to read the environment concurrently.
+    unsafe { std::env::set_var("RAYON_NUM_THREADS", "1") };
     let cli = Cli::parse();
     output::install_signal_cleanup();
     // A reader that stops reading (`| head`) is not an error: `print!` panics on the closed
