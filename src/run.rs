@@ -503,6 +503,14 @@ pub fn run_cmd(spec: &str, args: &RunArgs) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let seeds = seeds(&args.seeds)?;
+    for (flag, n) in [("--demos", args.demos), ("-n", args.n)] {
+        if n > taskgen::MAX_TASKS {
+            return Err(Failure::user(format!(
+                "{flag} {n}: at most {} tasks per seed",
+                taskgen::MAX_TASKS
+            )));
+        }
+    }
     let out = args
         .output
         .clone()
@@ -592,12 +600,11 @@ pub fn run_cmd(spec: &str, args: &RunArgs) -> Result<(), Failure> {
     }
 }
 
+/// Mean train and test success over the rows (NaN without rows).
 fn means(rows: &[&SeedRow]) -> (f64, f64) {
-    let k = rows.len().max(1) as f64;
-    (
-        rows.iter().map(|r| r.train.percent()).sum::<f64>() / k,
-        rows.iter().map(|r| r.test.percent()).sum::<f64>() / k,
-    )
+    let k = rows.len() as f64;
+    let mean = |f: &dyn Fn(&SeedRow) -> f64| rows.iter().map(|r| f(r)).fold(0.0, |a, b| a + b) / k;
+    (mean(&|r| r.train.percent()), mean(&|r| r.test.percent()))
 }
 
 fn write_outputs(
@@ -623,11 +630,15 @@ fn table_row(name: &str, train: f64, test: f64) -> String {
     let mut s = String::new();
     let _ = writeln!(s, "| {name} | train % | test % | drop |");
     let _ = writeln!(s, "|---|---|---|---|");
-    let _ = writeln!(
-        s,
-        "| ivntr (ours) | {train:.1} | {test:.1} | {:.2} |",
-        drop(train, test)
-    );
+    if train.is_nan() {
+        let _ = writeln!(s, "| ivntr (ours) | — | — | — |");
+    } else {
+        let _ = writeln!(
+            s,
+            "| ivntr (ours) | {train:.1} | {test:.1} | {:.2} |",
+            drop(train, test)
+        );
+    }
     if let Some((a, b)) = paper(name) {
         let _ = writeln!(
             s,

@@ -16,6 +16,9 @@ use std::sync::Arc;
 /// Why tasks could not be generated.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum TaskGenError {
+    /// More tasks than one call generates.
+    #[error("{0} tasks asked for; at most {MAX_TASKS} are generated at once")]
+    TooMany(u64),
     /// The spec defines no such distribution.
     #[error("the spec has no `{0}` distribution")]
     NoDistribution(&'static str),
@@ -63,8 +66,15 @@ pub fn task_rng(seed: u64, index: u64) -> Rng {
     rng
 }
 
-/// Generates tasks `0..n` of a distribution.
+/// The most tasks [`generate`] makes in one call: every task is held in memory, and a count
+/// far beyond any experiment (`-n 1000000000`) should be an error, not an allocator abort.
+pub const MAX_TASKS: u64 = 1_000_000;
+
+/// Generates tasks `0..n` of a distribution (at most [`MAX_TASKS`]).
 pub fn generate(domain: &Domain, dist: Dist, n: u64, seed: u64) -> Result<Vec<Task>, TaskGenError> {
+    if n > MAX_TASKS {
+        return Err(TaskGenError::TooMany(n));
+    }
     (0..n)
         .map(|i| generate_one(domain, dist, seed, i))
         .collect()
