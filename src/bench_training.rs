@@ -87,10 +87,11 @@ pub fn bench_training(steps: usize, repeats: usize) -> Result<(), Failure> {
         };
         let rows = (2 * base.batch_one + 2 * base.batch_zero) as f64;
         let configs: Vec<(String, &TrainConfig, usize)> = vec![
-            ("GELU, one network per call".into(), &gelu, 0),
-            ("ReLU, one network per call".into(), &base, 0),
-            (format!("ReLU, {k} stacked (batched matmul)"), &base, k),
-            (format!("ReLU, one per call, {threads} threads"), &base, 1),
+            ("candle, GELU, one per call".into(), &gelu, 0),
+            ("candle, ReLU, one per call".into(), &base, 3),
+            (format!("candle, ReLU, {k} stacked"), &base, 2),
+            ("hand-written, ReLU, one per call".into(), &base, 0),
+            (format!("hand-written, ReLU, {threads} threads"), &base, 1),
         ];
         for (name, cfg, mode) in configs {
             let mut walls = Vec::new();
@@ -106,7 +107,20 @@ pub fn bench_training(steps: usize, repeats: usize) -> Result<(), Failure> {
                         cfg,
                         threads,
                     ),
-                    _ => train_stack(&data.train, &data.val, &data.normaliser, &jobs, cfg),
+                    2 => train_stack(&data.train, &data.val, &data.normaliser, &jobs, cfg),
+                    _ => jobs
+                        .iter()
+                        .map(|j| {
+                            train_stack(
+                                &data.train,
+                                &data.val,
+                                &data.normaliser,
+                                std::slice::from_ref(j),
+                                cfg,
+                            )
+                            .map(|mut v| v.remove(0))
+                        })
+                        .collect(),
                 };
                 r.map_err(|e| Failure::user(format!("training failed: {e}")))?;
                 walls.push(start.elapsed().as_secs_f64());

@@ -17,6 +17,7 @@
 pub mod acceptance;
 pub mod agreement;
 pub mod classifier;
+pub mod dense;
 pub mod group;
 pub mod labels;
 pub mod model;

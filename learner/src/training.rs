@@ -331,11 +331,18 @@ pub fn train_parallel(
     threads: usize,
 ) -> Result<Vec<Classifier>, Error> {
     let threads = threads.clamp(1, jobs.len().max(1));
+    // ReLU networks train on the hand-written loop ([`crate::dense`]); GELU ones (kept for the
+    // benchmark) through candle.
+    let one = |j: &Job| -> Result<Classifier, Error> {
+        match cfg.activation {
+            Activation::Relu => crate::dense::train_one(train, val, norm, j, cfg),
+            Activation::Gelu => {
+                Ok(train_stack(train, val, norm, std::slice::from_ref(j), cfg)?.remove(0))
+            }
+        }
+    };
     if threads == 1 {
-        return jobs
-            .iter()
-            .map(|j| Ok(train_stack(train, val, norm, std::slice::from_ref(j), cfg)?.remove(0)))
-            .collect();
+        return jobs.iter().map(one).collect();
     }
     let next = std::sync::atomic::AtomicUsize::new(0);
     let mut slots: Vec<Option<Result<Classifier, Error>>> = (0..jobs.len()).map(|_| None).collect();
@@ -348,8 +355,7 @@ pub fn train_parallel(
                     if i >= jobs.len() {
                         break;
                     }
-                    let r = train_stack(train, val, norm, std::slice::from_ref(&jobs[i]), cfg)
-                        .map(|mut v| v.remove(0));
+                    let r = one(&jobs[i]);
                     results.lock().expect("no worker panics holding the lock")[i] = Some(r);
                 }
             });
