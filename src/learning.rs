@@ -5,7 +5,7 @@ use crate::fail::Failure;
 use crate::invent::{InventArgs, checkpoint_key, invent_config, read_demos, run_invention};
 use crate::load;
 use ivntr_compiler::ir::Domain;
-use ivntr_learner::model::{LearnConfig, Model, learn_timed};
+use ivntr_learner::model::{LearnConfig, Model, learn_reported};
 use ivntr_learner::model_file;
 use std::path::Path;
 
@@ -48,8 +48,9 @@ pub fn learn_cmd(
         }
     };
     let candidates = pool.predicates.len();
-    let (model, stages) = learn_timed(&domain, &parsed, pool, &learn_config(&domain, args))
+    let (model, report) = learn_reported(&domain, &parsed, pool, &learn_config(&domain, args))
         .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
+    let stages = report.stages;
     let files = model_file::encode(&domain, &model, &src.text, args.seed)
         .map_err(|e| Failure::user(format!("cannot encode the model: {e}")))?;
     write_model(output, &files, args.force)?;
@@ -75,6 +76,9 @@ pub fn learn_cmd(
         start.elapsed().as_secs_f64(),
         output.display()
     );
+    for a in &report.advice {
+        eprintln!("warning: {a}");
+    }
     Ok(())
 }
 

@@ -17,7 +17,7 @@ use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::state::{State, Task};
 use ivntr_compiler::taskgen;
 use ivntr_learner::agreement::{Match, Recovery, recovery};
-use ivntr_learner::model::{Model, Source, learn_timed};
+use ivntr_learner::model::{Model, Source, learn_reported};
 use ivntr_learner::model_file;
 use ivntr_planner::Settings;
 use ivntr_planner::demos::Demo;
@@ -26,6 +26,9 @@ use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
+
+/// Train success this many points below the oracle's on the same tasks is worth a warning.
+const FAR_BELOW: f64 = 10.0;
 
 /// Schema tag of `run.json`.
 pub const SCHEMA: &str = "ivntr.run/1";
@@ -187,7 +190,12 @@ struct SeedRow {
     selected: Vec<String>,
     train: DistRow,
     test: DistRow,
+    /// The oracle's solved count on the same train tasks.
+    oracle_train_solved: u64,
     recovery: Vec<RecoveryRow>,
+    /// What an author can act on (`ivntr_learner::advice`, and train success far below the
+    /// oracle's).
+    advice: Vec<String>,
     seconds: StageSeconds,
 }
 
@@ -360,13 +368,15 @@ fn run_seed(
         run_invention(domain, &demos, &cfg, quiet, &mut checkpoint)?;
     sec.invention = invention;
     let candidates = pool.predicates.len();
-    let (model, stages) = learn_timed(
+    let (model, report) = learn_reported(
         domain,
         &demos,
         pool,
         &crate::learning::learn_config(domain, &iargs),
     )
     .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
+    let stages = report.stages;
+    let mut advice: Vec<String> = report.advice.iter().map(|a| a.to_string()).collect();
     sec.atoms = stages.atoms;
     sec.selection = stages.selection;
     sec.operators = stages.operators;
@@ -404,6 +414,24 @@ fn run_seed(
         quiet,
     )?;
     sec.eval_test = t.elapsed().as_secs_f64();
+    // The oracle on the same train tasks: far below it, the learned abstraction is what fails
+    // (train tasks are the demonstrations' distribution), not the generalisation to test.
+    let (oracle_train, _) = evaluate(
+        src,
+        domain,
+        None,
+        &train_tasks,
+        seed,
+        &format!("seed {seed}: oracle train"),
+        quiet,
+    )?;
+    if train.percent() + FAR_BELOW < oracle_train.percent() {
+        advice.push(format!(
+            "the learned model solves {:.0}% of train tasks where the oracle solves {:.0}%: the learned abstraction, not the larger test tasks, is what fails; see the recovered predicates and the operators in model-seed{seed}/domain.pddl",
+            train.percent(),
+            oracle_train.percent()
+        ));
+    }
 
     // Agreement on states the learner never trained on: the held-out demonstrations', and
     // those of oracle plans of the test tasks (more objects than any demonstration).
@@ -440,7 +468,9 @@ fn run_seed(
             .collect(),
         train,
         test,
+        oracle_train_solved: oracle_train.solved,
         recovery,
+        advice,
         seconds: sec,
     })
 }
@@ -551,6 +581,11 @@ pub fn run_cmd(spec: &str, args: &RunArgs) -> Result<(), Failure> {
                         row.train.median_plan_seconds,
                         row.test.median_plan_seconds
                     );
+                }
+                if !args.json {
+                    for a in &row.advice {
+                        eprintln!("  warning: {a}");
+                    }
                 }
                 file.seeds.push(row);
                 file.seeds.sort_by_key(|r| r.seed);
@@ -719,6 +754,17 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
         .collect();
     if !unsolved.is_empty() {
         let _ = writeln!(s, "\nUnsolved tasks by outcome: {}.", unsolved.join("; "));
+    }
+    let advice: Vec<String> = rows
+        .iter()
+        .flat_map(|r| {
+            r.advice
+                .iter()
+                .map(move |a| format!("- seed {}: {a}", r.seed))
+        })
+        .collect();
+    if !advice.is_empty() {
+        let _ = writeln!(s, "\n## Warnings\n\n{}", advice.join("\n"));
     }
     s.push_str("\n![success per distribution](success.svg)\n\n## Recovered predicates\n\nAgreement (accuracy over every grounding, with precision and recall on the oracle's positives) of the best pool candidate and of the best *selected* predicate with each oracle predicate, on the states of the held-out demonstrations (split by demonstration) and of oracle plans of the test tasks.\n\n| seed | oracle predicate | best candidate, held-out | best candidate, test | selected, held-out | selected, test |\n|---|---|---|---|---|---|\n");
     for r in &rows {

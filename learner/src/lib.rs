@@ -15,6 +15,7 @@
 //! This is the only crate that links candle.
 
 pub mod acceptance;
+pub mod advice;
 pub mod agreement;
 pub mod classifier;
 pub mod dense;

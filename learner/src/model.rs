@@ -3,6 +3,7 @@
 //! [`Abstraction`] and [`Sampler`], so SeSamE plans with it exactly as with the oracle.
 
 use crate::acceptance::{self, AcceptanceStep, Examples};
+use crate::advice::Advice;
 use crate::classifier::Error;
 use crate::pool::Pool;
 use crate::samplers::{GaussianSampler, OperatorSampler, SamplerStep};
@@ -90,6 +91,15 @@ pub struct Stages {
     pub samplers: f64,
 }
 
+/// What learning reports besides the model.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct LearnReport {
+    /// Wall time per stage.
+    pub stages: Stages,
+    /// What an author can act on ([`crate::advice`]).
+    pub advice: Vec<Advice>,
+}
+
 /// Selects predicates from the pool, learns operators over them and a sampler per operator.
 pub fn learn(
     domain: &Domain,
@@ -97,16 +107,16 @@ pub fn learn(
     pool: Pool,
     cfg: &LearnConfig,
 ) -> Result<Model, Error> {
-    learn_timed(domain, demos, pool, cfg).map(|(m, _)| m)
+    learn_reported(domain, demos, pool, cfg).map(|(m, _)| m)
 }
 
-/// [`learn`], with the wall time of each stage.
-pub fn learn_timed(
+/// [`learn`], with the wall time of each stage and advice on the data and the model.
+pub fn learn_reported(
     domain: &Domain,
     demos: &[Demo],
     pool: Pool,
     cfg: &LearnConfig,
-) -> Result<(Model, Stages), Error> {
+) -> Result<(Model, LearnReport), Error> {
     let mut stages = Stages::default();
     let clock = std::time::Instant::now();
     let lap = |t: &mut f64, since: &mut std::time::Instant| {
@@ -154,6 +164,8 @@ pub fn learn_timed(
     );
     lap(&mut stages.selection, &mut since);
     let (operators, atoms) = operators_for(domain, demos, &choices, &table, &chosen);
+    let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
+    let advice = crate::advice::advise(domain, demos, &names, &operators, &atoms);
     lap(&mut stages.operators, &mut since);
     let mut samplers = Vec::new();
     for op in &operators {
@@ -210,7 +222,7 @@ pub fn learn_timed(
             pool,
             selection: (best, climb),
         },
-        stages,
+        LearnReport { stages, advice },
     ))
 }
 
