@@ -1,0 +1,4 @@
+//! `model_manifest`: see `ivntr_fuzz::model_manifest` and docs/fuzzing.md.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| ivntr_fuzz::model_manifest(data));

@@ -1,0 +1,4 @@
+//! `pool_manifest`: see `ivntr_fuzz::pool_manifest` and docs/fuzzing.md.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| ivntr_fuzz::pool_manifest(data));
