@@ -285,7 +285,16 @@ fn report(domain: &ivntr_compiler::ir::Domain, pool: &Pool, info: &RunInfo) -> S
             .iter()
             .zip(&p.vector)
             .filter(|(_, e)| **e != Effect::None)
-            .map(|(c, e)| format!("{}{}", c.name, if *e == Effect::Add { "+" } else { "−" }))
+            .map(|(c, e)| {
+                let mark = match e {
+                    Effect::Add => "+",
+                    Effect::Del => "−",
+                    Effect::MoveIn => "+(twin−)",
+                    Effect::MoveOut => "−(twin+)",
+                    Effect::None => "",
+                };
+                format!("{}{mark}", c.name)
+            })
             .collect();
         let base = &pool.bases[p.base];
         out.push_str(&format!(

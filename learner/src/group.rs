@@ -85,4 +85,61 @@ impl Group {
         }
         (g[0] != g[1]).then_some(g)
     }
+
+    /// The controller-argument positions the group's arguments bind to in a step of
+    /// `controller` (see [`Group::operated`]), or `None` when it has no object to bind.
+    pub fn positions(&self, domain: &Domain, controller: usize) -> Option<Vec<usize>> {
+        let args = &domain.controllers[controller].args;
+        let of_type =
+            |t: TypeId| -> Vec<usize> { (0..args.len()).filter(|&i| args[i].1 == t).collect() };
+        if self.types.len() == 1 {
+            let pos = of_type(self.types[0]);
+            return match pos.len() {
+                0 => None,
+                1 => Some(vec![pos[0]]),
+                _ => pos.get(self.binding[0]).map(|&i| vec![i]),
+            };
+        }
+        let mut out = Vec::with_capacity(2);
+        for (k, &t) in self.types.iter().enumerate() {
+            out.push(*of_type(t).get(self.binding[k])?);
+        }
+        (out[0] != out[1]).then_some(out)
+    }
+
+    /// The positions of the operated grounding's twin: the operated positions with the one
+    /// argument whose type the controller has exactly twice moved to the other of the two
+    /// (`At(r, to)` ↔ `At(r, from)` for Move(r, from, to)). `None` unless exactly one argument
+    /// of the group qualifies (two of the same type would make the twin ambiguous).
+    pub fn twin_positions(&self, domain: &Domain, controller: usize) -> Option<Vec<usize>> {
+        let args = &domain.controllers[controller].args;
+        let pos = self.positions(domain, controller)?;
+        let of_type =
+            |t: TypeId| -> Vec<usize> { (0..args.len()).filter(|&i| args[i].1 == t).collect() };
+        let movable: Vec<usize> = (0..self.types.len())
+            .filter(|&k| of_type(self.types[k]).len() == 2)
+            .collect();
+        let [k] = movable.as_slice() else {
+            return None;
+        };
+        let both = of_type(self.types[*k]);
+        let mut twin = pos.clone();
+        twin[*k] = if both[0] == pos[*k] { both[1] } else { both[0] };
+        (twin.len() == 1 || twin[0] != twin[1]).then_some(twin)
+    }
+
+    /// The twin of the grounding a step of `controller` on `objects` operates on.
+    pub fn twin(
+        &self,
+        domain: &Domain,
+        controller: usize,
+        objects: &[ObjId],
+    ) -> Option<Vec<ObjId>> {
+        let g: Vec<ObjId> = self
+            .twin_positions(domain, controller)?
+            .iter()
+            .map(|&i| objects.get(i).copied())
+            .collect::<Option<_>>()?;
+        (g.len() == 1 || g[0] != g[1]).then_some(g)
+    }
 }

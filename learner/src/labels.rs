@@ -6,6 +6,10 @@
 //!   must keep its value (the L_zero pairs) — for unary groups only objects that are not the
 //!   step's arguments, whose other arguments of the type stay unconstrained;
 //! - δ = del: the mirror image;
+//! - δ = move-in: `g` is added and its *twin* deleted (the twin is `g` with the argument whose
+//!   type the controller has twice replaced by the other one: a predicate that moves, as a
+//!   robot's room with Move(r, from, to)); every other grounding keeps its value;
+//! - δ = move-out: `g` is deleted and its twin added;
 //! - δ = none: every grounding keeps its value.
 
 use crate::group::Group;
@@ -23,6 +27,51 @@ pub enum Effect {
     Add,
     /// It makes the operated grounding false.
     Del,
+    /// It makes the operated grounding true and its twin ([`Group::twin`]) false: the
+    /// predicate moves in. A single binding cannot say this with add or delete: an add at
+    /// `At(r, to)` leaves `At(r, from)` to keep its value, which Move does not.
+    MoveIn,
+    /// It makes the operated grounding false and its twin true: the predicate moves out.
+    MoveOut,
+}
+
+impl Effect {
+    /// What it does to the operated grounding.
+    pub fn at_operated(self) -> Effect {
+        match self {
+            Effect::Add | Effect::MoveIn => Effect::Add,
+            Effect::Del | Effect::MoveOut => Effect::Del,
+            Effect::None => Effect::None,
+        }
+    }
+
+    /// What it does to the operated grounding's twin.
+    pub fn at_twin(self) -> Effect {
+        match self {
+            Effect::MoveIn => Effect::Del,
+            Effect::MoveOut => Effect::Add,
+            _ => Effect::None,
+        }
+    }
+
+    /// The entry with these effects on the operated grounding and on its twin.
+    pub fn from_parts(operated: Effect, twin: Effect) -> Effect {
+        match (operated, twin) {
+            (Effect::Add, Effect::Del) => Effect::MoveIn,
+            (Effect::Del, Effect::Add) => Effect::MoveOut,
+            (e, _) => e,
+        }
+    }
+
+    /// Whether it adds anything (the operated grounding or its twin).
+    pub fn adds(self) -> bool {
+        self.at_operated() == Effect::Add || self.at_twin() == Effect::Add
+    }
+
+    /// Whether it deletes anything.
+    pub fn deletes(self) -> bool {
+        self.at_operated() == Effect::Del || self.at_twin() == Effect::Del
+    }
 }
 
 /// One [`Effect`] per controller, in the domain's controller order.
@@ -158,7 +207,19 @@ impl Labels {
                         l.zero.push(i)
                     }
                 }
-                (e, PairKind::Operated) => l.one.push((i, e == Effect::Add)),
+                (e, PairKind::Operated) => l.one.push((i, e.at_operated() == Effect::Add)),
+                (e, PairKind::Twin) => match e.at_twin() {
+                    Effect::None => {
+                        if pairs.changed[i] {
+                            l.zero.push(i)
+                        }
+                    }
+                    t => l.one.push((i, t == Effect::Add)),
+                },
+                (e, PairKind::TwinArgument) => match e.at_twin() {
+                    Effect::None => {}
+                    t => l.one.push((i, t == Effect::Add)),
+                },
                 (_, PairKind::OtherArgument) => {}
             }
         }

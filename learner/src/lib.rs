@@ -19,6 +19,7 @@ pub mod advice;
 pub mod agreement;
 pub mod classifier;
 pub mod dense;
+pub mod feasibility;
 pub mod group;
 pub mod labels;
 pub mod model;

@@ -5,10 +5,12 @@
 use crate::acceptance::{self, AcceptanceStep, Examples};
 use crate::advice::Advice;
 use crate::classifier::Error;
+use crate::feasibility::{FeasibilityConfig, refused_groundings};
 use crate::pool::Pool;
 use crate::samplers::{GaussianSampler, OperatorSampler, SamplerStep};
 use crate::selection::{
     AtomTable, Choice, Score, SelectConfig, Step, given_predicates, operators_for, select,
+    state_atoms,
 };
 use crate::training::TrainConfig;
 use crate::variants::Table;
@@ -89,6 +91,8 @@ pub struct Stages {
     pub operators: f64,
     /// Sampler training (regressors and acceptors).
     pub samplers: f64,
+    /// Asking the simulator where each controller cannot run ([`crate::feasibility`]).
+    pub feasibility: f64,
 }
 
 /// What learning reports besides the model.
@@ -149,6 +153,45 @@ pub fn learn_reported(
         });
     }
     lap(&mut stages.atoms, &mut since);
+    // Each controller's parameter regressor depends on the demonstrations alone, not on the
+    // predicates, so it is trained first: it proposes the parameters with which the simulator
+    // is asked where each controller cannot run (`feasibility`), which selection then uses.
+    let sampler_seed = |c: usize| cfg.seed ^ (c as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+    let mut regressors: Vec<Option<GaussianSampler>> = Vec::new();
+    for c in 0..domain.controllers.len() {
+        let steps: Vec<SamplerStep> = demos
+            .iter()
+            .flat_map(|d| {
+                d.actions
+                    .iter()
+                    .enumerate()
+                    .filter(move |(_, a)| a.controller == c)
+                    .map(move |(i, a)| (&d.states[i], a.objects.as_slice(), a.params.as_slice()))
+            })
+            .collect();
+        regressors.push(GaussianSampler::train(
+            domain,
+            c,
+            &steps,
+            &cfg.sampler,
+            sampler_seed(c),
+        )?);
+    }
+    lap(&mut stages.samplers, &mut since);
+    let mut feasibility = refused_groundings(
+        domain,
+        demos,
+        &regressors.iter().map(Option::as_ref).collect::<Vec<_>>(),
+        &FeasibilityConfig {
+            seed: cfg.seed,
+            ..FeasibilityConfig::default()
+        },
+    )?;
+    let walked: Vec<&State> = feasibility.states.iter().collect();
+    let walked_pool = pool.atoms(domain, &walked)?;
+    feasibility.atoms = state_atoms(domain, &walked, &given, walked_pool)
+        .map_err(|e| Error::Msg(format!("evaluating the given predicates: {e}")))?;
+    lap(&mut stages.feasibility, &mut since);
     let start: Vec<usize> = (0..given.len()).collect();
     let candidates: Vec<usize> = (given.len()..choices.len()).collect();
     let goal_of = |pred: usize| given.iter().position(|&p| p == pred);
@@ -160,6 +203,7 @@ pub fn learn_reported(
         &start,
         &candidates,
         &goal_of,
+        &feasibility,
         &cfg.select,
     );
     lap(&mut stages.selection, &mut since);
@@ -186,18 +230,11 @@ pub fn learn_reported(
                     })
             })
             .collect();
-        let seed = cfg.seed ^ (op.controller as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
-        let k = op.vars.len();
-        let regressor_steps: Vec<SamplerStep> = steps
-            .iter()
-            .map(|s| (s.state, &s.objects[..k.min(s.objects.len())], s.params))
-            .collect();
-        let Some(gaussian) =
-            GaussianSampler::train(domain, op.controller, &regressor_steps, &cfg.sampler, seed)?
-        else {
+        let Some(gaussian) = regressors[op.controller].take() else {
             samplers.push(None);
             continue;
         };
+        let seed = sampler_seed(op.controller);
         let examples = Examples::build(op, &gaussian.bounds, &steps, seed);
         let acceptor = acceptance::train(&examples, &cfg.sampler, seed.wrapping_add(1))?;
         samplers.push(Some(OperatorSampler { gaussian, acceptor }));
@@ -213,7 +250,11 @@ pub fn learn_reported(
             (source, choices[c].name.clone(), choices[c].types.clone())
         })
         .collect();
-    lap(&mut stages.samplers, &mut since);
+    {
+        let mut acceptors = 0.0;
+        lap(&mut acceptors, &mut since);
+        stages.samplers += acceptors;
+    }
     Ok((
         Model {
             predicates,

@@ -209,6 +209,8 @@ pub fn encode(
         "pool": crate::pool_file::body(domain, &model.pool),
         "selection": {
             "by_steps": score.by_steps,
+            "unsound": score.unsound,
+            "by_near": score.by_near,
             "by_length": score.by_length,
             "added": climb.iter().map(|s| s.added).collect::<Vec<_>>(),
         },
@@ -361,6 +363,14 @@ pub fn decode(
             Score {
                 by_steps: sel
                     .get("by_steps")
+                    .and_then(Value::as_f64)
+                    .unwrap_or(f64::NAN),
+                unsound: sel
+                    .get("unsound")
+                    .and_then(Value::as_f64)
+                    .unwrap_or(f64::NAN),
+                by_near: sel
+                    .get("by_near")
                     .and_then(Value::as_f64)
                     .unwrap_or(f64::NAN),
                 by_length: sel

@@ -115,11 +115,28 @@ pub fn learn_operators(
                 .zip(binding)
                 .map(|(&t, &b)| bound_var(&vars, t, b))
                 .collect();
-            if let Some(args) = args {
-                if e == Effect::Add {
+            let Some(args) = args else {
+                continue;
+            };
+            let mut put = |effect: Effect, args: Vec<usize>| match effect {
+                Effect::Add => {
                     add.insert((p, args));
-                } else {
+                }
+                Effect::Del => {
                     del.insert((p, args));
+                }
+                _ => {}
+            };
+            put(e.at_operated(), args);
+            // A move also changes the twin grounding (the other argument of the type the
+            // controller has twice).
+            if e.at_twin() != Effect::None {
+                let group = crate::group::Group {
+                    types: pred.types.clone(),
+                    binding: binding.clone(),
+                };
+                if let Some(twin) = group.twin_positions(domain, c) {
+                    put(e.at_twin(), twin);
                 }
             }
         }

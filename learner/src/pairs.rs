@@ -15,6 +15,12 @@ use ivntr_compiler::ir::Domain;
 pub enum PairKind {
     /// The grounding the step operates on ([`Group::operated`]).
     Operated,
+    /// A binary group's operated grounding's twin ([`Group::twin`]): another grounding to the
+    /// labels unless the entry is a move.
+    Twin,
+    /// A unary group's operated grounding's twin: another argument of the step to the labels
+    /// unless the entry is a move.
+    TwinArgument,
     /// A unary grounding whose object is one of the step's arguments but not the operated one:
     /// an add or delete says nothing about it.
     OtherArgument,
@@ -53,9 +59,16 @@ impl Pairs {
         for &i in chosen {
             let tr = &t.all[i];
             let operated = group.operated(domain, tr.controller, &tr.objects);
+            let twin = group.twin(domain, tr.controller, &tr.objects);
             for g in groundings(group, &tr.before) {
                 let kind = if operated.as_ref() == Some(&g) {
                     PairKind::Operated
+                } else if twin.as_ref() == Some(&g) {
+                    if group.types.len() == 1 {
+                        PairKind::TwinArgument
+                    } else {
+                        PairKind::Twin
+                    }
                 } else if group.types.len() == 1 && tr.objects.contains(&g[0]) {
                     PairKind::OtherArgument
                 } else {

@@ -8,7 +8,7 @@ use crate::group::Group;
 use crate::labels::{Effect, EffectVector, Encoder, groundings};
 use crate::search::{GroupData, SearchConfig, SearchProgress, search_group};
 use crate::transitions::Transitions;
-use crate::variants::{Form, Table, distil, operated_free};
+use crate::variants::{Form, Table, distil_moves, operated_free};
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
 use ivntr_compiler::types::TypeId;
@@ -469,6 +469,10 @@ fn add_variants(
             _ => vec![Vec::new()],
         };
         for binding in bindings {
+            let free_group = (!types.is_empty()).then(|| Group {
+                types: types.clone(),
+                binding: binding.clone(),
+            });
             let mut steps = Vec::new();
             for &i in &every {
                 let tr = &t.all[i];
@@ -476,13 +480,23 @@ fn add_variants(
                 else {
                     continue;
                 };
+                let twin = free_group
+                    .as_ref()
+                    .and_then(|fg| fg.twin(domain, tr.controller, &tr.objects))
+                    .map(|tw| {
+                        (
+                            tb[i].value(&b.group, &form, &tr.before, &tw),
+                            ta[i].value(&b.group, &form, &tr.after, &tw),
+                        )
+                    });
                 steps.push((
                     tr.controller,
                     tb[i].value(&b.group, &form, &tr.before, &g),
                     ta[i].value(&b.group, &form, &tr.after, &g),
+                    twin,
                 ));
             }
-            let d = distil(m, &steps);
+            let d = distil_moves(m, &steps);
             if d.guidance < thresh && d.vector.iter().any(|e| *e != Effect::None) && d.precondition
             {
                 found.push(Invented {

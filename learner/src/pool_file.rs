@@ -36,6 +36,8 @@ pub fn effect_name(e: Effect) -> &'static str {
         Effect::None => "none",
         Effect::Add => "add",
         Effect::Del => "delete",
+        Effect::MoveIn => "move-in",
+        Effect::MoveOut => "move-out",
     }
 }
 
@@ -269,6 +271,8 @@ impl<'v> Fields<'v> {
                 Some("none") => Ok(Effect::None),
                 Some("add") => Ok(Effect::Add),
                 Some("delete") => Ok(Effect::Del),
+                Some("move-in") => Ok(Effect::MoveIn),
+                Some("move-out") => Ok(Effect::MoveOut),
                 Some(other) => Err(self.err(format!("`{key}`: bad effect `{other}`"))),
                 None => Err(self.err(format!("`{key}` has no entry for `{}`", c.name))),
             })

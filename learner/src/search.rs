@@ -96,6 +96,8 @@ pub struct GroupData {
     pub normaliser: Normaliser,
     /// Rows the data allows to be non-zero ([`allowed_rows`]).
     pub allowed: Vec<bool>,
+    /// Rows whose steps have a twin grounding ([`Group::twin`]), where move-in is proposed.
+    pub twins: Vec<bool>,
 }
 
 impl GroupData {
@@ -127,6 +129,9 @@ impl GroupData {
             group: group.clone(),
             normaliser: Normaliser::fit(&train),
             allowed: allowed_rows(domain, t, group),
+            twins: (0..domain.controllers.len())
+                .map(|c| group.twin_positions(domain, c).is_some())
+                .collect(),
             train,
             val,
         }
@@ -208,8 +213,9 @@ impl OperatedTruth {
     }
 }
 
-/// Entropy (base 3, in [0, 1]) of a distribution over {none, add, delete}.
-pub fn entropy(p: &[f64; 3]) -> f64 {
+/// Entropy (base 3, clamped to [0, 1]) of a distribution over {none, add, delete} (or over
+/// those and the two moves).
+pub fn entropy(p: &[f64]) -> f64 {
     let h: f64 = p
         .iter()
         .filter(|&&x| x > 0.0)
@@ -235,10 +241,12 @@ pub fn guidance(
         .zip(vector)
         .map(|(p, e)| {
             let Some(p) = p else { return 0.0 };
-            let target = match e {
-                Effect::None => 0,
+            // At the operated grounding a move-in is an add, a move-out a delete; the twin's
+            // change is in the labels, and so in the validation loss.
+            let target = match e.at_operated() {
                 Effect::Add => 1,
                 Effect::Del => 2,
+                _ => 0,
             };
             let ce = -(p[target].max(1e-12)).ln();
             entropy_w * entropy(p) + loss_w * ce.clamp(0.0, 1.0)
@@ -248,9 +256,9 @@ pub fn guidance(
 
 /// An add-only or delete-only predicate must be usable as a precondition: true before the step
 /// in ≥ 99.9% of the validation transitions of some row whose entry is zero. Vectors with both
-/// adds and deletes pass.
+/// adds and deletes pass (a move-in or move-out has both).
 pub fn usable_as_precondition(truth: &OperatedTruth, vector: &EffectVector) -> bool {
-    if vector.contains(&Effect::Add) && vector.contains(&Effect::Del) {
+    if vector.iter().any(|e| e.adds()) && vector.iter().any(|e| e.deletes()) {
         return true;
     }
     vector.iter().enumerate().any(|(a, e)| {
@@ -296,6 +304,8 @@ fn effect(v: u8) -> Effect {
     match v {
         1 => Effect::Add,
         2 => Effect::Del,
+        3 => Effect::MoveIn,
+        4 => Effect::MoveOut,
         _ => Effect::None,
     }
 }
@@ -308,6 +318,8 @@ pub struct Tree {
     frontier: Vec<usize>,
     evaluated: HashSet<Vec<u8>>,
     allowed: Vec<bool>,
+    /// Rows where a move-in is proposed besides add and delete.
+    moves: Vec<bool>,
     max_level: usize,
     gth: f64,
     /// The global value vector R: accumulated guidance of zero entries.
@@ -327,12 +339,21 @@ impl Tree {
             nodes: vec![Node::new(root.clone())],
             frontier: vec![0],
             evaluated: HashSet::from([root]),
+            moves: vec![false; allowed.len()],
             allowed,
             max_level,
             gth: (guidance_thresh * m as f64 / 2.0).min(0.5),
             r: vec![0.0; m],
             visits: 0.0,
             pending: Vec::new(),
+        }
+    }
+
+    /// Also proposes move-ins ([`Effect::MoveIn`]) on the rows marked: after add and delete,
+    /// so trees without twins search exactly as before.
+    pub fn allow_moves(&mut self, rows: &[bool]) {
+        for (m, &r) in self.moves.iter_mut().zip(rows) {
+            *m = r;
         }
     }
 
@@ -369,7 +390,8 @@ impl Tree {
             order.sort_by(|&i, &j| self.r[j].total_cmp(&self.r[i]).then(i.cmp(&j)));
             let mut next = None;
             'find: for i in order {
-                for v in [1u8, 2] {
+                let options: &[u8] = if self.moves[i] { &[1, 2, 3] } else { &[1, 2] };
+                for &v in options {
                     let mut cand = self.nodes[pick].vector.clone();
                     cand[i] = v;
                     if self.nodes[pick].tried.insert(cand.clone()) {
@@ -435,6 +457,8 @@ impl Tree {
                 Effect::None => 0,
                 Effect::Add => 1,
                 Effect::Del => 2,
+                Effect::MoveIn => 3,
+                Effect::MoveOut => 4,
             })
             .collect();
         let Some(pos) = self.pending.iter().position(|(v, _)| *v == key) else {
@@ -498,6 +522,8 @@ pub fn job_seed(seed: u64, group: &Group, vector: &EffectVector) -> u64 {
             Effect::None => 7,
             Effect::Add => 11,
             Effect::Del => 13,
+            Effect::MoveIn => 17,
+            Effect::MoveOut => 19,
         });
     }
     h
@@ -521,6 +547,7 @@ pub fn search_group(
     progress: &(dyn Fn(SearchProgress) + Sync),
 ) -> Result<Vec<Candidate>, Error> {
     let mut tree = Tree::new(data.allowed.clone(), cfg.max_level, cfg.guidance_thresh);
+    tree.allow_moves(&data.twins);
     let mut out: Vec<Candidate> = Vec::new();
     while out.len() < cfg.budget {
         // Propose a batch; no value updates happen within it (as in the reference).

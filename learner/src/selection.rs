@@ -12,6 +12,7 @@
 //! cannot be grounded, or whose heuristic cannot be built, adds `10⁵` and is skipped (the
 //! reference keeps planning with a stale heuristic there).
 
+use crate::feasibility::Feasibility;
 use crate::labels::EffectVector;
 use crate::operators::{AtomStep, GroundAtom, OperatorPredicate, learn_operators};
 use ivntr_compiler::Role;
@@ -116,34 +117,48 @@ impl AtomTable {
         given: &[usize],
         pool_atoms: Vec<BTreeSet<GroundAtom>>,
     ) -> Result<Self, RuntimeError> {
-        let mut m = Machine::new(domain);
-        let mut pool = pool_atoms.into_iter();
-        let mut atoms = Vec::new();
-        for d in demos {
-            let mut per = Vec::new();
-            for s in &d.states {
-                let mut set = BTreeSet::new();
-                for (local, &p) in given.iter().enumerate() {
-                    let types: Vec<TypeId> = domain.predicates[p]
-                        .params
-                        .iter()
-                        .map(|(_, t)| *t)
-                        .collect();
-                    for args in tuples(&types, s) {
-                        if m.predicate(p, &args, s)? {
-                            set.insert((local, args));
-                        }
-                    }
-                }
-                for (i, args) in pool.next().unwrap_or_default() {
-                    set.insert((given.len() + i, args));
-                }
-                per.push(set);
-            }
-            atoms.push(per);
-        }
-        Ok(AtomTable { atoms })
+        let states: Vec<&State> = demos.iter().flat_map(|d| d.states.iter()).collect();
+        let mut flat = state_atoms(domain, &states, given, pool_atoms)?.into_iter();
+        Ok(AtomTable {
+            atoms: demos
+                .iter()
+                .map(|d| flat.by_ref().take(d.states.len()).collect())
+                .collect(),
+        })
     }
+}
+
+/// The true atoms of the given spec predicates (interpreter) and of the pool (`pool_atoms`,
+/// one set per state; pool index `i` becomes `given.len() + i`) in each of `states`.
+pub fn state_atoms(
+    domain: &Domain,
+    states: &[&State],
+    given: &[usize],
+    pool_atoms: Vec<BTreeSet<GroundAtom>>,
+) -> Result<Vec<BTreeSet<GroundAtom>>, RuntimeError> {
+    let mut m = Machine::new(domain);
+    let mut pool = pool_atoms.into_iter();
+    let mut out = Vec::with_capacity(states.len());
+    for s in states {
+        let mut set = BTreeSet::new();
+        for (local, &p) in given.iter().enumerate() {
+            let types: Vec<TypeId> = domain.predicates[p]
+                .params
+                .iter()
+                .map(|(_, t)| *t)
+                .collect();
+            for args in tuples(&types, s) {
+                if m.predicate(p, &args, s)? {
+                    set.insert((local, args));
+                }
+            }
+        }
+        for (i, args) in pool.next().unwrap_or_default() {
+            set.insert((given.len() + i, args));
+        }
+        out.push(set);
+    }
+    Ok(out)
 }
 
 /// Every tuple of objects of the given types (repeats allowed, as in grounding).
@@ -239,34 +254,100 @@ pub fn operators_for(
     (learn_operators(domain, &preds, &steps), atoms)
 }
 
-/// The objective of a predicate set, two ways: `by_steps` finds a demonstration when a skeleton
-/// has its steps (controllers and objects, in any order); `by_length`, the reference's, when a
-/// skeleton has its length. Sets compare by `by_steps` first: length alone is satisfied by a
+/// The objective of a predicate set, three ways. `by_steps` finds a demonstration when a
+/// skeleton has its steps (controllers and objects, in any order); `by_near` is the number of
+/// steps by which the closest skeleton found differs from the demonstration's (the whole
+/// demonstration when none is found), summed over demonstrations; `by_length`, the reference's
+/// J, finds a demonstration when a skeleton has its length.
+///
+/// Sets compare by `by_steps`, then `by_near`, then `by_length`. Length alone is satisfied by a
 /// skeleton padded with a useless step, which made Satellites' selection skip HasChemY and its
-/// infrared readings fail; but early in the climb, when no set reproduces the demonstrations'
-/// steps, only `by_length` tells sets apart.
+/// infrared readings fail. But `by_steps` moves only once some skeleton reproduces a
+/// demonstration exactly, which can take several predicates at once: in a domain whose steps
+/// choose among interchangeable objects (which free pad to land on), every set one predicate
+/// away from the start had the upper bound for every demonstration, and `by_length` then chose
+/// flags that shorten skeletons (a nullary "something flew" predicate) over the predicates the
+/// plans need. `by_near` counts each step closer to the demonstration, one predicate at a time.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Score {
     /// J with the steps distance.
     pub by_steps: f64,
+    /// Groundings the simulator refused in sampled demonstration states that the set's
+    /// operators allow ([`crate::feasibility`]).
+    pub unsound: f64,
+    /// Summed distance of the closest skeleton to the demonstration.
+    pub by_near: f64,
     /// J with the length distance (the reference's).
     pub by_length: f64,
 }
 
 impl Score {
-    /// Whether `self` is better than `other` (lexicographic, steps first).
+    /// Whether `self` is better than `other` (lexicographic: steps, soundness, nearness,
+    /// length).
     pub fn better(&self, other: &Score) -> bool {
-        (self.by_steps, self.by_length) < (other.by_steps, other.by_length)
+        self.tiers() < other.tiers()
     }
 
-    /// Whether `self` improves on `other` by more than `tol`: `by_steps` lower by more than
-    /// `tol`, or within `tol` of it and `by_length` lower by more than `tol`.
-    pub fn improves(&self, other: &Score, tol: f64) -> bool {
-        self.by_steps < other.by_steps - tol
-            || ((self.by_steps - other.by_steps).abs() <= tol
-                && self.by_length < other.by_length - tol)
+    fn tiers(&self) -> [f64; 4] {
+        [self.unsound, self.by_steps, self.by_near, self.by_length]
+    }
+
+    /// How `self` improves on `other` within `tol`: the first of the four measures that differs
+    /// by more than its tolerance decides — `Some(k)` if it is lower there (k = 0 steps,
+    /// 1 soundness, 2 nearness, 3 length), `None` if it is higher or none differs. Differences within the
+    /// tolerance are noise of the estimate: the next measure then tells the sets apart.
+    pub fn gain(&self, other: &Score, tol: &Tolerance) -> Option<usize> {
+        let (a, b, t) = (self.tiers(), other.tiers(), tol.tiers());
+        for k in 0..4 {
+            if a[k] < b[k] - t[k] {
+                return Some(k);
+            }
+            if a[k] > b[k] + t[k] {
+                return None;
+            }
+        }
+        None
     }
 }
+
+/// How much each measure of a [`Score`] must improve to count (see [`Score::gain`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerance {
+    /// For `by_steps`.
+    pub steps: f64,
+    /// For `unsound`.
+    pub unsound: f64,
+    /// For `by_near`.
+    pub near: f64,
+    /// For `by_length`.
+    pub length: f64,
+}
+
+impl Tolerance {
+    /// `min_gain` per scored demonstration, and for the two expected-node measures at least
+    /// [`RELATIVE_TOLERANCE`] of the current value: with interchangeable objects (which free pad
+    /// to land on, which drone photographs which site) whether a demonstration's exact skeleton
+    /// is among the first few found is partly luck of the search order, and a set that makes
+    /// skeletons much nearer the demonstrations could lose a demonstration or two to it.
+    /// Soundness counts refused groundings: one fewer is a gain, or [`RELATIVE_TOLERANCE`] of
+    /// those still allowed, whichever is more.
+    pub fn new(best: &Score, demos: usize, min_gain: f64) -> Self {
+        let abs = min_gain * demos as f64;
+        Tolerance {
+            steps: abs.max(RELATIVE_TOLERANCE * best.by_steps),
+            unsound: (RELATIVE_TOLERANCE * best.unsound).max(0.5),
+            near: abs,
+            length: abs.max(RELATIVE_TOLERANCE * best.by_length),
+        }
+    }
+
+    fn tiers(&self) -> [f64; 4] {
+        [self.unsound, self.steps, self.near, self.length]
+    }
+}
+
+/// Differences of J below this fraction count as ties ([`Tolerance::new`]).
+pub const RELATIVE_TOLERANCE: f64 = 0.01;
 
 /// J of a set of chosen predicates. `goal_of` maps a spec predicate id to its choice index.
 pub fn score(
@@ -276,12 +357,60 @@ pub fn score(
     table: &AtomTable,
     chosen: &[usize],
     goal_of: &dyn Fn(usize) -> Option<usize>,
+    feasibility: &Feasibility,
     cfg: &SelectConfig,
 ) -> Score {
-    score_within(domain, demos, choices, table, chosen, goal_of, cfg, None).unwrap_or(Score {
+    score_within(
+        domain,
+        demos,
+        choices,
+        table,
+        chosen,
+        goal_of,
+        feasibility,
+        cfg,
+        &|_| Bound::Full,
+    )
+    .unwrap_or(Score {
         by_steps: f64::INFINITY,
+        unsound: f64::INFINITY,
+        by_near: f64::INFINITY,
         by_length: f64::INFINITY,
     })
+}
+
+/// How many of the refused groundings the operators `ops` of the set `chosen` allow.
+fn unsound(
+    ops: &[LiftedOperator],
+    choices: usize,
+    chosen: &[usize],
+    feasibility: &Feasibility,
+) -> f64 {
+    let mut local = vec![None; choices];
+    for (l, &c) in chosen.iter().enumerate() {
+        local[c] = Some(l);
+    }
+    let mut truth: Vec<Option<BTreeSet<GroundAtom>>> = vec![None; feasibility.states.len()];
+    let mut n = 0usize;
+    for r in &feasibility.refused {
+        let Some(all) = feasibility.atoms.get(r.state) else {
+            continue;
+        };
+        let t = truth[r.state].get_or_insert_with(|| restrict(all, &local));
+        let allowed = ops.iter().any(|op| {
+            op.controller == r.controller
+                && op
+                    .distinct
+                    .iter()
+                    .all(|&(i, j)| r.objects[i] != r.objects[j])
+                && op.pre.iter().all(|a| {
+                    let args: Vec<ObjId> = a.args.iter().map(|&v| r.objects[v]).collect();
+                    t.contains(&(a.pred, args))
+                })
+        });
+        n += allowed as usize;
+    }
+    n as f64
 }
 
 /// What one demonstration contributes to J is a function of its abstract task and its steps:
@@ -294,8 +423,19 @@ type DemoKey = (
     Vec<(usize, Vec<ObjId>)>,
 );
 
-/// [`score`], abandoned (`None`) as soon as its partial sum is worse than `bound` in
-/// `by_steps`: J only grows with each demonstration, so such a set cannot beat the bound.
+/// How far to score a set, decided once its soundness is known: in full, not at all, or until
+/// its partial `by_steps` exceeds a bound (J only grows with each demonstration, so such a set
+/// cannot beat the bound).
+pub(crate) enum Bound {
+    /// Score every demonstration.
+    Full,
+    /// Do not score the demonstrations.
+    Skip,
+    /// Abandon once `by_steps` exceeds this.
+    Steps(f64),
+}
+
+/// [`score`], abandoned (`None`) where `bound`, given the set's soundness, says so.
 #[allow(clippy::too_many_arguments)]
 fn score_within(
     domain: &Domain,
@@ -304,11 +444,18 @@ fn score_within(
     table: &AtomTable,
     chosen: &[usize],
     goal_of: &dyn Fn(usize) -> Option<usize>,
+    feasibility: &Feasibility,
     cfg: &SelectConfig,
-    bound: Option<&Score>,
+    bound: &dyn Fn(f64) -> Bound,
 ) -> Option<Score> {
     let (ops, atoms) = operators_for(domain, demos, choices, table, chosen);
-    let mut memo: std::collections::HashMap<DemoKey, (f64, f64)> = Default::default();
+    let refused = unsound(&ops, choices.len(), chosen, feasibility);
+    let limit = match bound(refused) {
+        Bound::Full => f64::INFINITY,
+        Bound::Skip => return None,
+        Bound::Steps(b) => b,
+    };
+    let mut memo: std::collections::HashMap<DemoKey, (f64, f64, f64)> = Default::default();
     let mut local = vec![None; choices.len()];
     for (l, &c) in chosen.iter().enumerate() {
         local[c] = Some(l);
@@ -319,9 +466,12 @@ fn score_within(
         .map(|p| goal_of(p).and_then(|c| local[c]))
         .collect();
     let p: f64 = 1.0 - 1e-5;
-    let mut total = Score::default();
+    let mut total = Score {
+        unsound: refused,
+        ..Score::default()
+    };
     for (d, per) in demos.iter().zip(&atoms) {
-        if bound.is_some_and(|b| total.by_steps > b.by_steps) {
+        if total.by_steps > limit {
             return None;
         }
         // The demonstration's steps as a multiset of (controller, objects).
@@ -341,8 +491,9 @@ fn score_within(
             d.states[0].objects.types.clone(),
             demo.clone(),
         );
-        if let Some(&(by_steps, by_length)) = memo.get(&key) {
+        if let Some(&(by_steps, by_near, by_length)) = memo.get(&key) {
             total.by_steps += by_steps;
+            total.by_near += by_near;
             total.by_length += by_length;
             continue;
         }
@@ -354,10 +505,10 @@ fn score_within(
                 truth: &per[0],
             };
             let Ok(goal) = goal_atoms(domain, &abs, &d.task.goal) else {
-                return (UPPER_BOUND, UPPER_BOUND);
+                return (UPPER_BOUND, demo.len() as f64, UPPER_BOUND);
             };
             let Ok(task) = AbstractTask::new(&mut abs, &ops, &d.states[0], &goal) else {
-                return (UPPER_BOUND, UPPER_BOUND);
+                return (UPPER_BOUND, demo.len() as f64, UPPER_BOUND);
             };
             let mut search = SkeletonSearch::new(
                 &task,
@@ -370,6 +521,7 @@ fn score_within(
             search.limit_expansions(cfg.max_expanded);
             let (mut miss_len, mut miss_set) = (1.0, 1.0);
             let (mut exp_len, mut exp_set) = (0.0, 0.0);
+            let mut near = demo.len();
             let mut k = 0;
             // Once both distances have found the demonstration (each miss probability below
             // MISS_STOP), further skeletons change this demonstration's J by less than
@@ -398,7 +550,9 @@ fn score_within(
                     })
                     .collect();
                 steps.sort();
-                let rho = p * (1.0 - p).powi(multiset_distance(&steps, &demo) as i32);
+                let delta = multiset_distance(&steps, &demo);
+                near = near.min(delta);
+                let rho = p * (1.0 - p).powi(delta as i32);
                 let pk = miss_set * rho;
                 exp_set += pk * (nodes + backtrack);
                 miss_set *= 1.0 - rho;
@@ -407,12 +561,14 @@ fn score_within(
 
             (
                 exp_set + miss_set * UPPER_BOUND,
+                near as f64,
                 exp_len + miss_len * UPPER_BOUND,
             )
         })();
         memo.insert(key, contribution);
         total.by_steps += contribution.0;
-        total.by_length += contribution.1;
+        total.by_near += contribution.1;
+        total.by_length += contribution.2;
     }
     Some(total)
 }
@@ -448,13 +604,16 @@ pub struct Step {
     pub score: Score,
 }
 
-/// The best of `left` to add to `chosen` (its index in `left`, and J with it): lowest J, the
-/// lower index on ties; `None` when none can improve on `best` by more than `tol`.
+/// The best of `left` to add to `chosen` (its index in `left`, and J with it), among those
+/// that improve on `best` ([`Score::gain`]): an improvement in an earlier measure beats one in
+/// a later; within a measure the lower value, then the later measures, then the lower index.
+/// `None` when none improves.
 ///
 /// Candidates are scored on `cfg.threads` workers. Each score is abandoned part way once its
-/// partial sum exceeds what could still matter — the best found so far in the round, or what
-/// would improve on `best` — which is exact, as J only grows demonstration by demonstration:
-/// the answer is the same for every thread count and order of completion.
+/// partial `by_steps` exceeds what could still win — the round's winner when that one improves
+/// `by_steps` itself, else what is within the tolerance of `best` — which is exact, as J only
+/// grows demonstration by demonstration: the answer is the same for every thread count and
+/// order of completion.
 #[allow(clippy::too_many_arguments)]
 fn best_addition(
     domain: &Domain,
@@ -464,26 +623,34 @@ fn best_addition(
     chosen: &[usize],
     left: &[usize],
     goal_of: &(dyn Fn(usize) -> Option<usize> + Sync),
+    feasibility: &Feasibility,
     cfg: &SelectConfig,
     best: &Score,
-    tol: f64,
+    tol: &Tolerance,
 ) -> Option<(usize, Score)> {
     let next = std::sync::atomic::AtomicUsize::new(0);
-    let round: std::sync::Mutex<Option<(usize, Score)>> = std::sync::Mutex::new(None);
-    // What a candidate must not exceed (in `by_steps`) to matter.
-    let ceiling = Score {
-        by_steps: best.by_steps + tol,
-        by_length: f64::INFINITY,
+    // The round's winner: index, score and the measure it improves.
+    let round: std::sync::Mutex<Option<(usize, Score, usize)>> = std::sync::Mutex::new(None);
+    let ceiling = best.by_steps + tol.steps;
+    let rank = |j: &Score, k: usize, i: usize| {
+        let t = j.tiers();
+        (k, t[k], t[0], t[1], t[2], t[3], i)
     };
     let work = || {
         loop {
             let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let Some(&c) = left.get(i) else { break };
-            let bound = {
+            let bound = |u: f64| {
                 let r = round.lock().unwrap_or_else(|p| p.into_inner());
+                if u < best.unsound - tol.unsound {
+                    // Improves soundness: only a winner that does too can compete.
+                    return Bound::Full;
+                }
                 match *r {
-                    Some((_, b)) if b.by_steps < ceiling.by_steps => b,
-                    _ => ceiling,
+                    Some((_, _, 0)) => Bound::Skip,
+                    _ if u > best.unsound + tol.unsound => Bound::Skip,
+                    Some((_, b, 1)) => Bound::Steps(b.by_steps),
+                    _ => Bound::Steps(ceiling),
                 }
             };
             let mut with = chosen.to_vec();
@@ -495,18 +662,25 @@ fn best_addition(
                 table,
                 &with,
                 goal_of,
+                feasibility,
                 cfg,
-                Some(&bound),
+                &bound,
             ) else {
+                continue;
+            };
+            let Some(k) = j.gain(best, tol) else {
                 continue;
             };
             let mut r = round.lock().unwrap_or_else(|p| p.into_inner());
             let wins = match *r {
                 None => true,
-                Some((k, b)) => j.better(&b) || (!b.better(&j) && i < k),
+                Some((w, b, kb)) => {
+                    let (x, y) = (rank(&j, k, i), rank(&b, kb, w));
+                    x.partial_cmp(&y) == Some(std::cmp::Ordering::Less)
+                }
             };
             if wins {
-                *r = Some((i, j));
+                *r = Some((i, j, k));
             }
         }
     };
@@ -517,7 +691,7 @@ fn best_addition(
         work();
     });
     let r = round.into_inner().unwrap_or_else(|p| p.into_inner());
-    r.filter(|(_, j)| j.by_steps <= ceiling.by_steps)
+    r.map(|(i, j, _)| (i, j))
 }
 
 /// Hill climbing from `start` (always kept): at each level add the candidate that improves the
@@ -533,6 +707,7 @@ pub fn select(
     start: &[usize],
     candidates: &[usize],
     goal_of: &(dyn Fn(usize) -> Option<usize> + Sync),
+    feasibility: &Feasibility,
     cfg: &SelectConfig,
 ) -> (Vec<usize>, Score, Vec<Step>) {
     // Score on the first demonstrations only: the reference scores all of them, which on 500
@@ -544,17 +719,36 @@ pub fn select(
             atoms: table.atoms[..k].to_vec(),
         },
     );
-    let tol = cfg.min_gain * demos.len() as f64;
     let mut chosen = start.to_vec();
-    let mut best = score(domain, demos, choices, table, &chosen, goal_of, cfg);
+    let mut best = score(
+        domain,
+        demos,
+        choices,
+        table,
+        &chosen,
+        goal_of,
+        feasibility,
+        cfg,
+    );
     let mut steps = Vec::new();
     let mut left: Vec<usize> = candidates.to_vec();
     while best.by_steps > cfg.good_enough && !left.is_empty() {
+        let tol = Tolerance::new(&best, demos.len(), cfg.min_gain);
         let round = best_addition(
-            domain, demos, choices, table, &chosen, &left, goal_of, cfg, &best, tol,
+            domain,
+            demos,
+            choices,
+            table,
+            &chosen,
+            &left,
+            goal_of,
+            feasibility,
+            cfg,
+            &best,
+            &tol,
         );
         match round {
-            Some((i, j)) if j.improves(&best, tol) => {
+            Some((i, j)) => {
                 let c = left.remove(i);
                 chosen.push(c);
                 best = j;

@@ -174,14 +174,37 @@ pub fn operated_free(
 /// Distils a variant's effect vector from its values before and after each step at the
 /// operated grounding: `(controller, before, after)` triples.
 pub fn distil(controllers: usize, steps: &[(usize, bool, bool)]) -> Distilled {
-    let mut counts = vec![[0f64; 3]; controllers];
-    for &(a, b, f) in steps {
-        let class = match (b, f) {
-            (false, true) => 1,
-            (true, false) => 2,
-            _ => 0,
-        };
-        counts[a][class] += 1.0;
+    let with: Vec<(usize, bool, bool, Option<(bool, bool)>)> =
+        steps.iter().map(|&(a, b, f)| (a, b, f, None)).collect();
+    distil_moves(controllers, &with)
+}
+
+/// [`distil`], with the values at the operated grounding's twin where the step has one: an
+/// entry is then a move when the operated grounding and its twin change in opposite
+/// directions (the negation of a base that moves in moves out).
+pub fn distil_moves(
+    controllers: usize,
+    steps: &[(usize, bool, bool, Option<(bool, bool)>)],
+) -> Distilled {
+    let class = |b: bool, f: bool| match (b, f) {
+        (false, true) => Effect::Add,
+        (true, false) => Effect::Del,
+        _ => Effect::None,
+    };
+    const ORDER: [Effect; 5] = [
+        Effect::None,
+        Effect::Add,
+        Effect::Del,
+        Effect::MoveIn,
+        Effect::MoveOut,
+    ];
+    let mut counts = vec![[0f64; 5]; controllers];
+    for &(a, b, f, twin) in steps {
+        let here = class(b, f);
+        let there = twin.map_or(Effect::None, |(tb, tf)| class(tb, tf));
+        let e = Effect::from_parts(here, there);
+        let k = ORDER.iter().position(|x| *x == e).unwrap_or(0);
+        counts[a][k] += 1.0;
     }
     let mut vector = vec![Effect::None; controllers];
     let mut guidance = 0.0;
@@ -190,17 +213,13 @@ pub fn distil(controllers: usize, steps: &[(usize, bool, bool)]) -> Distilled {
         if n == 0.0 {
             continue;
         }
-        let p = [c[0] / n, c[1] / n, c[2] / n];
+        let p: Vec<f64> = c.iter().map(|x| x / n).collect();
         guidance += entropy(&p);
-        let best = (0..3).max_by(|&i, &j| p[i].total_cmp(&p[j]).then(j.cmp(&i)));
-        vector[a] = match best {
-            Some(1) => Effect::Add,
-            Some(2) => Effect::Del,
-            _ => Effect::None,
-        };
+        let best = (0..5).max_by(|&i, &j| p[i].total_cmp(&p[j]).then(j.cmp(&i)));
+        vector[a] = ORDER[best.unwrap_or(0)];
     }
-    let adds = vector.contains(&Effect::Add);
-    let dels = vector.contains(&Effect::Del);
+    let adds = vector.iter().any(|e| e.adds());
+    let dels = vector.iter().any(|e| e.deletes());
     let precondition = (adds && dels)
         || (0..controllers).any(|a| {
             let befores: Vec<bool> = steps.iter().filter(|s| s.0 == a).map(|s| s.1).collect();

@@ -133,7 +133,17 @@ fn selection_scores_every_demonstration() {
     let cfg = SelectConfig::default();
     let j = |n: usize| {
         let table = AtomTable::new(&d, &ds[..n], &given, Vec::new()).unwrap();
-        score(&d, &ds[..n], &choices, &table, &chosen, &goal_of, &cfg)
+        let none = ivntr_learner::feasibility::Feasibility::default();
+        score(
+            &d,
+            &ds[..n],
+            &choices,
+            &table,
+            &chosen,
+            &goal_of,
+            &none,
+            &cfg,
+        )
     };
     let (five, six) = (j(5), j(6));
     assert!(

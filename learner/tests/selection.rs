@@ -5,6 +5,7 @@
 mod common;
 use common::{demos, domain};
 use ivntr_compiler::Role;
+use ivntr_learner::feasibility::Feasibility;
 use ivntr_learner::selection::{
     AtomTable, Choice, SelectConfig, UPPER_BOUND, given_predicates, score, select,
 };
@@ -31,7 +32,9 @@ fn check(name: &str, n: u64) {
     let start: Vec<usize> = (0..given.len()).collect();
     let candidates: Vec<usize> = (given.len()..all.len()).collect();
     let cfg = SelectConfig::default();
-    let base = score(&d, &demos, &choices, &table, &start, &goal_of, &cfg);
+    // No refused groundings: soundness ties every set, and J decides.
+    let none = Feasibility::default();
+    let base = score(&d, &demos, &choices, &table, &start, &goal_of, &none, &cfg);
     let (chosen, best, steps) = select(
         &d,
         &demos,
@@ -40,6 +43,7 @@ fn check(name: &str, n: u64) {
         &start,
         &candidates,
         &goal_of,
+        &none,
         &cfg,
     );
     let names: Vec<&str> = steps

@@ -128,13 +128,21 @@ fn labels_of_a_unary_delete_ignore_the_other_arguments() {
         .find(|&i| pairs.kind[i] == PairKind::Operated)
         .unwrap();
     assert_eq!(l.one, vec![(i1, false)]);
-    // b0 is the step's other block argument: no label; b2 does not move, so its value cannot
+    // b0 is the step's other block argument (Stack has two, so it is the operated grounding's
+    // twin): no label unless the entry is a move; b2 does not move, so its value cannot
     // change and it needs no L_zero term.
     assert!(l.zero.is_empty());
     let i0 = (0..3)
-        .find(|&i| pairs.kind[i] == PairKind::OtherArgument)
+        .find(|&i| pairs.kind[i] == PairKind::TwinArgument)
         .unwrap();
     assert!(!l.zero.contains(&i0));
+    // As a move-out, b1 is deleted and b0 added.
+    let moved = Labels::new(&pairs, &vector(&d, &[("Stack", Effect::MoveOut)]));
+    let mut one = moved.one.clone();
+    one.sort();
+    let mut want = vec![(i1, false), (i0, true)];
+    want.sort();
+    assert_eq!(one, want);
     let _ = b;
 }
 

@@ -1,0 +1,251 @@
+//! Where the controllers cannot run: a sample of states — demonstration states, and states a
+//! short random walk of executable steps reaches from them — and, in each, every grounding of
+//! every demonstrated controller that the simulator refuses with each of a few proposed
+//! parameters (the controller's learned regressor proposes them, as refinement would).
+//!
+//! Selection counts how many of these a predicate set's operators would allow
+//! ([`crate::selection::Score::unsound`]). The demonstrations show only what the demonstrator
+//! did: an abstraction that lets the robot land on an occupied pad, or advance an item onto an
+//! occupied pusher, reproduces them as well as one that does not, if the demonstrator never
+//! happened to be in such a state. The simulator can tell them apart: an abstraction whose
+//! operators are applicable where the controller's guard fails offers skeletons that no
+//! sampling refines, and on larger test tasks, with more contention, it offers little else.
+//! The random walks reach the states the demonstrations avoid (a second item fed while the
+//! first is still on the belt).
+
+use crate::classifier::Error;
+use crate::samplers::GaussianSampler;
+use crate::selection::tuples;
+use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::simulator::step;
+use ivntr_compiler::state::State;
+use ivntr_compiler::value::ObjId;
+use ivntr_planner::demos::Demo;
+use rand::{RngExt, SeedableRng};
+
+/// Settings of the feasibility sample.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FeasibilityConfig {
+    /// Demonstration states sampled (each also starts a walk).
+    pub states: usize,
+    /// Steps of each random walk.
+    pub walk: usize,
+    /// Random groundings tried for each step of a walk before it stops.
+    pub walk_tries: usize,
+    /// Parameter proposals tried per grounding of a controller with parameters.
+    pub proposals: usize,
+    /// Seed of the sample, the walks and the proposals.
+    pub seed: u64,
+}
+
+impl Default for FeasibilityConfig {
+    fn default() -> Self {
+        FeasibilityConfig {
+            states: 100,
+            walk: 4,
+            walk_tries: 20,
+            proposals: 5,
+            seed: 0,
+        }
+    }
+}
+
+/// A grounding the simulator refused in one of the sampled states.
+#[derive(Clone, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub struct Refused {
+    /// The state's index in [`Feasibility::states`].
+    pub state: usize,
+    /// The controller.
+    pub controller: usize,
+    /// Its objects.
+    pub objects: Vec<ObjId>,
+}
+
+/// The sampled states and the groundings refused in them.
+#[derive(Clone, Debug, Default)]
+pub struct Feasibility {
+    /// Demonstration states, then the states the walks reached.
+    pub states: Vec<State>,
+    /// The true atoms of every choice of selection (given predicates, then the pool's) in each
+    /// state; filled in by the caller, which evaluates the classifiers.
+    pub atoms: Vec<std::collections::BTreeSet<crate::operators::GroundAtom>>,
+    /// Every refused grounding, ordered.
+    pub refused: Vec<Refused>,
+    /// Groundings tried in all.
+    pub tried: usize,
+}
+
+/// Which controllers were demonstrated, and per controller the pairs of argument positions
+/// (of the same type) that no demonstrated step filled with the same object: learned
+/// operators require them distinct, so they are never tried.
+struct Controllers {
+    demonstrated: Vec<bool>,
+    distinct: Vec<Vec<(usize, usize)>>,
+}
+
+impl Controllers {
+    fn new(domain: &Domain, demos: &[Demo]) -> Self {
+        let n = domain.controllers.len();
+        let mut demonstrated = vec![false; n];
+        let mut distinct = Vec::new();
+        for (c, ctrl) in domain.controllers.iter().enumerate() {
+            let steps: Vec<&[ObjId]> = demos
+                .iter()
+                .flat_map(|d| d.actions.iter())
+                .filter(|a| a.controller == c)
+                .map(|a| a.objects.as_slice())
+                .collect();
+            demonstrated[c] = !steps.is_empty();
+            let args = &ctrl.args;
+            let mut pairs = Vec::new();
+            for i in 0..args.len() {
+                for j in i + 1..args.len() {
+                    if args[i].1 == args[j].1 && steps.iter().all(|o| o[i] != o[j]) {
+                        pairs.push((i, j));
+                    }
+                }
+            }
+            distinct.push(pairs);
+        }
+        Controllers {
+            demonstrated,
+            distinct,
+        }
+    }
+
+    /// Every grounding of every demonstrated controller in `state`.
+    fn groundings(&self, domain: &Domain, state: &State) -> Vec<(usize, Vec<ObjId>)> {
+        let mut out = Vec::new();
+        for (c, ctrl) in domain.controllers.iter().enumerate() {
+            if !self.demonstrated[c] {
+                continue;
+            }
+            let types: Vec<usize> = ctrl.args.iter().map(|(_, t)| *t).collect();
+            for objects in tuples(&types, state) {
+                if self.distinct[c]
+                    .iter()
+                    .all(|&(a, b)| objects[a] != objects[b])
+                {
+                    out.push((c, objects));
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Proposed parameters of controller `c` at `objects` in `state`, clamped to its box: from
+/// its regressor, or the box's centre once when it has none (or no parameters).
+fn proposals(
+    domain: &Domain,
+    regressors: &[Option<&GaussianSampler>],
+    c: usize,
+    objects: &[ObjId],
+    state: &State,
+    k: usize,
+    rng: &mut Rng,
+) -> Result<Vec<Vec<f64>>, Error> {
+    let ctrl = &domain.controllers[c];
+    Ok(match regressors.get(c).copied().flatten() {
+        Some(g) if !ctrl.params.is_empty() => g
+            .draw(state, objects, k.max(1), rng)?
+            .into_iter()
+            .map(|p| {
+                p.iter()
+                    .zip(&ctrl.params)
+                    .map(|(v, b)| v.clamp(b.lo, b.hi))
+                    .collect()
+            })
+            .collect(),
+        _ => vec![ctrl.params.iter().map(|b| 0.5 * (b.lo + b.hi)).collect()],
+    })
+}
+
+/// Samples states of the demonstrations, walks a few random executable steps from each, and
+/// tries every grounding of every demonstrated controller in every state reached.
+/// `regressors[c]` proposes controller `c`'s parameters. Deterministic per seed.
+pub fn refused_groundings(
+    domain: &Domain,
+    demos: &[Demo],
+    regressors: &[Option<&GaussianSampler>],
+    cfg: &FeasibilityConfig,
+) -> Result<Feasibility, Error> {
+    let mut rng = Rng::seed_from_u64(cfg.seed ^ 0xFEA5_1B1E);
+    let all: Vec<(usize, usize)> = demos
+        .iter()
+        .enumerate()
+        .flat_map(|(d, demo)| (0..demo.states.len()).map(move |i| (d, i)))
+        .collect();
+    // A seeded sample without replacement (partial Fisher–Yates), then in order.
+    let mut order = all;
+    let k = cfg.states.min(order.len());
+    for i in 0..k {
+        let j = rng.random_range(i..order.len());
+        order.swap(i, j);
+    }
+    let mut chosen = order[..k].to_vec();
+    chosen.sort_unstable();
+    let controllers = Controllers::new(domain, demos);
+    let mut machine = Machine::new(domain);
+    let mut out = Feasibility::default();
+    let mut walked = Vec::new();
+    for &(d, i) in &chosen {
+        let start = demos[d].states[i].clone();
+        let mut state = start.clone();
+        for _ in 0..cfg.walk {
+            let options = controllers.groundings(domain, &state);
+            if options.is_empty() {
+                break;
+            }
+            let mut moved = None;
+            for _ in 0..cfg.walk_tries {
+                let (c, objects) = &options[rng.random_range(0..options.len())];
+                let params =
+                    proposals(domain, regressors, *c, objects, &state, 1, &mut rng)?.remove(0);
+                if let Ok(s) = step(&mut machine, &state, *c, objects, &params, &mut rng)
+                    && s.applied
+                    && s.state.data != state.data
+                {
+                    moved = Some(s.state);
+                    break;
+                }
+            }
+            match moved {
+                Some(s) => state = s,
+                None => break,
+            }
+        }
+        if state.data != start.data {
+            walked.push(state);
+        }
+        out.states.push(start);
+    }
+    out.states.extend(walked);
+    for (si, state) in out.states.iter().enumerate() {
+        for (c, objects) in controllers.groundings(domain, state) {
+            out.tried += 1;
+            let runs = proposals(
+                domain,
+                regressors,
+                c,
+                &objects,
+                state,
+                cfg.proposals,
+                &mut rng,
+            )?
+            .iter()
+            .any(|params| {
+                step(&mut machine, state, c, &objects, params, &mut rng).is_ok_and(|s| s.applied)
+            });
+            if !runs {
+                out.refused.push(Refused {
+                    state: si,
+                    controller: c,
+                    objects,
+                });
+            }
+        }
+    }
+    Ok(out)
+}
