@@ -64,12 +64,13 @@ pub fn learn_cmd(
         .map(|p| p.1.as_str())
         .collect();
     eprintln!(
-        "{}: {} of {candidates} candidates selected ({}), {} operators; invention {invent_s:.1} s, atoms {:.1} s, selection {:.1} s, operators {:.1} s, samplers {:.1} s, total {:.1} s → {}",
+        "{}: {} of {candidates} candidates selected ({}), {} operators; invention {invent_s:.1} s, atoms {:.1} s, feasibility {:.1} s, selection {:.1} s, operators {:.1} s, samplers {:.1} s, total {:.1} s → {}",
         domain.name,
         invented.len(),
         invented.join(", "),
         model.operators.len(),
         stages.atoms,
+        stages.feasibility,
         stages.selection,
         stages.operators,
         stages.samplers,

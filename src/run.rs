@@ -168,6 +168,9 @@ struct StageSeconds {
     demos: f64,
     invention: f64,
     atoms: f64,
+    /// Where the controllers cannot run (`ivntr_learner::feasibility`).
+    #[serde(default)]
+    feasibility: f64,
     selection: f64,
     operators: f64,
     samplers: f64,
@@ -378,6 +381,7 @@ fn run_seed(
     let stages = report.stages;
     let mut advice: Vec<String> = report.advice.iter().map(|a| a.to_string()).collect();
     sec.atoms = stages.atoms;
+    sec.feasibility = stages.feasibility;
     sec.selection = stages.selection;
     sec.operators = stages.operators;
     sec.samplers = stages.samplers;
@@ -781,16 +785,17 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
             );
         }
     }
-    s.push_str("\n## Stages (seconds)\n\n| seed | demos | invention | atoms | selection | operators | samplers | eval train | eval test | agreement |\n|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("\n## Stages (seconds)\n\n| seed | demos | invention | atoms | feasibility | selection | operators | samplers | eval train | eval test | agreement |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in &rows {
         let t = &r.seconds;
         let _ = writeln!(
             s,
-            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
             r.seed,
             t.demos,
             t.invention,
             t.atoms,
+            t.feasibility,
             t.selection,
             t.operators,
             t.samplers,

@@ -69,10 +69,37 @@ pub struct Loaded<'f> {
 }
 
 impl<'f> Loaded<'f> {
-    /// Parses safetensors bytes; a corrupt file is an error naming `file`.
+    /// Parses safetensors bytes; a corrupt file is an error naming `file`. Every tensor must be
+    /// f32 of rank 1 or 2 with at most [`MAX_ELEMENTS`] elements, as ivntr writes them: the
+    /// header is checked here, before candle sees it (candle computes strides unchecked and
+    /// panicked on a zero-sized tensor with huge dimensions, found by fuzzing).
     pub fn parse(bytes: &[u8], file: &'f str) -> Result<Self, String> {
-        let tensors = candle_core::safetensors::load_buffer(bytes, &Device::Cpu)
+        let st = safetensors::SafeTensors::deserialize(bytes)
             .map_err(|e| format!("{file} is corrupt: {e}"))?;
+        let mut tensors = HashMap::new();
+        for (name, view) in st.tensors() {
+            let shape = view.shape().to_vec();
+            if view.dtype() != Dtype::F32 {
+                return Err(format!("{file}: `{name}` is {:?}, not F32", view.dtype()));
+            }
+            let elements = shape
+                .iter()
+                .try_fold(1usize, |a, &d| a.checked_mul(d))
+                .filter(|&n| n <= MAX_ELEMENTS);
+            if shape.is_empty() || shape.len() > 2 || elements.is_none() {
+                return Err(format!(
+                    "{file}: `{name}` has shape {shape:?} (rank 1 or 2, at most {MAX_ELEMENTS} elements)"
+                ));
+            }
+            let data: Vec<f32> = view
+                .data()
+                .chunks_exact(4)
+                .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+                .collect();
+            let t = Tensor::from_vec(data, shape.as_slice(), &Device::Cpu)
+                .map_err(|e| format!("{file}: `{name}`: {e}"))?;
+            tensors.insert(name, t);
+        }
         Ok(Loaded { tensors, file })
     }
 
@@ -158,6 +185,9 @@ impl<'f> Loaded<'f> {
         })
     }
 }
+
+/// The most elements a tensor of a file may have (64 Mi floats, far above any network here).
+pub const MAX_ELEMENTS: usize = 1 << 26;
 
 /// The widest hidden layer a file may declare: far above any we train, and small enough that a
 /// hostile manifest cannot make the loader allocate gigabytes for one layer.
