@@ -3,27 +3,22 @@
 use crate::fail::{Failure, write_atomic};
 use crate::load;
 use indicatif::{ProgressBar, ProgressStyle};
-use ivntr_compiler::eval::Machine;
 use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::state::Task;
 use ivntr_compiler::{taskgen, tasks_json};
-use ivntr_planner::demos::{self, Demo, DemoFile};
-use ivntr_planner::execute::execute;
+use ivntr_planner::demos;
+use ivntr_planner::execute::{oracle_plan_and_execute, plan_and_execute};
 use ivntr_planner::heuristic::HeuristicKind;
 use ivntr_planner::search::Algorithm;
-use ivntr_planner::{
-    OracleSampler, Outcome, PlanResult, Settings, SpecAbstraction, TaskPlanner, fast_downward, plan,
-};
+use ivntr_planner::{Outcome, PlanResult, Settings, TaskPlanner, fast_downward};
 use std::io::IsTerminal;
 use std::path::Path;
 
-/// Evaluation tasks of seed S are drawn with seed S + this, as in the reference, so they never
-/// coincide with the demonstration tasks of seed S.
-pub const EVAL_SEED_OFFSET: u64 = 10_000;
+pub use ivntr_planner::protocol::EVAL_SEED_OFFSET;
 
-/// The generator seed of the evaluation tasks of seed `seed`.
+/// The generator seed of the evaluation tasks of seed `seed` ([`ivntr_planner::protocol`]).
 pub fn eval_seed(seed: u64) -> Result<u64, Failure> {
-    seed.checked_add(EVAL_SEED_OFFSET).ok_or_else(|| {
+    ivntr_planner::protocol::eval_seed(seed).ok_or_else(|| {
         Failure::user(format!(
             "--seed must be at most {}",
             u64::MAX - EVAL_SEED_OFFSET
@@ -180,37 +175,18 @@ pub(crate) fn solve_one(
     index: u64,
     model: Option<&ivntr_learner::model::Model>,
 ) -> Result<(PlanResult, bool), ivntr_planner::sesame::PlanError> {
-    let result = match model {
-        None => plan(
-            domain,
-            &mut SpecAbstraction::new(domain),
-            &SpecAbstraction::oracle_operators(domain),
-            &mut OracleSampler::new(domain),
-            task,
-            settings,
-        )?,
-        Some(m) => plan(
+    match model {
+        None => oracle_plan_and_execute(domain, task, settings, index),
+        Some(m) => plan_and_execute(
             domain,
             &mut ivntr_learner::model::LearnedAbstraction::new(domain, m),
             &m.operators,
             &mut ivntr_learner::model::LearnedSampler::new(m),
             task,
             settings,
-        )?,
-    };
-    let reached = if result.outcome == Outcome::Solved {
-        let mut machine = Machine::new(domain);
-        execute(
-            &mut machine,
-            task,
-            &result.actions,
-            &mut ivntr_planner::execute::execution_rng(settings.seed, index),
-        )?
-        .1
-    } else {
-        false
-    };
-    Ok((result, reached))
+            index,
+        ),
+    }
 }
 
 pub(crate) fn progress(n: u64, quiet: bool, what: &str) -> ProgressBar {
@@ -436,32 +412,15 @@ pub fn demos_cmd(
     let model = args.model(&src, &domain)?;
     let bar = progress(n, quiet, &format!("{} demos", domain.name));
     let start = std::time::Instant::now();
-    let mut file = DemoFile {
-        schema: demos::SCHEMA.into(),
-        domain: domain.name.clone(),
-        seed: Some(seed),
-        tasks_tried: n,
-        skipped: Vec::new(),
-        demos: Vec::new(),
-    };
-    let mut transitions = 0;
-    for (i, t) in tasks.into_iter().enumerate() {
-        let (r, reached) = solve_one(&domain, &t, &settings, i as u64, model.as_ref())
-            .map_err(|e| plan_failure(&src, e))?;
-        if reached {
-            transitions += r.actions.len();
-            let demo = Demo {
-                task: t,
-                states: r.states,
-                actions: r.actions,
-            };
-            file.demos
-                .push(demos::to_json(&domain, Some(i as u64), &demo));
-        } else {
-            file.skipped.push(i as u64);
-        }
-        bar.inc(1);
-    }
+    let collected = demos::collect(
+        tasks,
+        &mut |i, t| {
+            solve_one(&domain, t, &settings, i, model.as_ref()).map_err(|e| plan_failure(&src, e))
+        },
+        &mut |_| bar.inc(1),
+    )?;
+    let transitions = collected.transitions();
+    let file = collected.to_file(&domain, Some(seed), n);
     bar.finish_and_clear();
     let mut text = serde_json::to_string(&file)
         .map_err(|e| Failure::user(format!("cannot encode demonstrations: {e}")))?;

@@ -18,7 +18,10 @@ use proptest::prelude::*;
 use std::path::{Path, PathBuf};
 
 /// The targets, as (name, entry point).
-const TARGETS: &[(&str, fn(&[u8]))] = &[
+/// A fuzz target's harness: decodes one input, panicking only on a bug.
+type Harness = fn(&[u8]);
+
+const TARGETS: &[(&str, Harness)] = &[
     ("spec_compile", harness::spec_compile),
     ("tasks_json", harness::tasks_json),
     ("demos_json", harness::demos_json),

@@ -82,6 +82,7 @@ impl Examples {
     pub fn build(
         op: &LiftedOperator,
         bounds: &[(f64, f64)],
+        poses: &crate::poses::PoseLayout,
         steps: &[AcceptanceStep],
         seed: u64,
     ) -> Self {
@@ -93,7 +94,7 @@ impl Examples {
         for s in steps {
             let objects = &s.objects[..k.min(s.objects.len())];
             features.clear();
-            input(s.state, objects, &mut features);
+            input(poses, s.state, objects, &mut features);
             row(&features, s.params, bounds, &mut ex.positive);
             let added: BTreeSet<&GroundAtom> = s.after.difference(s.before).collect();
             let deleted: BTreeSet<&GroundAtom> = s.before.difference(s.after).collect();
@@ -105,7 +106,7 @@ impl Examples {
                     && ground(&op.del, &g).iter().all(|a| deleted.contains(a));
                 if !explained {
                     features.clear();
-                    input(s.state, &g, &mut features);
+                    input(poses, s.state, &g, &mut features);
                     let mut r = Vec::new();
                     row(&features, s.params, bounds, &mut r);
                     negatives.push(r);

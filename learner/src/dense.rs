@@ -220,6 +220,7 @@ impl Adam {
 }
 
 /// The backward pass from `dz` (`∂loss/∂logit` per row) into `g`.
+#[allow(clippy::too_many_arguments)] // the pass's buffers, kept apart so none is reallocated
 fn backward(
     p: &Params,
     sizes: &[usize; 4],

@@ -129,11 +129,16 @@ pub fn groundings(group: &Group, state: &State) -> Vec<Vec<ObjId>> {
 /// looks clear — and with the absolute values 0 in every run.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Encoder {
+    /// The group's argument types.
+    types: Vec<usize>,
     /// Float offset of each argument's block within the input.
     widths: Vec<usize>,
     /// `(float of the first argument, float of the second)` whose difference, and then its
-    /// absolute value, is appended.
+    /// absolute value, is appended (features the two types share by name and kind, poses
+    /// excepted: those get [`crate::poses`]' relative encodings instead).
     pub differences: Vec<(usize, usize)>,
+    /// The domain's pose features.
+    poses: crate::poses::PoseLayout,
 }
 
 impl Encoder {
@@ -146,6 +151,11 @@ impl Encoder {
             for f in &a.features {
                 if let Some(g) = b.feature(&f.name)
                     && g.kind == f.kind
+                    && !matches!(
+                        f.kind,
+                        ivntr_compiler::types::FeatureKind::Pose3
+                            | ivntr_compiler::types::FeatureKind::Pose2
+                    )
                 {
                     let n = f.kind.width();
                     differences.extend((0..n).map(|c| (f.offset + c, g.offset + c)));
@@ -153,31 +163,44 @@ impl Encoder {
             }
         }
         Encoder {
+            types: group.types.clone(),
             widths,
             differences,
+            poses: crate::poses::PoseLayout::new(domain),
         }
     }
 
     /// Input width.
     pub fn width(&self) -> usize {
-        self.widths.iter().sum::<usize>() + 2 * self.differences.len()
+        let unary: usize = self.types.iter().map(|&t| self.poses.unary_width(t)).sum();
+        let pair = match self.types.as_slice() {
+            [a, b] => self.poses.pair_width(*a, *b),
+            _ => 0,
+        };
+        self.widths.iter().sum::<usize>() + unary + 2 * self.differences.len() + pair
     }
 
-    /// Appends the input of `grounding` in `state` to `out`.
+    /// Appends the input of `grounding` in `state` to `out`: the objects' flat features, their
+    /// pose orientations, then for a binary group the shared features' differences and their
+    /// absolute values, and the relative poses.
     pub fn encode(&self, state: &State, grounding: &[ObjId], out: &mut Vec<f32>) {
         for &o in grounding {
             out.extend(state.object(o).iter().map(|&x| x as f32));
         }
-        if let [x, y] = grounding
-            && !self.differences.is_empty()
-        {
+        for (&o, &t) in grounding.iter().zip(&self.types) {
+            self.poses.unary(t, state.object(o), out);
+        }
+        if let [x, y] = grounding {
             let (a, b) = (state.object(*x), state.object(*y));
-            out.extend(self.differences.iter().map(|&(i, j)| (a[i] - b[j]) as f32));
-            out.extend(
-                self.differences
-                    .iter()
-                    .map(|&(i, j)| (a[i] - b[j]).abs() as f32),
-            );
+            if !self.differences.is_empty() {
+                out.extend(self.differences.iter().map(|&(i, j)| (a[i] - b[j]) as f32));
+                out.extend(
+                    self.differences
+                        .iter()
+                        .map(|&(i, j)| (a[i] - b[j]).abs() as f32),
+                );
+            }
+            self.poses.pair(self.types[0], a, self.types[1], b, out);
         }
     }
 }

@@ -28,6 +28,7 @@ pub mod operators;
 pub mod pairs;
 pub mod pool;
 pub mod pool_file;
+pub mod poses;
 pub mod samplers;
 pub mod search;
 pub mod selection;

@@ -1,6 +1,6 @@
-//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/3`: the
+//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/4`: the
 //! spec's hash, the feature layout, predicates, the pool they come from — the body of an
-//! `ivntr.pool/2` manifest —, operators, samplers, the selection), `classifiers.safetensors`
+//! `ivntr.pool/4` manifest —, operators, samplers, the selection), `classifiers.safetensors`
 //! (the pool's base classifiers, names as in [`crate::pool_file`]), `samplers.safetensors`
 //! (operator `k`'s Gaussian regressor as `S{k}.l{l}.weight|bias`, `S{k}.shift|scale`, its
 //! acceptance classifier, when it has one, as `A{k}.…`) and `domain.pddl`.
@@ -24,7 +24,7 @@ use ivntr_planner::LiftedOperator;
 use serde_json::{Value, json};
 
 /// Schema tag of `model.json`.
-pub const SCHEMA: &str = "ivntr.model/3";
+pub const SCHEMA: &str = "ivntr.model/4";
 
 /// FNV-1a (64 bit) of the spec's text, as recorded in and checked against `model.json`.
 pub fn spec_hash(text: &str) -> String {
@@ -513,7 +513,8 @@ fn sampler(
             ctrl.name
         )));
     }
-    let width: usize = op.vars.iter().map(|(_, t)| domain.types[*t].width).sum();
+    let types: Vec<usize> = op.vars.iter().map(|(_, t)| *t).collect();
+    let width = crate::samplers::input_width(domain, &types);
     if f.index("input_width")? != width {
         return Err(f.err(format!(
             "input_width {} is not the width of its operator's objects' features ({width})",
@@ -548,6 +549,7 @@ fn sampler(
             bounds,
             layers,
             loss: f.num("loss")? as f32,
+            poses: crate::poses::PoseLayout::new(domain),
         },
         acceptor,
     })

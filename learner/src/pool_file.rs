@@ -1,4 +1,4 @@
-//! The pool on disk: a JSON manifest (schema `ivntr.pool/2`) and the base classifiers' weights
+//! The pool on disk: a JSON manifest (schema `ivntr.pool/4`) and the base classifiers' weights
 //! as safetensors. Both are encoded to bytes here; the caller writes them atomically.
 //!
 //! Tensor names: `B{k}.shift`, `B{k}.scale` (the normaliser, `[width]`), and per layer `l`
@@ -14,7 +14,7 @@ use ivntr_compiler::ir::Domain;
 use serde_json::{Value, json};
 
 /// Schema tag of the manifest.
-pub const SCHEMA: &str = "ivntr.pool/3";
+pub const SCHEMA: &str = "ivntr.pool/4";
 
 /// Facts about the run recorded in the manifest.
 #[derive(Clone, Debug, PartialEq)]

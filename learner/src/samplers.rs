@@ -17,12 +17,14 @@
 
 use crate::classifier::{Classifier, Error};
 use crate::pairs::Normaliser;
+use crate::poses::PoseLayout;
 use crate::training::{TrainConfig, xavier};
 use candle_core::{D, DType, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use ivntr_compiler::eval::Rng;
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
+use ivntr_compiler::types::TypeId;
 use ivntr_compiler::value::ObjId;
 use rand::{RngExt, SeedableRng};
 
@@ -49,6 +51,8 @@ pub struct GaussianSampler {
     /// Mean NLL per parameter of the kept weights: on the held-out steps when there were
     /// enough steps to hold some out, else on the last training batch.
     pub loss: f32,
+    /// The domain's pose features, for the input ([`input`]); from the spec, not stored.
+    pub poses: PoseLayout,
 }
 
 /// An operator's sampler: the regressor and, when the data gave negatives, the acceptance
@@ -61,11 +65,36 @@ pub struct OperatorSampler {
     pub acceptor: Option<Classifier>,
 }
 
-/// The sampler's input: the flat features of the step's objects, concatenated.
-pub fn input(state: &State, objects: &[ObjId], out: &mut Vec<f32>) {
+/// The sampler's input: the flat features of the step's objects, concatenated, then each
+/// object's pose orientations and the relative poses of every pair of them in argument order
+/// ([`crate::poses`]).
+pub fn input(poses: &PoseLayout, state: &State, objects: &[ObjId], out: &mut Vec<f32>) {
     for &o in objects {
         out.extend(state.object(o).iter().map(|&x| x as f32));
     }
+    let ty = |o: ObjId| state.objects.types[o as usize];
+    for &o in objects {
+        poses.unary(ty(o), state.object(o), out);
+    }
+    for (i, &a) in objects.iter().enumerate() {
+        for &b in &objects[i + 1..] {
+            poses.pair(ty(a), state.object(a), ty(b), state.object(b), out);
+        }
+    }
+}
+
+/// The width of [`input`] for objects of `types`.
+pub fn input_width(domain: &Domain, types: &[TypeId]) -> usize {
+    let poses = PoseLayout::new(domain);
+    let raw: usize = types.iter().map(|&t| domain.types[t].width).sum();
+    let unary: usize = types.iter().map(|&t| poses.unary_width(t)).sum();
+    let mut pairs = 0;
+    for (i, &a) in types.iter().enumerate() {
+        for &b in &types[i + 1..] {
+            pairs += poses.pair_width(a, b);
+        }
+    }
+    raw + unary + pairs
 }
 
 /// A parameter's value scaled to its box: `lo ↦ 0`, `hi ↦ 1`.
@@ -212,10 +241,11 @@ impl GaussianSampler {
             return Ok(None);
         }
         let bounds: Vec<(f64, f64)> = ctrl.params.iter().map(|b| (b.lo, b.hi)).collect();
+        let poses = PoseLayout::new(domain);
         let mut x = Vec::new();
         let mut y = Vec::new();
         for (s, objs, params) in steps {
-            input(s, objs, &mut x);
+            input(&poses, s, objs, &mut x);
             y.extend(
                 params
                     .iter()
@@ -272,6 +302,7 @@ impl GaussianSampler {
             bounds,
             layers,
             loss,
+            poses,
         }))
     }
 
@@ -284,7 +315,7 @@ impl GaussianSampler {
         rng: &mut Rng,
     ) -> Result<Vec<Vec<f64>>, Error> {
         let mut x = Vec::new();
-        input(state, objects, &mut x);
+        input(&self.poses, state, objects, &mut x);
         let d = x.len();
         let xt = Tensor::from_vec(self.normaliser.apply(&x), (1, d), &Device::Cpu)?;
         let out = forward(&self.layers, &xt)?.squeeze(0)?.to_vec1::<f32>()?;
@@ -318,7 +349,7 @@ impl OperatorSampler {
             None => vec![true; draws.len()],
             Some(acceptor) => {
                 let mut features = Vec::new();
-                input(state, objects, &mut features);
+                input(&self.gaussian.poses, state, objects, &mut features);
                 let mut rows = Vec::with_capacity(draws.len() * (features.len() + bounds.len()));
                 for d in &draws {
                     crate::acceptance::row(&features, d, bounds, &mut rows);

@@ -350,6 +350,7 @@ impl Tolerance {
 pub const RELATIVE_TOLERANCE: f64 = 0.01;
 
 /// J of a set of chosen predicates. `goal_of` maps a spec predicate id to its choice index.
+#[allow(clippy::too_many_arguments)]
 pub fn score(
     domain: &Domain,
     demos: &[Demo],

@@ -174,18 +174,18 @@ pub fn operated_free(
 /// Distils a variant's effect vector from its values before and after each step at the
 /// operated grounding: `(controller, before, after)` triples.
 pub fn distil(controllers: usize, steps: &[(usize, bool, bool)]) -> Distilled {
-    let with: Vec<(usize, bool, bool, Option<(bool, bool)>)> =
-        steps.iter().map(|&(a, b, f)| (a, b, f, None)).collect();
+    let with: Vec<TwinStep> = steps.iter().map(|&(a, b, f)| (a, b, f, None)).collect();
     distil_moves(controllers, &with)
 }
+
+/// One step for [`distil_moves`]: controller, value before and after at the operated grounding,
+/// and the twin's values before and after where the step has a twin.
+pub type TwinStep = (usize, bool, bool, Option<(bool, bool)>);
 
 /// [`distil`], with the values at the operated grounding's twin where the step has one: an
 /// entry is then a move when the operated grounding and its twin change in opposite
 /// directions (the negation of a base that moves in moves out).
-pub fn distil_moves(
-    controllers: usize,
-    steps: &[(usize, bool, bool, Option<(bool, bool)>)],
-) -> Distilled {
+pub fn distil_moves(controllers: usize, steps: &[TwinStep]) -> Distilled {
     let class = |b: bool, f: bool| match (b, f) {
         (false, true) => Effect::Add,
         (true, false) => Effect::Del,

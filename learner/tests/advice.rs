@@ -30,7 +30,9 @@ fn preconditions_that_never_held_together_are_flagged() {
         del: Vec::new(),
     };
     // Predicate 1 holds of the satellite in every state, predicate 2 in none.
-    let atoms: Vec<Vec<BTreeSet<(usize, Vec<u32>)>>> = ds
+    // Per demonstration, per state, the atoms (predicate, arguments) that hold.
+    type Atoms = BTreeSet<(usize, Vec<u32>)>;
+    let atoms: Vec<Vec<Atoms>> = ds
         .iter()
         .map(|demo| {
             demo.states

@@ -4,10 +4,16 @@
 //! `states[0]` is the initial state, `states[i + 1]` the state after `actions[i]`. States are
 //! flat feature vectors in the documented layout, objects listed in layout order, so a robot
 //! log can be written in the same format without ivntr.
+//!
+//! Oracle demonstrations are collected here too ([`oracle_demos`], [`collect_oracle`]): tasks
+//! planned with the spec's oracle, each plan executed, the solved ones kept.
 
+use crate::execute::oracle_plan_and_execute;
 use crate::refine::Action;
-use ivntr_compiler::ir::Domain;
+use crate::sesame::{PlanError, PlanResult, Settings};
+use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::state::{Objects, State, Task};
+use ivntr_compiler::taskgen::{self, TaskGenError};
 use ivntr_compiler::tasks_json::AtomJson;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
@@ -219,4 +225,113 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
         states,
         actions,
     })
+}
+
+/// Demonstrations collected from planned tasks: the tasks whose plan reached the goal when
+/// executed, and the indices of the others.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Collected {
+    /// The kept demonstrations, each with its task's index, in task order.
+    pub demos: Vec<(u64, Demo)>,
+    /// Indices of the tasks that were not solved (no plan, or the goal missed on execution).
+    pub skipped: Vec<u64>,
+}
+
+impl Collected {
+    /// Steps over every kept demonstration.
+    pub fn transitions(&self) -> usize {
+        self.demos.iter().map(|(_, d)| d.actions.len()).sum()
+    }
+
+    /// The demonstrations alone, in task order.
+    pub fn into_demos(self) -> Vec<Demo> {
+        self.demos.into_iter().map(|(_, d)| d).collect()
+    }
+
+    /// The file form (`ivntr.demos/1`) of demonstrations of `tried` tasks drawn with `seed`.
+    pub fn to_file(&self, domain: &Domain, seed: Option<u64>, tried: u64) -> DemoFile {
+        DemoFile {
+            schema: SCHEMA.into(),
+            domain: domain.name.clone(),
+            seed,
+            tasks_tried: tried,
+            skipped: self.skipped.clone(),
+            demos: self
+                .demos
+                .iter()
+                .map(|(i, d)| to_json(domain, Some(*i), d))
+                .collect(),
+        }
+    }
+}
+
+/// Plans and executes task `i`: the planning result and whether the goal held after execution.
+pub type Solve<'a, E> = dyn FnMut(u64, &Task) -> Result<(PlanResult, bool), E> + 'a;
+
+/// Demonstrations from `tasks`: `solve` plans and executes task `i` (the planning result and
+/// whether the goal held after execution), and the solved tasks are kept with the states
+/// refinement passed through. `done` hears after each task.
+pub fn collect<E>(
+    tasks: Vec<Task>,
+    solve: &mut Solve<'_, E>,
+    done: &mut dyn FnMut(u64),
+) -> Result<Collected, E> {
+    let mut out = Collected::default();
+    for (i, task) in tasks.into_iter().enumerate() {
+        let i = i as u64;
+        let (r, reached) = solve(i, &task)?;
+        if reached {
+            out.demos.push((
+                i,
+                Demo {
+                    task,
+                    states: r.states,
+                    actions: r.actions,
+                },
+            ));
+        } else {
+            out.skipped.push(i);
+        }
+        done(i + 1);
+    }
+    Ok(out)
+}
+
+/// Oracle demonstrations from `tasks`: each planned with the spec's oracle under `settings`,
+/// executed with its own noise ([`crate::execute::execution_rng`]), kept if the goal holds.
+pub fn collect_oracle(
+    domain: &Domain,
+    tasks: Vec<Task>,
+    settings: &Settings,
+    done: &mut dyn FnMut(u64),
+) -> Result<Collected, PlanError> {
+    collect(
+        tasks,
+        &mut |i, t| oracle_plan_and_execute(domain, t, settings, i),
+        done,
+    )
+}
+
+/// Why oracle demonstrations could not be collected.
+#[derive(Debug, thiserror::Error)]
+pub enum DemosError {
+    /// The task generator failed.
+    #[error("{0}")]
+    Tasks(#[from] TaskGenError),
+    /// Planning or execution failed.
+    #[error("{0}")]
+    Plan(#[from] PlanError),
+}
+
+/// The oracle demonstrations of seed `seed`: train tasks `0..n` drawn with `seed` itself (see
+/// [`crate::protocol`]), planned with the spec's `plan { ... }` settings and planning seed
+/// `seed`, the solved ones kept.
+pub fn oracle_demos(domain: &Domain, n: u64, seed: u64) -> Result<Collected, DemosError> {
+    let tasks = taskgen::generate(domain, Dist::Train, n, seed)?;
+    Ok(collect_oracle(
+        domain,
+        tasks,
+        &Settings::from_domain(domain, seed),
+        &mut |_| {},
+    )?)
 }

@@ -1,8 +1,12 @@
 //! Executing a plan in the simulator and checking the goal: how success is counted.
 
+use crate::abstraction::{Abstraction, LiftedOperator, SpecAbstraction};
 use crate::refine::Action;
+use crate::sampler::{OracleSampler, Sampler};
+use crate::sesame::{Outcome, PlanError, PlanResult, Settings, plan};
 use ivntr_compiler::abstraction::goal_holds;
 use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::ir::Domain;
 use ivntr_compiler::simulator::{SimError, step};
 use ivntr_compiler::state::{State, Task};
 use rand::SeedableRng;
@@ -36,4 +40,47 @@ pub fn execute(
     machine.refuel();
     let ok = goal_holds(machine, &state, &task.goal)?;
     Ok((state, ok))
+}
+
+/// Plans `task` with an abstraction, its operators and a sampler, then executes a found plan
+/// from the initial state with the noise of task `index` ([`execution_rng`] of the planning
+/// seed): the planning result and whether the goal holds after execution (`false` when no plan
+/// was found). This is how every approach is measured: success is executed, never predicted.
+pub fn plan_and_execute(
+    domain: &Domain,
+    abstraction: &mut dyn Abstraction,
+    operators: &[LiftedOperator],
+    sampler: &mut dyn Sampler,
+    task: &Task,
+    settings: &Settings,
+    index: u64,
+) -> Result<(PlanResult, bool), PlanError> {
+    let result = plan(domain, abstraction, operators, sampler, task, settings)?;
+    let reached = if result.outcome == Outcome::Solved {
+        let mut machine = Machine::new(domain);
+        let mut rng = execution_rng(settings.seed, index);
+        execute(&mut machine, task, &result.actions, &mut rng)?.1
+    } else {
+        false
+    };
+    Ok((result, reached))
+}
+
+/// [`plan_and_execute`] with the spec's own oracle: every predicate it declares, its oracle
+/// operators and their samplers.
+pub fn oracle_plan_and_execute(
+    domain: &Domain,
+    task: &Task,
+    settings: &Settings,
+    index: u64,
+) -> Result<(PlanResult, bool), PlanError> {
+    plan_and_execute(
+        domain,
+        &mut SpecAbstraction::new(domain),
+        &SpecAbstraction::oracle_operators(domain),
+        &mut OracleSampler::new(domain),
+        task,
+        settings,
+        index,
+    )
 }

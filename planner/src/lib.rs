@@ -16,6 +16,7 @@ pub mod ground;
 pub mod heuristic;
 pub mod lmcut;
 pub mod projection;
+pub mod protocol;
 pub mod refine;
 pub mod sampler;
 pub mod search;
