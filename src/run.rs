@@ -20,7 +20,7 @@ use ivntr_learner::agreement::{Match, Recovery, recovery};
 use ivntr_learner::model::{Model, Source, learn_reported};
 use ivntr_learner::model_file;
 use ivntr_planner::Settings;
-use ivntr_planner::demos::Demo;
+use ivntr_planner::demos::{self, Demo};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -211,23 +211,16 @@ fn oracle_demos(
 ) -> Result<Vec<Demo>, Failure> {
     let tasks = taskgen::generate(domain, Dist::Train, n, seed)
         .map_err(|e| Failure::user(e.to_string()))?;
-    let settings = Settings::from_domain(domain, seed);
     let bar = progress(n, quiet, &format!("seed {seed}: demos"));
-    let mut out = Vec::new();
-    for (i, t) in tasks.into_iter().enumerate() {
-        let (r, reached) =
-            solve_one(domain, &t, &settings, i as u64, None).map_err(|e| plan_failure(src, e))?;
-        if reached {
-            out.push(Demo {
-                task: t,
-                states: r.states,
-                actions: r.actions,
-            });
-        }
-        bar.inc(1);
-    }
+    let collected = demos::collect_oracle(
+        domain,
+        tasks,
+        &Settings::from_domain(domain, seed),
+        &mut |_| bar.inc(1),
+    )
+    .map_err(|e| plan_failure(src, e))?;
     bar.finish_and_clear();
-    Ok(out)
+    Ok(collected.into_demos())
 }
 
 fn evaluate(

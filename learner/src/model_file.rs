@@ -208,6 +208,7 @@ pub fn encode(
         "samplers": samplers,
         "pool": crate::pool_file::body(domain, &model.pool),
         "selection": {
+            "missed": score.missed,
             "by_steps": score.by_steps,
             "unsound": score.unsound,
             "by_near": score.by_near,
@@ -361,6 +362,10 @@ pub fn decode(
         pool,
         selection: (
             Score {
+                missed: sel
+                    .get("missed")
+                    .and_then(Value::as_f64)
+                    .unwrap_or(f64::NAN),
                 by_steps: sel
                     .get("by_steps")
                     .and_then(Value::as_f64)

@@ -258,9 +258,17 @@ pub fn operators_for(
 /// skeleton has its steps (controllers and objects, in any order); `by_near` is the number of
 /// steps by which the closest skeleton found differs from the demonstration's (the whole
 /// demonstration when none is found), summed over demonstrations; `by_length`, the reference's
-/// J, finds a demonstration when a skeleton has its length.
+/// J, finds a demonstration when a skeleton has its length; `missed` counts the demonstrations
+/// for which no skeleton was found at all.
 ///
-/// Sets compare by `by_steps`, then `by_near`, then `by_length`. Length alone is satisfied by a
+/// Sets compare by `missed` first: a demonstration is proof that its task can be solved, so a
+/// set whose operators cannot even reach its goal is wrong about the domain, however few
+/// groundings it lets through that the simulator refuses. Ranking soundness first let Satellites
+/// (development seed 2) add a "has not taken a reading yet" flag that every Use* operator
+/// deletes and none adds, and a camera precondition on having shot chemical X oneself: both
+/// forbid refused groundings, and together they left 28 of the first 100 demonstrations
+/// unreachable and 34% of train tasks unsolved. Then soundness, then `by_steps`, then
+/// `by_near`, then `by_length`. Length alone is satisfied by a
 /// skeleton padded with a useless step, which made Satellites' selection skip HasChemY and its
 /// infrared readings fail. But `by_steps` moves only once some skeleton reproduces a
 /// demonstration exactly, which can take several predicates at once: in a domain whose steps
@@ -270,6 +278,9 @@ pub fn operators_for(
 /// plans need. `by_near` counts each step closer to the demonstration, one predicate at a time.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Score {
+    /// Demonstrations for which no skeleton was found (unreachable, or beyond the search
+    /// budget).
+    pub missed: f64,
     /// J with the steps distance.
     pub by_steps: f64,
     /// Groundings the simulator refused in sampled demonstration states that the set's
@@ -282,23 +293,29 @@ pub struct Score {
 }
 
 impl Score {
-    /// Whether `self` is better than `other` (lexicographic: steps, soundness, nearness,
-    /// length).
+    /// Whether `self` is better than `other` (lexicographic: missed demonstrations, soundness,
+    /// steps, nearness, length).
     pub fn better(&self, other: &Score) -> bool {
         self.tiers() < other.tiers()
     }
 
-    fn tiers(&self) -> [f64; 4] {
-        [self.unsound, self.by_steps, self.by_near, self.by_length]
+    fn tiers(&self) -> [f64; TIERS] {
+        [
+            self.missed,
+            self.unsound,
+            self.by_steps,
+            self.by_near,
+            self.by_length,
+        ]
     }
 
-    /// How `self` improves on `other` within `tol`: the first of the four measures that differs
-    /// by more than its tolerance decides — `Some(k)` if it is lower there (k = 0 steps,
-    /// 1 soundness, 2 nearness, 3 length), `None` if it is higher or none differs. Differences within the
+    /// How `self` improves on `other` within `tol`: the first of the five measures that differs
+    /// by more than its tolerance decides — `Some(k)` if it is lower there (k = 0 missed,
+    /// 1 soundness, 2 steps, 3 nearness, 4 length), `None` if it is higher or none differs. Differences within the
     /// tolerance are noise of the estimate: the next measure then tells the sets apart.
     pub fn gain(&self, other: &Score, tol: &Tolerance) -> Option<usize> {
         let (a, b, t) = (self.tiers(), other.tiers(), tol.tiers());
-        for k in 0..4 {
+        for k in 0..TIERS {
             if a[k] < b[k] - t[k] {
                 return Some(k);
             }
@@ -313,6 +330,8 @@ impl Score {
 /// How much each measure of a [`Score`] must improve to count (see [`Score::gain`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tolerance {
+    /// For `missed`.
+    pub missed: f64,
     /// For `by_steps`.
     pub steps: f64,
     /// For `unsound`.
@@ -330,10 +349,13 @@ impl Tolerance {
     /// is among the first few found is partly luck of the search order, and a set that makes
     /// skeletons much nearer the demonstrations could lose a demonstration or two to it.
     /// Soundness counts refused groundings: one fewer is a gain, or [`RELATIVE_TOLERANCE`] of
-    /// those still allowed, whichever is more.
+    /// those still allowed, whichever is more. Missed demonstrations: [`MISSED_TOLERANCE`] of
+    /// those scored, or one, whichever is more, so that a classifier wrong in one
+    /// demonstration's state does not keep the right predicate out.
     pub fn new(best: &Score, demos: usize, min_gain: f64) -> Self {
         let abs = min_gain * demos as f64;
         Tolerance {
+            missed: (MISSED_TOLERANCE * demos as f64).max(0.5),
             steps: abs.max(RELATIVE_TOLERANCE * best.by_steps),
             unsound: (RELATIVE_TOLERANCE * best.unsound).max(0.5),
             near: abs,
@@ -341,13 +363,25 @@ impl Tolerance {
         }
     }
 
-    fn tiers(&self) -> [f64; 4] {
-        [self.unsound, self.steps, self.near, self.length]
+    fn tiers(&self) -> [f64; TIERS] {
+        [
+            self.missed,
+            self.unsound,
+            self.steps,
+            self.near,
+            self.length,
+        ]
     }
 }
 
+/// The measures of a [`Score`], in the order they decide.
+const TIERS: usize = 5;
+
 /// Differences of J below this fraction count as ties ([`Tolerance::new`]).
 pub const RELATIVE_TOLERANCE: f64 = 0.01;
+
+/// Differences in missed demonstrations below this fraction of the scored ones count as ties.
+pub const MISSED_TOLERANCE: f64 = 0.01;
 
 /// J of a set of chosen predicates. `goal_of` maps a spec predicate id to its choice index.
 #[allow(clippy::too_many_arguments)]
@@ -373,6 +407,7 @@ pub fn score(
         &|_| Bound::Full,
     )
     .unwrap_or(Score {
+        missed: f64::INFINITY,
         by_steps: f64::INFINITY,
         unsound: f64::INFINITY,
         by_near: f64::INFINITY,
@@ -426,14 +461,16 @@ type DemoKey = (
 
 /// How far to score a set, decided once its soundness is known: in full, not at all, or until
 /// its partial `by_steps` exceeds a bound (J only grows with each demonstration, so such a set
-/// cannot beat the bound).
+/// cannot beat the bound), or its partial `missed` does (likewise).
 pub(crate) enum Bound {
     /// Score every demonstration.
     Full,
     /// Do not score the demonstrations.
     Skip,
-    /// Abandon once `by_steps` exceeds this.
-    Steps(f64),
+    /// Abandon once `by_steps` exceeds the first or `missed` the second.
+    Steps(f64, f64),
+    /// Abandon once `missed` exceeds this.
+    Missed(f64),
 }
 
 /// [`score`], abandoned (`None`) where `bound`, given the set's soundness, says so.
@@ -451,12 +488,13 @@ fn score_within(
 ) -> Option<Score> {
     let (ops, atoms) = operators_for(domain, demos, choices, table, chosen);
     let refused = unsound(&ops, choices.len(), chosen, feasibility);
-    let limit = match bound(refused) {
-        Bound::Full => f64::INFINITY,
+    let (limit, max_missed) = match bound(refused) {
+        Bound::Full => (f64::INFINITY, f64::INFINITY),
         Bound::Skip => return None,
-        Bound::Steps(b) => b,
+        Bound::Steps(b, m) => (b, m),
+        Bound::Missed(m) => (f64::INFINITY, m),
     };
-    let mut memo: std::collections::HashMap<DemoKey, (f64, f64, f64)> = Default::default();
+    let mut memo: std::collections::HashMap<DemoKey, (f64, f64, f64, f64)> = Default::default();
     let mut local = vec![None; choices.len()];
     for (l, &c) in chosen.iter().enumerate() {
         local[c] = Some(l);
@@ -472,7 +510,7 @@ fn score_within(
         ..Score::default()
     };
     for (d, per) in demos.iter().zip(&atoms) {
-        if total.by_steps > limit {
+        if total.by_steps > limit || total.missed > max_missed {
             return None;
         }
         // The demonstration's steps as a multiset of (controller, objects).
@@ -492,10 +530,11 @@ fn score_within(
             d.states[0].objects.types.clone(),
             demo.clone(),
         );
-        if let Some(&(by_steps, by_near, by_length)) = memo.get(&key) {
+        if let Some(&(by_steps, by_near, by_length, missed)) = memo.get(&key) {
             total.by_steps += by_steps;
             total.by_near += by_near;
             total.by_length += by_length;
+            total.missed += missed;
             continue;
         }
         let contribution = (|| {
@@ -506,10 +545,10 @@ fn score_within(
                 truth: &per[0],
             };
             let Ok(goal) = goal_atoms(domain, &abs, &d.task.goal) else {
-                return (UPPER_BOUND, demo.len() as f64, UPPER_BOUND);
+                return (UPPER_BOUND, demo.len() as f64, UPPER_BOUND, 1.0);
             };
             let Ok(task) = AbstractTask::new(&mut abs, &ops, &d.states[0], &goal) else {
-                return (UPPER_BOUND, demo.len() as f64, UPPER_BOUND);
+                return (UPPER_BOUND, demo.len() as f64, UPPER_BOUND, 1.0);
             };
             let mut search = SkeletonSearch::new(
                 &task,
@@ -564,12 +603,14 @@ fn score_within(
                 exp_set + miss_set * UPPER_BOUND,
                 near as f64,
                 exp_len + miss_len * UPPER_BOUND,
+                if k == 0 { 1.0 } else { 0.0 },
             )
         })();
         memo.insert(key, contribution);
         total.by_steps += contribution.0;
         total.by_near += contribution.1;
         total.by_length += contribution.2;
+        total.missed += contribution.3;
     }
     Some(total)
 }
@@ -635,23 +676,33 @@ fn best_addition(
     let ceiling = best.by_steps + tol.steps;
     let rank = |j: &Score, k: usize, i: usize| {
         let t = j.tiers();
-        (k, t[k], t[0], t[1], t[2], t[3], i)
+        (k, t[k], t[0], t[1], t[2], t[3], t[4], i)
     };
+    // A set that misses more demonstrations than this cannot gain (missed is the first measure,
+    // and only grows with each demonstration). One that misses fewer than `floor` gains there
+    // whatever its other measures, so it is scored in full; `floor` is below zero, and the
+    // bounds on soundness and steps are exact, whenever `best` misses at most the tolerance.
+    let max_missed = best.missed + tol.missed;
+    let floor = best.missed - tol.missed;
     let work = || {
         loop {
             let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let Some(&c) = left.get(i) else { break };
             let bound = |u: f64| {
+                if floor > 0.0 {
+                    // Could gain on missed demonstrations whatever its soundness and steps.
+                    return Bound::Missed(max_missed);
+                }
                 let r = round.lock().unwrap_or_else(|p| p.into_inner());
                 if u < best.unsound - tol.unsound {
                     // Improves soundness: only a winner that does too can compete.
-                    return Bound::Full;
+                    return Bound::Missed(max_missed);
                 }
                 match *r {
-                    Some((_, _, 0)) => Bound::Skip,
+                    Some((_, _, 1)) => Bound::Skip,
                     _ if u > best.unsound + tol.unsound => Bound::Skip,
-                    Some((_, b, 1)) => Bound::Steps(b.by_steps),
-                    _ => Bound::Steps(ceiling),
+                    Some((_, b, 2)) => Bound::Steps(b.by_steps, max_missed),
+                    _ => Bound::Steps(ceiling, max_missed),
                 }
             };
             let mut with = chosen.to_vec();

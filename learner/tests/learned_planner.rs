@@ -171,7 +171,14 @@ fn solves_train_tasks(d: ivntr_compiler::ir::Domain) {
     let mut solved = 0;
     let n = 10;
     for i in 0..n {
-        let task = generate_one(&d, Dist::Train, 10_000, i).unwrap();
+        // The evaluation tasks of seed 0, never a demonstration task.
+        let task = generate_one(
+            &d,
+            Dist::Train,
+            ivntr_planner::protocol::eval_seed(0).unwrap(),
+            i,
+        )
+        .unwrap();
         let r = plan(
             &d,
             &mut LearnedAbstraction::new(&d, &model),

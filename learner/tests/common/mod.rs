@@ -2,14 +2,12 @@
 #![allow(dead_code)]
 
 use ivntr_compiler::eval::Machine;
-use ivntr_compiler::ir::{Dist, Domain};
-use ivntr_compiler::taskgen::generate_one;
+use ivntr_compiler::ir::Domain;
 use ivntr_learner::classifier::Classifier;
 use ivntr_learner::group::Group;
 use ivntr_learner::labels::{Encoder, groundings};
 use ivntr_learner::transitions::Transitions;
 use ivntr_planner::demos::Demo;
-use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
 
 pub fn domain(name: &str) -> Domain {
     ivntr_compiler::compile(
@@ -20,28 +18,12 @@ pub fn domain(name: &str) -> Domain {
     .unwrap()
 }
 
-/// Oracle demonstrations on train tasks `0..n` of seed 0.
+/// Oracle demonstrations on train tasks `0..n` of seed 0: the solved ones, as `ivntr demos`
+/// collects them (planned, executed, goal checked).
 pub fn demos(d: &Domain, n: u64) -> Vec<Demo> {
-    let ops = SpecAbstraction::oracle_operators(d);
-    (0..n)
-        .filter_map(|i| {
-            let task = generate_one(d, Dist::Train, 0, i).unwrap();
-            let r = plan(
-                d,
-                &mut SpecAbstraction::new(d),
-                &ops,
-                &mut OracleSampler::new(d),
-                &task,
-                &Settings::from_domain(d, 0),
-            )
-            .unwrap();
-            (r.outcome == Outcome::Solved).then_some(Demo {
-                task,
-                states: r.states,
-                actions: r.actions,
-            })
-        })
-        .collect()
+    ivntr_planner::demos::oracle_demos(d, n, 0)
+        .unwrap()
+        .into_demos()
 }
 
 /// Agreement of a classifier of `group` with an oracle predicate on every grounding of the
