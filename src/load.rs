@@ -17,7 +17,9 @@ pub struct Source {
 /// Resolves SPEC: a path to an `.ivn` file, or the name of a bundled domain.
 pub fn source(spec: &str) -> Result<Source, Failure> {
     let path = Path::new(spec);
-    if path.exists() {
+    // A directory that shares a bundled domain's name (`-o satellites` of an earlier run) does
+    // not hide the domain; any other existing path is read, and a directory is an error there.
+    if path.is_file() || (path.exists() && ivntr_domains::find(spec).is_none()) {
         let bytes = read_bounded(path, MAX_SPEC_BYTES)?;
         let text = String::from_utf8(bytes).map_err(|e| {
             Failure::user(format!(
