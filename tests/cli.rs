@@ -109,22 +109,20 @@ fn unknown_spec_suggests_a_bundled_domain() {
 #[test]
 fn a_directory_named_like_a_bundled_domain_does_not_hide_it() {
     let dir = tmp("shadow");
+    let check_in = |spec: &str| {
+        Command::new(env!("CARGO_BIN_EXE_ivntr"))
+            .args(["check", spec])
+            .current_dir(&dir)
+            .env("NO_COLOR", "1")
+            .output()
+            .unwrap()
+    };
     std::fs::create_dir_all(dir.join("blocks")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(["check", "blocks"])
-        .current_dir(&dir)
-        .env("NO_COLOR", "1")
-        .output()
-        .unwrap();
+    let out = check_in("blocks");
     assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
     // Any other directory is still an error, not a silent fallback.
     std::fs::create_dir_all(dir.join("mine")).unwrap();
-    let out = Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(["check", "mine"])
-        .current_dir(&dir)
-        .env("NO_COLOR", "1")
-        .output()
-        .unwrap();
+    let out = check_in("mine");
     assert_eq!(out.status.code(), Some(1));
     assert!(text(&out.stderr).contains("mine"), "{}", text(&out.stderr));
 }

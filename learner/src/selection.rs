@@ -263,12 +263,16 @@ pub fn operators_for(
 ///
 /// Sets compare by `missed` first: a demonstration is proof that its task can be solved, so a
 /// set whose operators cannot even reach its goal is wrong about the domain, however few
-/// groundings it lets through that the simulator refuses. Ranking soundness first let Satellites
+/// groundings it lets through that the simulator refuses. Then `by_steps`, then soundness, then
+/// `by_near`, then `by_length`. Soundness used to come first; it then let Satellites
 /// (development seed 2) add a "has not taken a reading yet" flag that every Use* operator
 /// deletes and none adds, and a camera precondition on having shot chemical X oneself: both
 /// forbid refused groundings, and together they left 28 of the first 100 demonstrations
-/// unreachable and 34% of train tasks unsolved. Then soundness, then `by_steps`, then
-/// `by_near`, then `by_length`. Length alone is satisfied by a
+/// unreachable and 34% of train tasks unsolved. And with 60 or 200 demonstrations (seed 1) it
+/// added a binary "not yet calibrated at o" that cost a demonstration's exact skeleton, whose
+/// classifier failed on the larger test tasks (2/10 solved); with `by_steps` before soundness,
+/// 9/10 and 10/10. Soundness still decides between sets that reproduce the demonstrations
+/// equally well (Conveyor's "pusher free"). Length alone is satisfied by a
 /// skeleton padded with a useless step, which made Satellites' selection skip HasChemY and its
 /// infrared readings fail. But `by_steps` moves only once some skeleton reproduces a
 /// demonstration exactly, which can take several predicates at once: in a domain whose steps
@@ -293,8 +297,8 @@ pub struct Score {
 }
 
 impl Score {
-    /// Whether `self` is better than `other` (lexicographic: missed demonstrations, soundness,
-    /// steps, nearness, length).
+    /// Whether `self` is better than `other` (lexicographic: missed demonstrations, steps,
+    /// soundness, nearness, length).
     pub fn better(&self, other: &Score) -> bool {
         self.tiers() < other.tiers()
     }
@@ -302,8 +306,8 @@ impl Score {
     fn tiers(&self) -> [f64; TIERS] {
         [
             self.missed,
-            self.unsound,
             self.by_steps,
+            self.unsound,
             self.by_near,
             self.by_length,
         ]
@@ -311,7 +315,7 @@ impl Score {
 
     /// How `self` improves on `other` within `tol`: the first of the five measures that differs
     /// by more than its tolerance decides — `Some(k)` if it is lower there (k = 0 missed,
-    /// 1 soundness, 2 steps, 3 nearness, 4 length), `None` if it is higher or none differs. Differences within the
+    /// 1 steps, 2 soundness, 3 nearness, 4 length), `None` if it is higher or none differs. Differences within the
     /// tolerance are noise of the estimate: the next measure then tells the sets apart.
     pub fn gain(&self, other: &Score, tol: &Tolerance) -> Option<usize> {
         let (a, b, t) = (self.tiers(), other.tiers(), tol.tiers());
@@ -366,8 +370,8 @@ impl Tolerance {
     fn tiers(&self) -> [f64; TIERS] {
         [
             self.missed,
-            self.unsound,
             self.steps,
+            self.unsound,
             self.near,
             self.length,
         ]
@@ -465,8 +469,6 @@ type DemoKey = (
 pub(crate) enum Bound {
     /// Score every demonstration.
     Full,
-    /// Do not score the demonstrations.
-    Skip,
     /// Abandon once `by_steps` exceeds the first or `missed` the second.
     Steps(f64, f64),
     /// Abandon once `missed` exceeds this.
@@ -490,7 +492,6 @@ fn score_within(
     let refused = unsound(&ops, choices.len(), chosen, feasibility);
     let (limit, max_missed) = match bound(refused) {
         Bound::Full => (f64::INFINITY, f64::INFINITY),
-        Bound::Skip => return None,
         Bound::Steps(b, m) => (b, m),
         Bound::Missed(m) => (f64::INFINITY, m),
     };
@@ -688,20 +689,18 @@ fn best_addition(
         loop {
             let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let Some(&c) = left.get(i) else { break };
-            let bound = |u: f64| {
+            let bound = |_unsound: f64| {
                 if floor > 0.0 {
-                    // Could gain on missed demonstrations whatever its soundness and steps.
+                    // Could gain on missed demonstrations whatever its other measures.
                     return Bound::Missed(max_missed);
                 }
+                // Missed cannot gain, so a set wins only by improving `by_steps`, or by tying
+                // it (within the tolerance) and improving a later measure: either way its
+                // `by_steps` stays under the ceiling, or under the round winner's when that
+                // one improves `by_steps` itself.
                 let r = round.lock().unwrap_or_else(|p| p.into_inner());
-                if u < best.unsound - tol.unsound {
-                    // Improves soundness: only a winner that does too can compete.
-                    return Bound::Missed(max_missed);
-                }
                 match *r {
-                    Some((_, _, 1)) => Bound::Skip,
-                    _ if u > best.unsound + tol.unsound => Bound::Skip,
-                    Some((_, b, 2)) => Bound::Steps(b.by_steps, max_missed),
+                    Some((_, b, 1)) => Bound::Steps(b.by_steps, max_missed),
                     _ => Bound::Steps(ceiling, max_missed),
                 }
             };
