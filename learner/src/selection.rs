@@ -463,9 +463,8 @@ type DemoKey = (
     Vec<(usize, Vec<ObjId>)>,
 );
 
-/// How far to score a set, decided once its soundness is known: in full, not at all, or until
-/// its partial `by_steps` exceeds a bound (J only grows with each demonstration, so such a set
-/// cannot beat the bound), or its partial `missed` does (likewise).
+/// How far to score a set: in full, or until its partial `by_steps` or its partial `missed`
+/// exceeds a bound (both only grow with each demonstration, so such a set cannot beat it).
 pub(crate) enum Bound {
     /// Score every demonstration.
     Full,
