@@ -1,20 +1,9 @@
 //! `ivntr learn` tells an author what to act on: a controller the demonstrations never use, one
 //! used in a handful of steps, a predicate no learned operator mentions.
 
-use std::process::{Command, Output};
+mod support;
 
-fn ivntr(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "ivntr {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
+use support::{SMALL, run_ok as ivntr};
 
 #[test]
 fn learn_warns_about_controllers_and_predicates_the_data_cannot_support() {
@@ -27,21 +16,18 @@ fn learn_warns_about_controllers_and_predicates_the_data_cannot_support() {
     let demos = dir.join("demos.json");
     let d = demos.to_str().unwrap();
     ivntr(&["demos", spec, "-n", "8", "--quiet", "-o", d]);
-    let out = ivntr(&[
+    let model = dir.join("model");
+    let mut args = vec![
         "learn",
         spec,
         "--demos",
         d,
         "-o",
-        dir.join("model").to_str().unwrap(),
-        "--unary-budget",
-        "4",
-        "--binary-budget",
-        "2",
-        "--binary-steps",
-        "100",
+        model.to_str().unwrap(),
         "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(&SMALL);
+    let out = ivntr(&args);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("warning: controller `Spin` never occurs in the demonstrations"),
@@ -60,21 +46,18 @@ fn learn_warns_about_controllers_and_predicates_the_data_cannot_support() {
     let bundled = dir.join("bundled.json");
     let b = bundled.to_str().unwrap();
     ivntr(&["demos", "satellites", "-n", "60", "--quiet", "-o", b]);
-    let out = ivntr(&[
+    let model = dir.join("bundled-model");
+    let mut args = vec![
         "learn",
         "satellites",
         "--demos",
         b,
         "-o",
-        dir.join("bundled-model").to_str().unwrap(),
-        "--unary-budget",
-        "4",
-        "--binary-budget",
-        "2",
-        "--binary-steps",
-        "100",
+        model.to_str().unwrap(),
         "--quiet",
-    ]);
+    ];
+    args.extend_from_slice(&SMALL);
+    let out = ivntr(&args);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !err.contains("never occurs") && !err.contains("is in the model but"),

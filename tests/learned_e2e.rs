@@ -8,20 +8,9 @@
 //! `cargo test --workspace --release -- --ignored heavy_`.
 
 use std::path::Path;
-use std::process::{Command, Output};
+mod support;
 
-fn ivntr(args: &[&str]) -> Output {
-    let out = Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .output()
-        .expect("runs");
-    assert!(
-        out.status.success(),
-        "ivntr {args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    out
-}
+use support::run_ok as ivntr;
 
 /// Learns `spec` from 60 demonstrations of seed 1 with 400 steps per binary candidate (the
 /// other budgets are the defaults) and returns the tasks solved of 10 train and 10 test tasks.

@@ -6,13 +6,9 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
-}
+mod support;
 
-fn ivntr(args: &[&str]) -> Output {
-    bin().args(args).output().expect("runs")
-}
+use support::{SMALL, bin, run as ivntr};
 
 fn ok(out: Output) -> Output {
     assert!(
@@ -39,16 +35,6 @@ fn scratch(name: &str) -> PathBuf {
 fn s(p: &Path) -> &str {
     p.to_str().unwrap()
 }
-
-/// Small, fast budgets: a model in seconds.
-const SMALL: [&str; 6] = [
-    "--unary-budget",
-    "4",
-    "--binary-budget",
-    "2",
-    "--binary-steps",
-    "100",
-];
 
 fn demos(dir: &Path, n: &str) -> PathBuf {
     let d = dir.join("demos.json");
