@@ -2,9 +2,9 @@
 //! `astar(lmcut())` on the same exported PDDL, Blocks problems of growing size.
 
 use crate::fail::Failure;
-use crate::planning::median;
 use ivntr_compiler::ir::Counts;
 use ivntr_compiler::{pddl, taskgen};
+use ivntr_learner::approach::median;
 use ivntr_planner::SpecAbstraction;
 use ivntr_planner::ground::AbstractTask;
 use ivntr_planner::heuristic::HeuristicKind;

@@ -2,9 +2,9 @@
 //! measured side by side on the same Satellites data (medians of repeated runs).
 
 use crate::fail::Failure;
-use crate::planning::median;
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::taskgen;
+use ivntr_learner::approach::median;
 use ivntr_learner::classifier::Activation;
 use ivntr_learner::group::Group;
 use ivntr_learner::labels::{Labels, oracle_vector};

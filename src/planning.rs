@@ -4,13 +4,12 @@ use crate::fail::{Failure, write_atomic};
 use crate::load;
 use indicatif::{ProgressBar, ProgressStyle};
 use ivntr_compiler::ir::{Dist, Domain};
-use ivntr_compiler::state::Task;
 use ivntr_compiler::{taskgen, tasks_json};
+use ivntr_learner::approach::{Approach, Ivntr, Oracle, evaluate};
 use ivntr_planner::demos;
-use ivntr_planner::execute::{oracle_plan_and_execute, plan_and_execute};
 use ivntr_planner::heuristic::HeuristicKind;
 use ivntr_planner::search::Algorithm;
-use ivntr_planner::{Outcome, PlanResult, Settings, TaskPlanner, fast_downward};
+use ivntr_planner::{Outcome, Settings, TaskPlanner, fast_downward};
 use std::io::IsTerminal;
 use std::path::Path;
 
@@ -31,8 +30,8 @@ pub fn eval_seed(seed: u64) -> Result<u64, Failure> {
 pub struct PlanArgs {
     /// The approach: `oracle` (the spec's reference abstraction) or `ivntr` (a learned model,
     /// with --model).
-    #[arg(long, default_value = "oracle")]
-    pub approach: String,
+    #[arg(long, value_enum, default_value_t = ApproachArg::Oracle)]
+    pub approach: ApproachArg,
     /// With `--approach ivntr`: the model directory written by `ivntr learn`.
     #[arg(long)]
     pub model: Option<std::path::PathBuf>,
@@ -57,6 +56,15 @@ pub struct PlanArgs {
     /// Fast Downward's `--search` argument.
     #[arg(long, default_value = "astar(lmcut())")]
     pub fd_search: String,
+}
+
+/// `--approach`: which [`Approach`] plans.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ApproachArg {
+    /// The spec's reference abstraction, operators and samplers.
+    Oracle,
+    /// A learned model (`--model DIR`, from `ivntr learn`).
+    Ivntr,
 }
 
 /// `--heuristic`
@@ -93,29 +101,28 @@ pub enum TaskPlannerArg {
 }
 
 impl PlanArgs {
-    /// The learned model the approach needs, if any.
-    pub fn model(
+    /// The approach these options name, with its model loaded.
+    pub fn approach<'d>(
         &self,
         src: &load::Source,
-        domain: &Domain,
-    ) -> Result<Option<ivntr_learner::model::Model>, Failure> {
-        match (self.approach.as_str(), &self.model) {
-            ("ivntr", Some(dir)) => crate::learning::load_model(src, domain, dir).map(Some),
-            ("ivntr", None) => Err(Failure::user(
+        domain: &'d Domain,
+    ) -> Result<Box<dyn Approach + 'd>, Failure> {
+        match (self.approach, &self.model) {
+            (ApproachArg::Ivntr, Some(dir)) => {
+                let model = crate::learning::load_model(src, domain, dir)?;
+                Ok(Box::new(Ivntr::new(domain, model)))
+            }
+            (ApproachArg::Ivntr, None) => Err(Failure::user(
                 "--approach ivntr needs --model DIR (from `ivntr learn`)",
             )),
-            (_, Some(_)) => Err(Failure::user("--model is only used with --approach ivntr")),
-            _ => Ok(None),
+            (ApproachArg::Oracle, Some(_)) => {
+                Err(Failure::user("--model is only used with --approach ivntr"))
+            }
+            (ApproachArg::Oracle, None) => Ok(Box::new(Oracle::new(domain))),
         }
     }
 
     fn settings(&self, domain: &Domain, seed: u64) -> Result<Settings, Failure> {
-        if self.approach != "oracle" && self.approach != "ivntr" {
-            return Err(Failure::user(format!(
-                "unknown approach `{}`; available: oracle, ivntr",
-                self.approach
-            )));
-        }
         let mut s = Settings::from_domain(domain, seed);
         if let Some(t) = self.timeout {
             if !(t > 0.0 && t.is_finite()) {
@@ -165,30 +172,6 @@ pub(crate) fn plan_failure(src: &load::Source, e: ivntr_planner::sesame::PlanErr
     }
 }
 
-/// Plans one task with the oracle or a learned model and executes the plan: (result, goal
-/// reached). Task `index` of a run is executed with its own noise
-/// ([`ivntr_planner::execute::execution_rng`]).
-pub(crate) fn solve_one(
-    domain: &Domain,
-    task: &Task,
-    settings: &Settings,
-    index: u64,
-    model: Option<&ivntr_learner::model::Model>,
-) -> Result<(PlanResult, bool), ivntr_planner::sesame::PlanError> {
-    match model {
-        None => oracle_plan_and_execute(domain, task, settings, index),
-        Some(m) => plan_and_execute(
-            domain,
-            &mut ivntr_learner::model::LearnedAbstraction::new(domain, m),
-            &m.operators,
-            &mut ivntr_learner::model::LearnedSampler::new(m),
-            task,
-            settings,
-            index,
-        ),
-    }
-}
-
 pub(crate) fn progress(n: u64, quiet: bool, what: &str) -> ProgressBar {
     if quiet || !std::io::stderr().is_terminal() {
         return ProgressBar::hidden();
@@ -230,10 +213,11 @@ pub fn plan_cmd(
         None => (0..all.len()).collect(),
     };
     let settings = args.settings(&domain, seed)?;
-    let model = args.model(&src, &domain)?;
+    let mut approach = args.approach(&src, &domain)?;
     let mut out = Vec::new();
     for i in chosen {
-        let (r, reached) = solve_one(&domain, &all[i], &settings, i as u64, model.as_ref())
+        let (r, reached) = approach
+            .solve(&all[i], &settings, i as u64)
             .map_err(|e| plan_failure(&src, e))?;
         if let Some(dir) = render {
             crate::render::render_plan(&domain, dir, i, &all[i], &r.actions, seed)?;
@@ -302,20 +286,6 @@ pub fn plan_cmd(
     Ok(())
 }
 
-/// The median; NaN for no values.
-pub fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        (v[n / 2 - 1] + v[n / 2]) / 2.0
-    }
-}
-
 /// `ivntr eval`
 pub fn eval_cmd(
     spec: &str,
@@ -330,40 +300,32 @@ pub fn eval_cmd(
     let tasks = taskgen::generate(&domain, dist, n, eval_seed(seed)?)
         .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
-    let model = args.model(&src, &domain)?;
+    let mut approach = args.approach(&src, &domain)?;
     let bar = progress(n, json, &format!("{} {}", domain.name, dist.name()));
-    let mut times = Vec::new();
     let mut solved = 0u64;
-    let mut failures = Vec::new();
-    for (i, t) in tasks.iter().enumerate() {
-        let (r, reached) = solve_one(&domain, t, &settings, i as u64, model.as_ref())
-            .map_err(|e| plan_failure(&src, e))?;
-        times.push(r.stats.seconds);
-        if reached {
-            solved += 1;
-        } else {
-            failures.push((i, r.outcome));
-        }
-        bar.inc(1);
-        bar.set_message(format!("{solved} solved"));
-    }
+    let e = evaluate(
+        approach.as_mut(),
+        &tasks,
+        &settings,
+        &mut |_, _, reached| {
+            solved += reached as u64;
+            bar.inc(1);
+            bar.set_message(format!("{solved} solved"));
+        },
+    )
+    .map_err(|e| plan_failure(&src, e))?;
     bar.finish_and_clear();
-    let max = times.iter().copied().fold(0.0, f64::max);
-    let med = if times.is_empty() {
-        0.0
-    } else {
-        median(times.clone())
-    };
-    let rate = if n == 0 {
-        0.0
-    } else {
-        solved as f64 / n as f64
-    };
+    let (solved, failures) = (e.solved, &e.failures);
+    let (med, max, rate) = (
+        e.median_plan_seconds(),
+        e.max_plan_seconds(),
+        e.success_rate(),
+    );
     if json {
         println!(
             "{}",
             serde_json::json!({
-                "domain": domain.name, "approach": args.approach, "dist": dist.name(), "seed": seed,
+                "domain": domain.name, "approach": approach.name(), "dist": dist.name(), "seed": seed,
                 "tasks": n, "solved": solved, "success_rate": rate,
                 "median_plan_seconds": med, "max_plan_seconds": max,
                 "failures": failures.iter().map(|(i, o)| serde_json::json!({"task": i, "outcome": o})).collect::<Vec<_>>(),
@@ -373,19 +335,19 @@ pub fn eval_cmd(
         println!(
             "{} {} {} seed {seed}: {solved}/{n} solved ({:.1}%), planning time median {:.3} s, max {:.3} s",
             domain.name,
-            args.approach,
+            approach.name(),
             dist.name(),
             100.0 * rate,
             med,
             max
         );
         let approach = match &args.model {
-            Some(m) if args.approach == "ivntr" => {
+            Some(m) if args.approach == ApproachArg::Ivntr => {
                 format!(" --approach ivntr --model {}", m.display())
             }
             _ => String::new(),
         };
-        for (i, o) in &failures {
+        for (i, o) in failures {
             println!(
                 "  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -n {n} -o t.json && ivntr plan {spec} --tasks t.json --task {i} --seed {seed}{approach})",
                 dist.name()
@@ -409,13 +371,15 @@ pub fn demos_cmd(
     let tasks = taskgen::generate(&domain, Dist::Train, n, seed)
         .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
-    let model = args.model(&src, &domain)?;
+    let mut approach = args.approach(&src, &domain)?;
     let bar = progress(n, quiet, &format!("{} demos", domain.name));
     let start = std::time::Instant::now();
     let collected = demos::collect(
         tasks,
         &mut |i, t| {
-            solve_one(&domain, t, &settings, i, model.as_ref()).map_err(|e| plan_failure(&src, e))
+            approach
+                .solve(t, &settings, i)
+                .map_err(|e| plan_failure(&src, e))
         },
         &mut |_| bar.inc(1),
     )?;

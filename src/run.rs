@@ -12,11 +12,12 @@ use crate::fail::{Failure, write_atomic};
 use crate::invent::{Budgets, InventArgs, checkpoint_key, invent_config, run_invention};
 use crate::load;
 use crate::output::{Kind, check_replaceable, holds};
-use crate::planning::{eval_seed, median, plan_failure, progress, solve_one};
+use crate::planning::{eval_seed, plan_failure, progress};
 use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::state::{State, Task};
 use ivntr_compiler::taskgen;
 use ivntr_learner::agreement::{Match, Recovery, recovery};
+use ivntr_learner::approach::{Approach, Ivntr, Oracle, evaluate as evaluate_tasks};
 use ivntr_learner::model::{Model, Source, learn_reported};
 use ivntr_learner::model_file;
 use ivntr_planner::Settings;
@@ -226,7 +227,7 @@ fn oracle_demos(
 fn evaluate(
     src: &load::Source,
     domain: &Domain,
-    model: Option<&Model>,
+    approach: &mut dyn Approach,
     tasks: &[Task],
     seed: u64,
     label: &str,
@@ -234,35 +235,33 @@ fn evaluate(
 ) -> Result<(DistRow, Vec<Vec<State>>), Failure> {
     let settings = Settings::from_domain(domain, seed);
     let bar = progress(tasks.len() as u64, quiet, label);
-    let mut row = DistRow {
-        tasks: tasks.len() as u64,
-        ..DistRow::default()
-    };
-    let mut times = Vec::new();
     let mut paths = Vec::new();
-    for (i, t) in tasks.iter().enumerate() {
-        let (r, reached) =
-            solve_one(domain, t, &settings, i as u64, model).map_err(|e| plan_failure(src, e))?;
-        times.push(r.stats.seconds);
+    let e = evaluate_tasks(approach, tasks, &settings, &mut |_, r, reached| {
         if reached {
-            row.solved += 1;
-            paths.push(r.states);
-        } else {
-            let why = if r.outcome == ivntr_planner::Outcome::Solved {
-                "solved-not-reached".to_string()
-            } else {
-                serde_json::to_value(r.outcome)
-                    .ok()
-                    .and_then(|v| v.as_str().map(String::from))
-                    .unwrap_or_default()
-            };
-            *row.failures.entry(why).or_default() += 1;
+            paths.push(r.states.clone());
         }
         bar.inc(1);
-    }
+    })
+    .map_err(|e| plan_failure(src, e))?;
     bar.finish_and_clear();
-    row.max_plan_seconds = times.iter().copied().fold(0.0, f64::max);
-    row.median_plan_seconds = if times.is_empty() { 0.0 } else { median(times) };
+    let mut row = DistRow {
+        tasks: e.tasks,
+        solved: e.solved,
+        median_plan_seconds: e.median_plan_seconds(),
+        max_plan_seconds: e.max_plan_seconds(),
+        ..DistRow::default()
+    };
+    for (_, outcome) in &e.failures {
+        let why = if *outcome == ivntr_planner::Outcome::Solved {
+            "solved-not-reached".to_string()
+        } else {
+            serde_json::to_value(outcome)
+                .ok()
+                .and_then(|v| v.as_str().map(String::from))
+                .unwrap_or_default()
+        };
+        *row.failures.entry(why).or_default() += 1;
+    }
     Ok((row, paths))
 }
 
@@ -389,11 +388,12 @@ fn run_seed(
         taskgen::generate(domain, dist, args.n, eseed).map_err(|e| Failure::user(e.to_string()))
     };
     let (train_tasks, test_tasks) = (tasks_of(Dist::Train)?, tasks_of(Dist::Test)?);
+    let mut ivntr = Ivntr::new(domain, model);
     let t = Instant::now();
     let (train, _) = evaluate(
         src,
         domain,
-        Some(&model),
+        &mut ivntr,
         &train_tasks,
         seed,
         &format!("seed {seed}: train"),
@@ -404,7 +404,7 @@ fn run_seed(
     let (test, _) = evaluate(
         src,
         domain,
-        Some(&model),
+        &mut ivntr,
         &test_tasks,
         seed,
         &format!("seed {seed}: test"),
@@ -416,7 +416,7 @@ fn run_seed(
     let (oracle_train, _) = evaluate(
         src,
         domain,
-        None,
+        &mut Oracle::new(domain),
         &train_tasks,
         seed,
         &format!("seed {seed}: oracle train"),
@@ -441,13 +441,14 @@ fn run_seed(
     let (_, oracle_paths) = evaluate(
         src,
         domain,
-        None,
+        &mut Oracle::new(domain),
         &test_tasks,
         seed,
         &format!("seed {seed}: oracle test plans"),
         quiet,
     )?;
     let test_states: Vec<&State> = oracle_paths.iter().flatten().collect();
+    let model = ivntr.into_model();
     let recovery = recovery_rows(domain, &model, &heldout, &test_states)?;
     sec.agreement = t.elapsed().as_secs_f64();
 

@@ -17,6 +17,7 @@
 pub mod acceptance;
 pub mod advice;
 pub mod agreement;
+pub mod approach;
 pub mod classifier;
 pub mod dense;
 pub mod feasibility;

@@ -1,24 +1,24 @@
 //! A learned model plans and solves tasks: classifiers trained on the oracle predicates'
 //! effect vectors form a pool, selection picks from it, operators and samplers are
-//! learned from the demonstrations, and SeSamE plans with them on held-out train tasks; every
-//! plan is executed in the simulator and the goal checked.
+//! learned from the demonstrations, and SeSamE plans with them on held-out train tasks, beside
+//! the oracle through the same evaluation ([`ivntr_learner::approach::evaluate`]); every plan
+//! is executed in the simulator and the goal checked.
 
 mod common;
 use common::{demos, domain};
-use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::ir::Dist;
+use ivntr_compiler::state::Task;
 use ivntr_compiler::taskgen::generate_one;
+use ivntr_learner::approach::{Approach, Ivntr, Oracle, evaluate};
 use ivntr_learner::group::Group;
 use ivntr_learner::labels::{Labels, oracle_vector};
-use ivntr_learner::model::{LearnConfig, LearnedAbstraction, LearnedSampler, learn};
+use ivntr_learner::model::{LearnConfig, LearnedAbstraction, learn};
 use ivntr_learner::pool::{Base, Invented, Pool};
 use ivntr_learner::search::{GroupData, SearchConfig};
 use ivntr_learner::training::{Job, TrainConfig, train_stack};
 use ivntr_learner::transitions::Transitions;
 use ivntr_learner::variants::{Form, Quantifier};
-use ivntr_planner::execute::execute;
-use ivntr_planner::{Abstraction, Outcome, Settings, plan};
-use rand::SeedableRng;
+use ivntr_planner::{Abstraction, Settings};
 
 #[test]
 fn a_learned_satellites_model_solves_train_tasks() {
@@ -167,35 +167,40 @@ fn solves_train_tasks(d: ivntr_compiler::ir::Domain) {
     }
     assert!(checked > 100, "{checked} atoms compared");
 
-    let mut machine = Machine::new(&d);
-    let mut solved = 0;
+    // The evaluation tasks of seed 0, never a demonstration task, planned by the learned model
+    // and by the oracle through the same evaluation.
     let n = 10;
-    for i in 0..n {
-        // The evaluation tasks of seed 0, never a demonstration task.
-        let task = generate_one(
-            &d,
-            Dist::Train,
-            ivntr_planner::protocol::eval_seed(0).unwrap(),
-            i,
-        )
+    let tasks: Vec<Task> = (0..n)
+        .map(|i| {
+            generate_one(
+                &d,
+                Dist::Train,
+                ivntr_planner::protocol::eval_seed(0).unwrap(),
+                i,
+            )
+            .unwrap()
+        })
+        .collect();
+    let settings = Settings::from_domain(&d, 0);
+    let (mut learned, mut oracle) = (Ivntr::new(&d, model), Oracle::new(&d));
+    let mut solved = Vec::new();
+    for approach in [&mut learned as &mut dyn Approach, &mut oracle] {
+        let name = approach.name();
+        let e = evaluate(approach, &tasks, &settings, &mut |i, r, reached| {
+            eprintln!(
+                "{name} task {i}: {:?} {:?}, goal {reached}",
+                r.outcome, r.detail
+            )
+        })
         .unwrap();
-        let r = plan(
-            &d,
-            &mut LearnedAbstraction::new(&d, &model),
-            &model.operators,
-            &mut LearnedSampler::new(&model),
-            &task,
-            &Settings::from_domain(&d, 0),
-        )
-        .unwrap();
-        eprintln!("task {i}: {:?} {:?}", r.outcome, r.detail);
-        if r.outcome == Outcome::Solved {
-            let mut rng = Rng::seed_from_u64(0);
-            let (_, reached) = execute(&mut machine, &task, &r.actions, &mut rng).unwrap();
-            solved += reached as usize;
-        }
+        assert_eq!(e.tasks, n);
+        assert_eq!(e.plan_seconds.len() as u64, n);
+        assert_eq!(e.solved + e.failures.len() as u64, n);
+        eprintln!("{name}: solved {}/{n}", e.solved);
+        solved.push(e.solved);
     }
-    eprintln!("solved {solved}/{n}");
+    let (solved, oracle_solved) = (solved[0], solved[1]);
+    assert!(oracle_solved >= 9, "the oracle: {oracle_solved}/{n}");
     // A floor, not the target (Table I: 99.2% train): these classifiers see only 100
     // demonstrations, and a MoveTo proposal the Sees classifier misjudges fails Calibrate's
     // guard (8/10 when written).

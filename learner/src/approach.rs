@@ -1,0 +1,223 @@
+//! Approaches: what plans a task, and the one evaluation every approach goes through.
+//!
+//! An [`Approach`] solves a task within the planner's budget ([`Settings`]): it plans, executes
+//! the plan in the simulator with the task's own noise, and checks the goal
+//! ([`ivntr_planner::execute::plan_and_execute`]). [`evaluate`] runs one over tasks and counts
+//! the goals reached: success is executed, never predicted. Two approaches exist today,
+//! [`Oracle`] (the spec's reference abstraction, operators and samplers) and [`Ivntr`] (a
+//! model learned from demonstrations); a baseline is one more implementation, and every command
+//! that plans takes any of them.
+
+use crate::classifier::Error;
+use crate::model::{LearnConfig, LearnReport, LearnedAbstraction, LearnedSampler, Model};
+use crate::model_file::{self, LoadError, ModelFiles};
+use crate::pool::Pool;
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::state::Task;
+use ivntr_planner::demos::Demo;
+use ivntr_planner::execute::{oracle_plan_and_execute, plan_and_execute};
+use ivntr_planner::sesame::PlanError;
+use ivntr_planner::{Outcome, PlanResult, Settings};
+
+/// Something that plans tasks of one domain.
+pub trait Approach {
+    /// The approach's name, as `--approach` spells it and reports print it.
+    fn name(&self) -> &'static str;
+
+    /// Plans `task`, the `index`-th task of a run, within `settings`' budget and executes the
+    /// plan found: the planning result and whether the goal holds after execution (`false`
+    /// when no plan was found). Execution meets the noise of task `index`
+    /// ([`ivntr_planner::execute::execution_rng`]).
+    fn solve(
+        &mut self,
+        task: &Task,
+        settings: &Settings,
+        index: u64,
+    ) -> Result<(PlanResult, bool), PlanError>;
+}
+
+/// The spec's own reference abstraction: every predicate it declares, its oracle operators and
+/// samplers. It learns nothing; it is what demonstrations are collected with and the upper
+/// bound the learned approaches are measured against.
+pub struct Oracle<'d> {
+    domain: &'d Domain,
+}
+
+impl<'d> Oracle<'d> {
+    /// The oracle of `domain`.
+    pub fn new(domain: &'d Domain) -> Self {
+        Oracle { domain }
+    }
+}
+
+impl Approach for Oracle<'_> {
+    fn name(&self) -> &'static str {
+        "oracle"
+    }
+
+    fn solve(
+        &mut self,
+        task: &Task,
+        settings: &Settings,
+        index: u64,
+    ) -> Result<(PlanResult, bool), PlanError> {
+        oracle_plan_and_execute(self.domain, task, settings, index)
+    }
+}
+
+/// IVNTR: invented predicates selected by the planning objective, with the operators and
+/// samplers learned for them ([`crate::model`]).
+pub struct Ivntr<'d> {
+    domain: &'d Domain,
+    model: Model,
+}
+
+impl<'d> Ivntr<'d> {
+    /// Learns from demonstrations and a candidate pool (selection, operators, samplers), with
+    /// the wall time of each stage and advice on the data.
+    pub fn learn(
+        domain: &'d Domain,
+        demos: &[Demo],
+        pool: Pool,
+        cfg: &LearnConfig,
+    ) -> Result<(Self, LearnReport), Error> {
+        let (model, report) = crate::model::learn_reported(domain, demos, pool, cfg)?;
+        Ok((Ivntr { domain, model }, report))
+    }
+
+    /// A learned model of `domain`.
+    pub fn new(domain: &'d Domain, model: Model) -> Self {
+        Ivntr { domain, model }
+    }
+
+    /// Loads a model from the bytes of its files (what [`Ivntr::files`] gave), checking that
+    /// it was learned from `spec_text`.
+    pub fn load(
+        domain: &'d Domain,
+        spec_text: &str,
+        manifest: &str,
+        classifiers: &[u8],
+        samplers: &[u8],
+    ) -> Result<Self, LoadError> {
+        let model = model_file::decode(domain, spec_text, manifest, classifiers, samplers)?;
+        Ok(Ivntr { domain, model })
+    }
+
+    /// The model's files: manifest, classifier and sampler weights, and the learned PDDL
+    /// domain. `seed` is recorded in the manifest.
+    pub fn files(&self, spec_text: &str, seed: u64) -> Result<ModelFiles, Error> {
+        model_file::encode(self.domain, &self.model, spec_text, seed)
+    }
+
+    /// The learned model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The learned model, taken out.
+    pub fn into_model(self) -> Model {
+        self.model
+    }
+}
+
+impl Approach for Ivntr<'_> {
+    fn name(&self) -> &'static str {
+        "ivntr"
+    }
+
+    fn solve(
+        &mut self,
+        task: &Task,
+        settings: &Settings,
+        index: u64,
+    ) -> Result<(PlanResult, bool), PlanError> {
+        let m = &self.model;
+        plan_and_execute(
+            self.domain,
+            &mut LearnedAbstraction::new(self.domain, m),
+            &m.operators,
+            &mut LearnedSampler::new(m),
+            task,
+            settings,
+            index,
+        )
+    }
+}
+
+/// What [`evaluate`] measured over a list of tasks.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Evaluation {
+    /// Tasks attempted.
+    pub tasks: u64,
+    /// Tasks whose goal held after executing the plan.
+    pub solved: u64,
+    /// Planning time of each task, in task order (seconds).
+    pub plan_seconds: Vec<f64>,
+    /// The tasks not solved, with the planner's outcome: [`Outcome::Solved`] there means a
+    /// plan was found but its execution did not reach the goal.
+    pub failures: Vec<(usize, Outcome)>,
+}
+
+impl Evaluation {
+    /// Solved tasks as a fraction of those attempted (0 for none).
+    pub fn success_rate(&self) -> f64 {
+        if self.tasks == 0 {
+            0.0
+        } else {
+            self.solved as f64 / self.tasks as f64
+        }
+    }
+
+    /// The median planning time (0 for no tasks).
+    pub fn median_plan_seconds(&self) -> f64 {
+        if self.plan_seconds.is_empty() {
+            0.0
+        } else {
+            median(self.plan_seconds.clone())
+        }
+    }
+
+    /// The longest planning time (0 for no tasks).
+    pub fn max_plan_seconds(&self) -> f64 {
+        self.plan_seconds.iter().copied().fold(0.0, f64::max)
+    }
+}
+
+/// Plans and executes each task with `approach` (task `i` with index `i`), calling `each` with
+/// every task's index, planning result and whether its goal was reached.
+pub fn evaluate(
+    approach: &mut dyn Approach,
+    tasks: &[Task],
+    settings: &Settings,
+    each: &mut dyn FnMut(usize, &PlanResult, bool),
+) -> Result<Evaluation, PlanError> {
+    let mut e = Evaluation {
+        tasks: tasks.len() as u64,
+        ..Evaluation::default()
+    };
+    for (i, t) in tasks.iter().enumerate() {
+        let (r, reached) = approach.solve(t, settings, i as u64)?;
+        e.plan_seconds.push(r.stats.seconds);
+        if reached {
+            e.solved += 1;
+        } else {
+            e.failures.push((i, r.outcome));
+        }
+        each(i, &r, reached);
+    }
+    Ok(e)
+}
+
+/// The median; NaN for no values.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
