@@ -5,31 +5,17 @@ use crate::fail::Failure;
 use ivntr_compiler::ir::Counts;
 use ivntr_compiler::{pddl, taskgen};
 use ivntr_learner::approach::median;
-use ivntr_planner::SpecAbstraction;
 use ivntr_planner::ground::AbstractTask;
 use ivntr_planner::heuristic::HeuristicKind;
 use ivntr_planner::search::{Algorithm, SkeletonSearch};
-use std::process::Command;
+use ivntr_planner::{SpecAbstraction, fast_downward};
+use std::path::Path;
 use std::time::{Duration, Instant};
 
 struct Row {
     blocks: u64,
     ours: Vec<(f64, u64, usize)>,
     fd: Vec<Option<(f64, f64, u64, usize)>>,
-}
-
-/// The number right after `key` on the last line of FD's log that has one
-/// (`Search time: 0.01s`, `Expanded 12 state(s).`).
-fn fd_number(log: &str, key: &str) -> Option<f64> {
-    log.lines().rev().find_map(|line| {
-        let rest = &line[line.find(key)? + key.len()..];
-        let num: String = rest
-            .trim_start()
-            .chars()
-            .take_while(|c| c.is_ascii_digit() || *c == '.')
-            .collect();
-        num.parse().ok()
-    })
 }
 
 /// Which pair of planners to compare.
@@ -135,27 +121,23 @@ pub fn bench(
                     .map_err(|e| Failure::user(e.to_string()))?,
             )
             .map_err(|e| Failure::user(e.to_string()))?;
-            let start = Instant::now();
-            let out = Command::new(&fd[0])
-                .args(&fd[1..])
-                .current_dir(&dir)
-                .arg("--overall-time-limit")
-                .arg(format!("{}s", timeout.ceil() as u64))
-                .arg("--plan-file")
-                .arg(format!("plan{n}-{i}"))
-                .arg("domain.pddl")
-                .arg(&problem)
-                .args(["--search", fd_search])
-                .output()
-                .map_err(|e| Failure::user(format!("cannot run Fast Downward: {e}")))?;
-            let wall = start.elapsed().as_secs_f64();
-            let log = String::from_utf8_lossy(&out.stdout);
-            let r = log.contains("Solution found").then(|| {
-                let search = fd_number(&log, "Search time:").unwrap_or(f64::NAN);
-                let expanded = fd_number(&log, "Expanded ").unwrap_or(0.0) as u64;
-                let len = fd_number(&log, "Plan length:").unwrap_or(0.0) as usize;
-                (wall, search, expanded, len)
+            let out = fast_downward::run(
+                fd,
+                &dir,
+                Path::new("domain.pddl"),
+                &problem,
+                Path::new(&format!("plan{n}-{i}")),
+                fd_search,
+                Some(timeout),
+            )
+            .map_err(Failure::user)?;
+            let r = out.log.contains("Solution found").then(|| {
+                let search = out.number("Search time:").unwrap_or(f64::NAN);
+                let expanded = out.number("Expanded ").unwrap_or(0.0) as u64;
+                let len = out.number("Plan length:").unwrap_or(0.0) as usize;
+                (out.seconds, search, expanded, len)
             });
+            let wall = out.seconds;
             eprintln!(
                 "  {n} blocks #{i}: FD {:.3} s wall{}",
                 wall,

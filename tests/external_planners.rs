@@ -5,6 +5,7 @@
 //! path of VAL's `Validate`. Without them the test says so and passes, unless
 //! `IVNTR_REQUIRE_EXTERNAL=1` (CI), where a missing tool fails it.
 
+use ivntr_planner::fast_downward::{self, Ending};
 use std::process::Command;
 
 fn tool(var: &str) -> Option<Vec<String>> {
@@ -37,19 +38,19 @@ fn solve_and_validate(
     plan: &std::path::Path,
     what: &str,
 ) {
-    let out = Command::new(&fd[0])
-        .args(&fd[1..])
-        .current_dir(dir)
-        .arg("--plan-file")
-        .arg(plan)
-        .arg(dir.join("domain.pddl"))
-        .arg(problem)
-        .args(["--search", "astar(lmcut())"])
-        .output()
-        .expect("runs Fast Downward");
-    let log = String::from_utf8_lossy(&out.stdout);
+    let out = fast_downward::run(
+        fd,
+        dir,
+        &dir.join("domain.pddl"),
+        problem,
+        plan,
+        "astar(lmcut())",
+        None,
+    )
+    .expect("runs Fast Downward");
+    let log = &out.log;
     assert!(
-        out.status.success() && log.contains("Solution found"),
+        out.ending() == Ending::Plan && log.contains("Solution found"),
         "{what}: {log}"
     );
     let v = Command::new(&val[0])
@@ -180,21 +181,17 @@ fn our_optimal_plans_match_fast_downward_and_pass_val() {
             );
 
             let fd_plan = dir.join(format!("fd-{i:03}"));
-            let out = Command::new(&fd[0])
-                .args(&fd[1..])
-                .current_dir(&dir)
-                .arg("--plan-file")
-                .arg(&fd_plan)
-                .arg(dir.join("domain.pddl"))
-                .arg(&problem)
-                .args(["--search", "astar(lmcut())"])
-                .output()
-                .unwrap();
-            assert!(
-                out.status.success(),
-                "{name} {i}: {}",
-                String::from_utf8_lossy(&out.stdout)
-            );
+            let out = fast_downward::run(
+                &fd,
+                &dir,
+                &dir.join("domain.pddl"),
+                &problem,
+                &fd_plan,
+                "astar(lmcut())",
+                None,
+            )
+            .unwrap();
+            assert!(out.ending() == Ending::Plan, "{name} {i}: {}", out.log);
             let fd_len = std::fs::read_to_string(&fd_plan)
                 .unwrap()
                 .lines()
@@ -319,8 +316,8 @@ fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
 /// valid plan of its own task.
 #[test]
 fn concurrent_fast_downward_calls_do_not_share_files() {
+    use ivntr_planner::SpecAbstraction;
     use ivntr_planner::ground::AbstractTask;
-    use ivntr_planner::{SpecAbstraction, fast_downward};
     let Some(fd) = tool("IVNTR_FAST_DOWNWARD") else {
         eprintln!("skipped: set IVNTR_FAST_DOWNWARD (see .ci/run)");
         return;

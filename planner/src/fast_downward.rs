@@ -10,7 +10,7 @@ use ivntr_compiler::ir::Domain;
 use ivntr_compiler::pddl;
 use ivntr_compiler::state::Objects;
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::sync::atomic::{AtomicU64, Ordering};
 use std::time::Instant;
@@ -180,8 +180,110 @@ pub fn solve(
     result
 }
 
-/// Fast Downward's driver exit codes (its documentation): 0 plan found, 10–12 proved unsolvable
-/// or search incomplete, 22–24 out of memory or time; anything else is an error.
+/// What one Fast Downward call did ([`run`]).
+#[derive(Clone, Debug)]
+pub struct Run {
+    /// The driver's exit code (`None` when killed by a signal).
+    pub code: Option<i32>,
+    /// Its standard output: the search log.
+    pub log: String,
+    /// Its standard error.
+    pub stderr: String,
+    /// Wall-clock seconds of the call.
+    pub seconds: f64,
+}
+
+/// How a Fast Downward call ended, by the driver's exit codes (its documentation).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Ending {
+    /// Exit 0: a plan was found and written.
+    Plan,
+    /// Exit 10–12 (proved unsolvable, or search incomplete) or 22–24 (out of memory or time).
+    NoPlan,
+    /// Any other exit: an error, with the last lines of its output.
+    Failed(String),
+}
+
+impl Run {
+    /// How the call ended.
+    pub fn ending(&self) -> Ending {
+        match self.code {
+            Some(0) => Ending::Plan,
+            Some(10..=12) | Some(22..=24) => Ending::NoPlan,
+            code => {
+                let tail: Vec<&str> = (self.log.lines())
+                    .chain(self.stderr.lines())
+                    .filter(|l| !l.trim().is_empty())
+                    .rev()
+                    .take(5)
+                    .collect();
+                let code = code
+                    .map(|c| c.to_string())
+                    .unwrap_or_else(|| "a signal".into());
+                Ending::Failed(format!(
+                    "Fast Downward failed (exit {code}): {}",
+                    tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
+                ))
+            }
+        }
+    }
+
+    /// The number after `label` on the last line of the search log that has one (`Search
+    /// time:`, `Expanded `, `Plan length:`).
+    pub fn number(&self, label: &str) -> Option<f64> {
+        self.log.lines().rev().find_map(|line| {
+            let rest = &line[line.find(label)? + label.len()..];
+            let num: String = rest
+                .trim_start()
+                .chars()
+                .take_while(|c| c.is_ascii_digit() || *c == '.')
+                .collect();
+            num.parse().ok()
+        })
+    }
+}
+
+/// Runs Fast Downward (`command`, from [`command`]) in `dir` on PDDL files with the search
+/// `search` (e.g. `astar(lmcut())`), writing its plan to `plan_file` (anytime searches write
+/// `plan_file.1`, `.2`, …), within `time_limit` seconds if given. The one place that starts
+/// Fast Downward: the skeleton backend ([`solve`]), `ivntr bench` and the external-tool tests
+/// call it.
+pub fn run(
+    command: &[String],
+    dir: &Path,
+    domain_file: &Path,
+    problem_file: &Path,
+    plan_file: &Path,
+    search: &str,
+    time_limit: Option<f64>,
+) -> Result<Run, String> {
+    let (program, args) = command
+        .split_first()
+        .ok_or("the Fast Downward command is empty")?;
+    let mut cmd = Command::new(program);
+    cmd.args(args).current_dir(dir);
+    if let Some(t) = time_limit {
+        cmd.arg("--overall-time-limit")
+            .arg(format!("{}s", t.ceil().max(1.0) as u64));
+    }
+    let start = Instant::now();
+    let out = cmd
+        .arg("--plan-file")
+        .arg(plan_file)
+        .arg(domain_file)
+        .arg(problem_file)
+        .args(["--search", search])
+        .output()
+        .map_err(|e| format!("cannot run Fast Downward (`{}`): {e}", command.join(" ")))?;
+    Ok(Run {
+        code: out.status.code(),
+        log: String::from_utf8_lossy(&out.stdout).into_owned(),
+        stderr: String::from_utf8_lossy(&out.stderr).into_owned(),
+        seconds: start.elapsed().as_secs_f64(),
+    })
+}
+
+/// [`solve`] in `dir`.
 #[allow(clippy::too_many_arguments)]
 fn run_in(
     dir: &std::path::Path,
@@ -205,20 +307,17 @@ fn run_in(
     if left <= 0.0 {
         return Ok(None);
     }
-    let out = Command::new(&command[0])
-        .args(&command[1..])
-        .current_dir(dir)
-        .arg("--overall-time-limit")
-        .arg(format!("{}s", left.ceil() as u64))
-        .arg("--plan-file")
-        .arg("plan")
-        .arg("domain.pddl")
-        .arg("problem.pddl")
-        .args(["--search", search])
-        .output()
-        .map_err(|e| format!("cannot run Fast Downward (`{}`): {e}", command.join(" ")))?;
-    match out.status.code() {
-        Some(0) => {
+    let fd = run(
+        command,
+        dir,
+        Path::new("domain.pddl"),
+        Path::new("problem.pddl"),
+        Path::new("plan"),
+        search,
+        Some(left),
+    )?;
+    match fd.ending() {
+        Ending::Plan => {
             // Anytime configurations write plan.1, plan.2, ...: the last is the best.
             let mut plans: Vec<(u64, PathBuf)> = std::fs::read_dir(dir)
                 .map_err(|e| e.to_string())?
@@ -241,24 +340,7 @@ fn run_in(
                 .map_err(|e| format!("cannot read Fast Downward's plan: {e}"))?;
             parse_plan(&text, task, objects).map(Some)
         }
-        Some(10..=12) | Some(22..=24) => Ok(None),
-        code => {
-            let log = String::from_utf8_lossy(&out.stdout);
-            let err = String::from_utf8_lossy(&out.stderr);
-            let tail: Vec<&str> = log
-                .lines()
-                .chain(err.lines())
-                .filter(|l| !l.trim().is_empty())
-                .rev()
-                .take(5)
-                .collect();
-            let code = code
-                .map(|c| c.to_string())
-                .unwrap_or_else(|| "a signal".into());
-            Err(format!(
-                "Fast Downward failed (exit {code}): {}",
-                tail.into_iter().rev().collect::<Vec<_>>().join(" | ")
-            ))
-        }
+        Ending::NoPlan => Ok(None),
+        Ending::Failed(why) => Err(why),
     }
 }
