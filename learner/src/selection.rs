@@ -263,23 +263,28 @@ pub fn operators_for(
 ///
 /// Sets compare by `missed` first: a demonstration is proof that its task can be solved, so a
 /// set whose operators cannot even reach its goal is wrong about the domain, however few
-/// groundings it lets through that the simulator refuses. Then `by_steps`, then soundness, then
-/// `by_near`, then `by_length`. Soundness used to come first; it then let Satellites
-/// (development seed 2) add a "has not taken a reading yet" flag that every Use* operator
-/// deletes and none adds, and a camera precondition on having shot chemical X oneself: both
-/// forbid refused groundings, and together they left 28 of the first 100 demonstrations
-/// unreachable and 34% of train tasks unsolved. And with 60 or 200 demonstrations (seed 1) it
-/// added a binary "not yet calibrated at o" that cost a demonstration's exact skeleton, whose
-/// classifier failed on the larger test tasks (2/10 solved); with `by_steps` before soundness,
-/// 9/10 and 10/10. Soundness still decides between sets that reproduce the demonstrations
-/// equally well (Conveyor's "pusher free"). Length alone is satisfied by a
-/// skeleton padded with a useless step, which made Satellites' selection skip HasChemY and its
-/// infrared readings fail. But `by_steps` moves only once some skeleton reproduces a
-/// demonstration exactly, which can take several predicates at once: in a domain whose steps
-/// choose among interchangeable objects (which free pad to land on), every set one predicate
-/// away from the start had the upper bound for every demonstration, and `by_length` then chose
-/// flags that shorten skeletons (a nullary "something flew" predicate) over the predicates the
-/// plans need. `by_near` counts each step closer to the demonstration, one predicate at a time.
+/// groundings it lets through that the simulator refuses. Then by the planning cost
+/// ([`Score::cost`]), `by_steps` × (`unsound` + 1), then `by_near`, then `by_length`.
+///
+/// Soundness and `by_steps` are weighed against each other rather than ranked, because either
+/// strict order failed. Soundness first let Satellites (development seed 2) add a "has not
+/// taken a reading yet" flag that every Use* operator deletes and none adds, and a camera
+/// precondition on having shot chemical X oneself: both forbid refused groundings, and together
+/// they left 28 of the first 100 demonstrations unreachable (the `missed` measure now rejects
+/// that); and with 60 or 200 demonstrations (seed 1) it added a binary "not yet calibrated at
+/// o" that cut the refused groundings allowed by a fifth but multiplied `by_steps` by 4.7, and
+/// whose classifier failed on the larger test tasks (2/10 solved). `by_steps` first, in turn,
+/// left out Drones' OnPad and PadFree, wanted for soundness alone (they cut the refused
+/// groundings allowed from 1452 to 136, with `by_steps` unchanged), because a "left this pad"
+/// predicate moved `by_steps` by 12% first (development seed 1: 60% train, 0% test; with the
+/// cost, 100% and 100%). Length alone is satisfied by a skeleton padded with a useless step,
+/// which made Satellites' selection skip HasChemY and its infrared readings fail. But
+/// `by_steps` moves only once some skeleton reproduces a demonstration exactly, which can take
+/// several predicates at once: in a domain whose steps choose among interchangeable objects
+/// (which free pad to land on), every set one predicate away from the start had the upper
+/// bound for every demonstration, and `by_length` then chose flags that shorten skeletons (a
+/// nullary "something flew" predicate) over the predicates the plans need. `by_near` counts
+/// each step closer to the demonstration, one predicate at a time.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Score {
     /// Demonstrations for which no skeleton was found (unreachable, or beyond the search
@@ -297,26 +302,30 @@ pub struct Score {
 }
 
 impl Score {
-    /// Whether `self` is better than `other` (lexicographic: missed demonstrations, steps,
-    /// soundness, nearness, length).
+    /// Whether `self` is better than `other` (lexicographic: missed demonstrations, cost,
+    /// nearness, length).
     pub fn better(&self, other: &Score) -> bool {
         self.tiers() < other.tiers()
     }
 
-    fn tiers(&self) -> [f64; TIERS] {
-        [
-            self.missed,
-            self.by_steps,
-            self.unsound,
-            self.by_near,
-            self.by_length,
-        ]
+    /// The planning cost: `by_steps` × (`unsound` + 1). The search effort to reach the
+    /// demonstrations' skeletons and the groundings allowed that the simulator refuses trade
+    /// against each other relatively — halving the refused groundings is worth doubling the
+    /// expected nodes — since at planning time each refused grounding the operators allow is a
+    /// skeleton branch that refinement must sample and abandon.
+    pub fn cost(&self) -> f64 {
+        self.by_steps * (self.unsound + 1.0)
     }
 
-    /// How `self` improves on `other` within `tol`: the first of the five measures that differs
+    fn tiers(&self) -> [f64; TIERS] {
+        [self.missed, self.cost(), self.by_near, self.by_length]
+    }
+
+    /// How `self` improves on `other` within `tol`: the first of the four measures that differs
     /// by more than its tolerance decides — `Some(k)` if it is lower there (k = 0 missed,
-    /// 1 steps, 2 soundness, 3 nearness, 4 length), `None` if it is higher or none differs. Differences within the
-    /// tolerance are noise of the estimate: the next measure then tells the sets apart.
+    /// 1 cost, 2 nearness, 3 length), `None` if it is higher or none differs. Differences
+    /// within the tolerance are noise of the estimate: the next measure then tells the sets
+    /// apart.
     pub fn gain(&self, other: &Score, tol: &Tolerance) -> Option<usize> {
         let (a, b, t) = (self.tiers(), other.tiers(), tol.tiers());
         for k in 0..TIERS {
@@ -336,10 +345,8 @@ impl Score {
 pub struct Tolerance {
     /// For `missed`.
     pub missed: f64,
-    /// For `by_steps`.
-    pub steps: f64,
-    /// For `unsound`.
-    pub unsound: f64,
+    /// For the planning cost ([`Score::cost`]).
+    pub cost: f64,
     /// For `by_near`.
     pub near: f64,
     /// For `by_length`.
@@ -351,35 +358,28 @@ impl Tolerance {
     /// [`RELATIVE_TOLERANCE`] of the current value: with interchangeable objects (which free pad
     /// to land on, which drone photographs which site) whether a demonstration's exact skeleton
     /// is among the first few found is partly luck of the search order, and a set that makes
-    /// skeletons much nearer the demonstrations could lose a demonstration or two to it.
-    /// Soundness counts refused groundings: one fewer is a gain, or [`RELATIVE_TOLERANCE`] of
-    /// those still allowed, whichever is more. Missed demonstrations: [`MISSED_TOLERANCE`] of
-    /// those scored, or one, whichever is more, so that a classifier wrong in one
-    /// demonstration's state does not keep the right predicate out.
+    /// skeletons much nearer the demonstrations could lose a demonstration or two to it. The
+    /// cost scales `by_steps` by the refused groundings allowed, and so does its absolute
+    /// tolerance. Missed demonstrations: [`MISSED_TOLERANCE`] of those scored, or one,
+    /// whichever is more, so that a classifier wrong in one demonstration's state does not
+    /// keep the right predicate out.
     pub fn new(best: &Score, demos: usize, min_gain: f64) -> Self {
         let abs = min_gain * demos as f64;
         Tolerance {
             missed: (MISSED_TOLERANCE * demos as f64).max(0.5),
-            steps: abs.max(RELATIVE_TOLERANCE * best.by_steps),
-            unsound: (RELATIVE_TOLERANCE * best.unsound).max(0.5),
+            cost: (abs * (best.unsound + 1.0)).max(RELATIVE_TOLERANCE * best.cost()),
             near: abs,
             length: abs.max(RELATIVE_TOLERANCE * best.by_length),
         }
     }
 
     fn tiers(&self) -> [f64; TIERS] {
-        [
-            self.missed,
-            self.steps,
-            self.unsound,
-            self.near,
-            self.length,
-        ]
+        [self.missed, self.cost, self.near, self.length]
     }
 }
 
 /// The measures of a [`Score`], in the order they decide.
-const TIERS: usize = 5;
+const TIERS: usize = 4;
 
 /// Differences of J below this fraction count as ties ([`Tolerance::new`]).
 pub const RELATIVE_TOLERANCE: f64 = 0.01;
@@ -652,10 +652,10 @@ pub struct Step {
 /// `None` when none improves.
 ///
 /// Candidates are scored on `cfg.threads` workers. Each score is abandoned part way once its
-/// partial `by_steps` exceeds what could still win — the round's winner when that one improves
-/// `by_steps` itself, else what is within the tolerance of `best` — which is exact, as J only
-/// grows demonstration by demonstration: the answer is the same for every thread count and
-/// order of completion.
+/// partial cost exceeds what could still win — the round's winner's when that one improves the
+/// cost itself, else what is within the tolerance of `best` — which is exact, as soundness is
+/// known before any demonstration is planned and J only grows demonstration by demonstration:
+/// the answer is the same for every thread count and order of completion.
 #[allow(clippy::too_many_arguments)]
 fn best_addition(
     domain: &Domain,
@@ -673,10 +673,10 @@ fn best_addition(
     let next = std::sync::atomic::AtomicUsize::new(0);
     // The round's winner: index, score and the measure it improves.
     let round: std::sync::Mutex<Option<(usize, Score, usize)>> = std::sync::Mutex::new(None);
-    let ceiling = best.by_steps + tol.steps;
+    let ceiling = best.cost() + tol.cost;
     let rank = |j: &Score, k: usize, i: usize| {
         let t = j.tiers();
-        (k, t[k], t[0], t[1], t[2], t[3], t[4], i)
+        (k, t[k], t[0], t[1], t[2], t[3], i)
     };
     // A set that misses more demonstrations than this cannot gain (missed is the first measure,
     // and only grows with each demonstration). One that misses fewer than `floor` gains there
@@ -688,20 +688,21 @@ fn best_addition(
         loop {
             let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let Some(&c) = left.get(i) else { break };
-            let bound = |_unsound: f64| {
+            let bound = |unsound: f64| {
                 if floor > 0.0 {
                     // Could gain on missed demonstrations whatever its other measures.
                     return Bound::Missed(max_missed);
                 }
-                // Missed cannot gain, so a set wins only by improving `by_steps`, or by tying
-                // it (within the tolerance) and improving a later measure: either way its
-                // `by_steps` stays under the ceiling, or under the round winner's when that
-                // one improves `by_steps` itself.
+                // Missed cannot gain, so a set wins only by improving the cost, or by tying it
+                // (within the tolerance) and improving a later measure: either way its cost
+                // stays under the ceiling, or under the round winner's when that one improves
+                // the cost itself. With its soundness known, that bounds its `by_steps`.
                 let r = round.lock().unwrap_or_else(|p| p.into_inner());
-                match *r {
-                    Some((_, b, 1)) => Bound::Steps(b.by_steps, max_missed),
-                    _ => Bound::Steps(ceiling, max_missed),
-                }
+                let cost = match *r {
+                    Some((_, b, 1)) => b.cost(),
+                    _ => ceiling,
+                };
+                Bound::Steps(cost / (unsound + 1.0), max_missed)
             };
             let mut with = chosen.to_vec();
             with.push(c);
