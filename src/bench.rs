@@ -12,6 +12,36 @@ use ivntr_planner::{SpecAbstraction, fast_downward};
 use std::path::Path;
 use std::time::{Duration, Instant};
 
+/// The options of `ivntr bench`.
+#[derive(clap::Args, Debug)]
+pub struct BenchCmd {
+    /// Numbers of blocks.
+    #[arg(long, value_delimiter = ',', default_value = "6,10,15,20")]
+    pub blocks: Vec<u64>,
+    /// Problems per size.
+    #[arg(long, default_value_t = 5)]
+    pub problems: u64,
+    /// Seconds per problem and planner.
+    #[arg(long, default_value_t = 60.0)]
+    pub timeout: f64,
+    /// Seed of the problems.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Optimal (A* + LM-cut) or satisficing (GBFS + hFF) planners.
+    #[arg(long, value_enum, default_value_t = crate::bench::Config::Optimal)]
+    pub config: crate::bench::Config,
+    /// Instead: classifier training throughput (samples per second of one step) per
+    /// configuration, side by side.
+    #[arg(long)]
+    pub training: bool,
+    /// With --training: steps per network.
+    #[arg(long, default_value_t = 300)]
+    pub steps: usize,
+    /// With --training: runs per configuration (the median is shown).
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+}
+
 struct Row {
     blocks: u64,
     ours: Vec<(f64, u64, usize)>,
@@ -28,13 +58,14 @@ pub enum Config {
 }
 
 /// Runs the benchmark.
-pub fn bench(
-    sizes: &[u64],
-    per_size: u64,
-    timeout: f64,
-    seed: u64,
-    config: Config,
-) -> Result<(), Failure> {
+pub fn bench(cmd: &BenchCmd) -> Result<(), Failure> {
+    let (sizes, per_size, timeout, seed, config) = (
+        cmd.blocks.as_slice(),
+        cmd.problems,
+        cmd.timeout,
+        cmd.seed,
+        cmd.config,
+    );
     if !(timeout > 0.0 && timeout <= 1e6) {
         return Err(Failure::user(
             "--timeout must be a positive number of seconds (at most 1e6)",

@@ -4,16 +4,87 @@ use crate::fail::{Failure, write_atomic};
 use crate::load;
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::{Severity, compile, pddl, render, taskgen, tasks_json};
-use std::path::Path;
 use std::time::Instant;
+
+/// The options of `ivntr check`.
+#[derive(clap::Args, Debug)]
+pub struct CheckCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// Print the result as one JSON object on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Also check the oracle against the dynamics: execute oracle plan steps and random
+    /// applicable oracle operators, and list each operator whose add or delete effects or
+    /// preconditions disagree with what its controller does (exit 1 when one does).
+    #[arg(long)]
+    pub dynamics: bool,
+    /// With --dynamics: train and test tasks to draw (each).
+    #[arg(long, default_value_t = 10, requires = "dynamics")]
+    pub tasks: u64,
+    /// With --dynamics: seed of the tasks, the planner and the random steps.
+    #[arg(long, default_value_t = 0, requires = "dynamics")]
+    pub seed: u64,
+}
+
+/// The options of `ivntr compile`.
+#[derive(clap::Args, Debug)]
+pub struct CompileCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// What to emit.
+    #[arg(long, value_enum, default_value_t = crate::Emit::Pddl)]
+    pub emit: crate::Emit,
+    /// Output directory (created if missing); without it the domain goes to stdout.
+    #[arg(short, long)]
+    pub output: Option<std::path::PathBuf>,
+    /// A tasks file (from `ivntr tasks`) to write problems for.
+    #[arg(long)]
+    pub tasks: Option<std::path::PathBuf>,
+}
+
+/// The options of `ivntr tasks`.
+#[derive(clap::Args, Debug)]
+pub struct TasksCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// Which distribution.
+    #[arg(long, value_enum)]
+    pub dist: crate::DistArg,
+    /// How many tasks.
+    #[arg(short, default_value_t = 50)]
+    pub n: u64,
+    /// Seed of the draws; task i uses stream i of this seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Write to this file instead of stdout.
+    #[arg(short, long)]
+    pub output: Option<std::path::PathBuf>,
+}
+
+/// The options of `ivntr layout`.
+#[derive(clap::Args, Debug)]
+pub struct LayoutCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// Print as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
 
 /// `ivntr check`, and with `dynamics` the oracle checked against the controllers
 /// (`ivntr check --dynamics`, `ivntr_planner::dynamics`).
-pub fn check(
-    spec: &str,
-    json: bool,
-    dynamics: Option<&ivntr_planner::dynamics::Options>,
-) -> Result<(), Failure> {
+pub fn check(cmd: &CheckCmd) -> Result<(), Failure> {
+    let options = ivntr_planner::dynamics::Options {
+        tasks: cmd.tasks,
+        seed: cmd.seed,
+        ..Default::default()
+    };
+    let (spec, json, dynamics) = (
+        cmd.spec.as_str(),
+        cmd.json,
+        cmd.dynamics.then_some(&options),
+    );
     let src = load::source(spec)?;
     let start = Instant::now();
     let out = compile(&src.text, &ivntr_domains::natives());
@@ -139,11 +210,12 @@ fn line_col(text: &str, offset: usize) -> (usize, usize) {
 }
 
 /// `ivntr compile --emit pddl`
-pub fn compile_pddl(
-    spec: &str,
-    output: Option<&Path>,
-    tasks: Option<&Path>,
-) -> Result<(), Failure> {
+pub fn compile_pddl(cmd: &CompileCmd) -> Result<(), Failure> {
+    let (spec, output, tasks) = (
+        cmd.spec.as_str(),
+        cmd.output.as_deref(),
+        cmd.tasks.as_deref(),
+    );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let domain_text = pddl::domain_pddl(&domain);
@@ -200,13 +272,14 @@ pub fn runtime_failure(src: &load::Source, e: &ivntr_compiler::eval::RuntimeErro
 }
 
 /// `ivntr tasks`
-pub fn tasks(
-    spec: &str,
-    dist: Dist,
-    n: u64,
-    seed: u64,
-    output: Option<&Path>,
-) -> Result<(), Failure> {
+pub fn tasks(cmd: &TasksCmd) -> Result<(), Failure> {
+    let (spec, dist, n, seed, output) = (
+        cmd.spec.as_str(),
+        Dist::from(cmd.dist),
+        cmd.n,
+        cmd.seed,
+        cmd.output.as_deref(),
+    );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let tasks = taskgen::generate(&domain, dist, n, crate::planning::eval_seed(seed)?).map_err(
@@ -233,7 +306,8 @@ pub fn tasks(
 }
 
 /// `ivntr layout`
-pub fn layout(spec: &str, json: bool) -> Result<(), Failure> {
+pub fn layout(cmd: &LayoutCmd) -> Result<(), Failure> {
+    let (spec, json) = (cmd.spec.as_str(), cmd.json);
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     if json {

@@ -12,6 +12,21 @@ use std::io::IsTerminal;
 use std::path::Path;
 use std::sync::Mutex;
 
+/// The options of `ivntr invent`.
+#[derive(clap::Args, Debug)]
+pub struct InventCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// A demonstrations file (from `ivntr demos`).
+    #[arg(long)]
+    pub demos: std::path::PathBuf,
+    /// Output directory (created if missing).
+    #[arg(short, long)]
+    pub output: std::path::PathBuf,
+    #[command(flatten)]
+    pub args: crate::invent::InventArgs,
+}
+
 /// Overrides of the invention budgets (otherwise the spec's `learn` settings or the defaults).
 #[derive(clap::Args, Debug, Clone, Default)]
 pub struct Budgets {
@@ -184,12 +199,13 @@ pub fn run_invention(
 }
 
 /// `ivntr invent`
-pub fn invent_cmd(
-    spec: &str,
-    demos: &Path,
-    output: &Path,
-    args: &InventArgs,
-) -> Result<(), Failure> {
+pub fn invent_cmd(cmd: &InventCmd) -> Result<(), Failure> {
+    let (spec, demos, output, args) = (
+        cmd.spec.as_str(),
+        cmd.demos.as_path(),
+        cmd.output.as_path(),
+        &cmd.args,
+    );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     crate::output::check_replaceable(output, crate::output::Kind::Pool, args.force)?;

@@ -9,6 +9,42 @@ use ivntr_learner::model::{LearnConfig, Model, learn_reported};
 use ivntr_learner::model_file;
 use std::path::Path;
 
+/// The options of `ivntr learn`.
+#[derive(clap::Args, Debug)]
+pub struct LearnCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// A demonstrations file (from `ivntr demos`).
+    #[arg(long)]
+    pub demos: std::path::PathBuf,
+    /// Output directory (replaced atomically).
+    #[arg(short, long)]
+    pub output: std::path::PathBuf,
+    /// Skip invention: take the candidate pool of an earlier pool (`ivntr invent`) or
+    /// model (`ivntr learn`) of this spec; selection, operators and samplers are learned
+    /// anew from --demos.
+    #[arg(long, value_name = "DIR")]
+    pub reuse_pool: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    pub args: crate::invent::InventArgs,
+}
+
+/// The options of `ivntr export`.
+#[derive(clap::Args, Debug)]
+pub struct ExportCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// The model directory (from `ivntr learn`).
+    #[arg(long)]
+    pub model: std::path::PathBuf,
+    /// A tasks file (from `ivntr tasks`).
+    #[arg(long)]
+    pub tasks: std::path::PathBuf,
+    /// Output directory (created if missing).
+    #[arg(short, long)]
+    pub output: std::path::PathBuf,
+}
+
 /// The files of a model directory.
 const FILES: [&str; 4] = [
     "model.json",
@@ -18,13 +54,14 @@ const FILES: [&str; 4] = [
 ];
 
 /// `ivntr learn`
-pub fn learn_cmd(
-    spec: &str,
-    demos: &Path,
-    output: &Path,
-    reuse_pool: Option<&Path>,
-    args: &InventArgs,
-) -> Result<(), Failure> {
+pub fn learn_cmd(cmd: &LearnCmd) -> Result<(), Failure> {
+    let (spec, demos, output, reuse_pool, args) = (
+        cmd.spec.as_str(),
+        cmd.demos.as_path(),
+        cmd.output.as_path(),
+        cmd.reuse_pool.as_deref(),
+        &cmd.args,
+    );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     crate::output::check_replaceable(output, crate::output::Kind::Model, args.force)?;
@@ -153,12 +190,13 @@ pub fn load_pool(
 }
 
 /// `ivntr export`: the learned domain and one problem per task, init atoms from the model.
-pub fn export_cmd(
-    spec: &str,
-    model_dir: &Path,
-    tasks: &Path,
-    output: &Path,
-) -> Result<(), Failure> {
+pub fn export_cmd(cmd: &ExportCmd) -> Result<(), Failure> {
+    let (spec, model_dir, tasks, output) = (
+        cmd.spec.as_str(),
+        cmd.model.as_path(),
+        cmd.tasks.as_path(),
+        cmd.output.as_path(),
+    );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let model = load_model(&src, &domain, model_dir)?;

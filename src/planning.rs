@@ -11,7 +11,72 @@ use ivntr_planner::heuristic::HeuristicKind;
 use ivntr_planner::search::Algorithm;
 use ivntr_planner::{Outcome, Settings, TaskPlanner, fast_downward};
 use std::io::IsTerminal;
-use std::path::Path;
+
+/// The options of `ivntr plan`.
+#[derive(clap::Args, Debug)]
+pub struct PlanCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// A tasks file (from `ivntr tasks`).
+    #[arg(long)]
+    pub tasks: std::path::PathBuf,
+    /// Only this task (0-based).
+    #[arg(long)]
+    pub task: Option<usize>,
+    /// Seed of tie-breaking and sampling.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write a top view (SVG) of every executed state to this folder.
+    #[arg(long)]
+    pub render: Option<std::path::PathBuf>,
+    #[command(flatten)]
+    pub args: crate::planning::PlanArgs,
+}
+
+/// The options of `ivntr eval`.
+#[derive(clap::Args, Debug)]
+pub struct EvalCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// Which distribution.
+    #[arg(long, value_enum)]
+    pub dist: crate::DistArg,
+    /// How many tasks.
+    #[arg(short, default_value_t = 50)]
+    pub n: u64,
+    /// Seed.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub args: crate::planning::PlanArgs,
+}
+
+/// The options of `ivntr demos`.
+#[derive(clap::Args, Debug)]
+pub struct DemosCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// How many train tasks.
+    #[arg(short, default_value_t = 500)]
+    pub n: u64,
+    /// Seed of the train tasks.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output file.
+    #[arg(short, long)]
+    pub output: std::path::PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub args: crate::planning::PlanArgs,
+}
 
 pub use ivntr_planner::protocol::EVAL_SEED_OFFSET;
 
@@ -187,15 +252,16 @@ pub(crate) fn progress(n: u64, quiet: bool, what: &str) -> ProgressBar {
 }
 
 /// `ivntr plan`
-pub fn plan_cmd(
-    spec: &str,
-    tasks: &Path,
-    index: Option<usize>,
-    args: &PlanArgs,
-    seed: u64,
-    json: bool,
-    render: Option<&Path>,
-) -> Result<(), Failure> {
+pub fn plan_cmd(cmd: &PlanCmd) -> Result<(), Failure> {
+    let (spec, tasks, index, args, seed, json, render) = (
+        cmd.spec.as_str(),
+        cmd.tasks.as_path(),
+        cmd.task,
+        &cmd.args,
+        cmd.seed,
+        cmd.json,
+        cmd.render.as_deref(),
+    );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let text = load::read_text(tasks)?;
@@ -287,14 +353,15 @@ pub fn plan_cmd(
 }
 
 /// `ivntr eval`
-pub fn eval_cmd(
-    spec: &str,
-    dist: Dist,
-    n: u64,
-    seed: u64,
-    args: &PlanArgs,
-    json: bool,
-) -> Result<(), Failure> {
+pub fn eval_cmd(cmd: &EvalCmd) -> Result<(), Failure> {
+    let (spec, dist, n, seed, args, json) = (
+        cmd.spec.as_str(),
+        Dist::from(cmd.dist),
+        cmd.n,
+        cmd.seed,
+        &cmd.args,
+        cmd.json,
+    );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let tasks = taskgen::generate(&domain, dist, n, eval_seed(seed)?)
@@ -358,14 +425,15 @@ pub fn eval_cmd(
 }
 
 /// `ivntr demos`
-pub fn demos_cmd(
-    spec: &str,
-    n: u64,
-    seed: u64,
-    output: &Path,
-    args: &PlanArgs,
-    quiet: bool,
-) -> Result<(), Failure> {
+pub fn demos_cmd(cmd: &DemosCmd) -> Result<(), Failure> {
+    let (spec, n, seed, output, args, quiet) = (
+        cmd.spec.as_str(),
+        cmd.n,
+        cmd.seed,
+        cmd.output.as_path(),
+        &cmd.args,
+        cmd.quiet,
+    );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let tasks = taskgen::generate(&domain, Dist::Train, n, seed)

@@ -28,6 +28,15 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
+/// The options of `ivntr run`.
+#[derive(clap::Args, Debug)]
+pub struct RunCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    #[command(flatten)]
+    pub args: crate::run::RunArgs,
+}
+
 /// Train success this many points below the oracle's on the same tasks is worth a warning.
 const FAR_BELOW: f64 = 10.0;
 
@@ -527,7 +536,8 @@ fn prepare(out: &Path, file: &RunFile, args: &RunArgs) -> Result<Vec<SeedRow>, F
 }
 
 /// `ivntr run`
-pub fn run_cmd(spec: &str, args: &RunArgs) -> Result<(), Failure> {
+pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
+    let (spec, args) = (cmd.spec.as_str(), &cmd.args);
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let seeds = seeds(&args.seeds)?;
