@@ -76,17 +76,9 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
-/// Table I's IVNTR row (train %, test %), paper figures, by bundled domain name.
+/// Table I's IVNTR row (train %, test %) for the domain, if the paper has one.
 fn paper(domain: &str) -> Option<(f64, f64)> {
-    match domain {
-        "satellites" => Some((99.2, 93.2)),
-        "blocks" => Some((100.0, 82.0)),
-        "measure-mul" => Some((90.0, 88.4)),
-        "climb-measure" => Some((91.6, 65.6)),
-        "climb-transport" => Some((79.2, 53.2)),
-        "engrave" => Some((98.4, 79.2)),
-        _ => None,
-    }
+    ivntr_domains::table_i(domain).map(|r| (r.train, r.test))
 }
 
 fn seeds(text: &str) -> Result<Vec<u64>, Failure> {

@@ -58,3 +58,54 @@ pub const BUNDLED: &[Bundled] = &[
 pub fn find(name: &str) -> Option<&'static Bundled> {
     BUNDLED.iter().find(|b| b.name == name)
 }
+
+/// One domain's IVNTR row of the paper's Table I: the success rates it published.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PaperRow {
+    /// The domain's name (as its spec's `domain` line and `ivntr domains` spell it).
+    pub domain: &'static str,
+    /// Train-distribution success, percent.
+    pub train: f64,
+    /// Test-distribution success, percent.
+    pub test: f64,
+}
+
+/// Table I's IVNTR row for each of the paper's six domains (Engrave is not bundled yet). These
+/// are the paper's figures, printed beside ours; nothing is computed from them.
+pub const TABLE_I: &[PaperRow] = &[
+    PaperRow {
+        domain: "satellites",
+        train: 99.2,
+        test: 93.2,
+    },
+    PaperRow {
+        domain: "blocks",
+        train: 100.0,
+        test: 82.0,
+    },
+    PaperRow {
+        domain: "measure-mul",
+        train: 90.0,
+        test: 88.4,
+    },
+    PaperRow {
+        domain: "climb-measure",
+        train: 91.6,
+        test: 65.6,
+    },
+    PaperRow {
+        domain: "climb-transport",
+        train: 79.2,
+        test: 53.2,
+    },
+    PaperRow {
+        domain: "engrave",
+        train: 98.4,
+        test: 79.2,
+    },
+];
+
+/// Table I's IVNTR row for the domain named `domain`, if the paper has one.
+pub fn table_i(domain: &str) -> Option<&'static PaperRow> {
+    TABLE_I.iter().find(|r| r.domain == domain)
+}
