@@ -4,9 +4,11 @@
 use crate::fail::Failure;
 use crate::load;
 use indicatif::{MultiProgress, ProgressBar, ProgressStyle};
+use ivntr_learner::group::Group;
 use ivntr_learner::labels::Effect;
 use ivntr_learner::pool::{GroupStore, InventConfig, Pool, groups_of, invent_with};
 use ivntr_learner::pool_file::{self, RunInfo};
+use ivntr_learner::search::SearchProgress;
 use ivntr_learner::transitions::Transitions;
 use std::io::IsTerminal;
 use std::path::Path;
@@ -131,6 +133,84 @@ pub fn checkpoint_key(spec_text: &str, demos: &[u8], cfg: &InventConfig) -> Stri
     ])
 }
 
+/// Invention's progress bars: one per group, each counting the group's candidate vectors.
+pub struct GroupBars<'d> {
+    domain: &'d ivntr_compiler::ir::Domain,
+    budgets: (usize, usize),
+    quiet: bool,
+    multi: MultiProgress,
+    bars: Mutex<Vec<ProgressBar>>,
+}
+
+impl<'d> GroupBars<'d> {
+    /// No bars yet; hidden when `quiet` or stderr is not a terminal.
+    pub fn new(domain: &'d ivntr_compiler::ir::Domain, cfg: &InventConfig, quiet: bool) -> Self {
+        GroupBars {
+            domain,
+            budgets: (cfg.unary.budget, cfg.binary.budget),
+            quiet: quiet || !std::io::stderr().is_terminal(),
+            multi: MultiProgress::new(),
+            bars: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// One bar per group invention is about to search.
+    pub fn start(&self, groups: &[Group]) {
+        let bars = groups
+            .iter()
+            .map(|g| {
+                if self.quiet {
+                    return ProgressBar::hidden();
+                }
+                let budget = if g.types.len() == 2 {
+                    self.budgets.1
+                } else {
+                    self.budgets.0
+                };
+                let bar = self.multi.add(ProgressBar::new(budget as u64));
+                bar.set_style(
+                    ProgressStyle::with_template(
+                        "{prefix:<28} [{bar:24}] {pos}/{len} {msg} ({elapsed})",
+                    )
+                    .unwrap_or_else(|_| ProgressStyle::default_bar())
+                    .progress_chars("=> "),
+                );
+                let names: Vec<String> = g
+                    .types
+                    .iter()
+                    .zip(&g.binding)
+                    .map(|(t, b)| format!("{}#{b}", self.domain.types[*t].name))
+                    .collect();
+                bar.set_prefix(format!("({})", names.join(", ")));
+                bar
+            })
+            .collect();
+        if let Ok(mut b) = self.bars.lock() {
+            *b = bars;
+        }
+    }
+
+    /// Group `index` has evaluated `p.evaluated` candidate vectors.
+    pub fn update(&self, index: usize, _: &Group, p: SearchProgress) {
+        if let Some(bar) = self.bars.lock().ok().and_then(|b| b.get(index).cloned()) {
+            bar.set_position(p.evaluated as u64);
+            bar.set_message(format!("{} accepted", p.accepted));
+            if p.evaluated >= p.budget {
+                bar.finish();
+            }
+        }
+    }
+
+    /// Clears every bar.
+    pub fn finish(&self) {
+        if let Ok(mut b) = self.bars.lock() {
+            for bar in b.drain(..) {
+                bar.finish_and_clear();
+            }
+        }
+    }
+}
+
 /// Runs invention with a progress bar per group: the pool, the transitions and the seconds.
 /// Finished groups are taken from and handed to `store` (a checkpoint).
 pub fn run_invention(
@@ -142,59 +222,12 @@ pub fn run_invention(
 ) -> Result<(Pool, Transitions, f64), Failure> {
     let seed = cfg.unary.seed;
     let t = Transitions::from_demos(parsed, seed);
-    let groups = groups_of(domain, &t, cfg);
-    let quiet = quiet || !std::io::stderr().is_terminal();
-    let multi = MultiProgress::new();
-    let bars: Vec<ProgressBar> = groups
-        .iter()
-        .map(|g| {
-            if quiet {
-                return ProgressBar::hidden();
-            }
-            let budget = if g.types.len() == 2 {
-                cfg.binary.budget
-            } else {
-                cfg.unary.budget
-            };
-            let bar = multi.add(ProgressBar::new(budget as u64));
-            bar.set_style(
-                ProgressStyle::with_template(
-                    "{prefix:<28} [{bar:24}] {pos}/{len} {msg} ({elapsed})",
-                )
-                .unwrap_or_else(|_| ProgressStyle::default_bar())
-                .progress_chars("=> "),
-            );
-            let names: Vec<String> = g
-                .types
-                .iter()
-                .zip(&g.binding)
-                .map(|(t, b)| format!("{}#{b}", domain.types[*t].name))
-                .collect();
-            bar.set_prefix(format!("({})", names.join(", ")));
-            bar
-        })
-        .collect();
-    let bars = Mutex::new(bars);
+    let bars = GroupBars::new(domain, cfg, quiet);
+    bars.start(&groups_of(domain, &t, cfg));
     let start = std::time::Instant::now();
-    let pool = invent_with(
-        domain,
-        &t,
-        cfg,
-        &|gi, _, p| {
-            if let Some(bar) = bars.lock().ok().as_ref().and_then(|b| b.get(gi).cloned()) {
-                bar.set_position(p.evaluated as u64);
-                bar.set_message(format!("{} accepted", p.accepted));
-                if p.evaluated >= p.budget {
-                    bar.finish();
-                }
-            }
-        },
-        store,
-    )
-    .map_err(|e| Failure::user(format!("training failed: {e}")))?;
-    for bar in bars.lock().map(|b| b.clone()).unwrap_or_default() {
-        bar.finish_and_clear();
-    }
+    let pool = invent_with(domain, &t, cfg, &|gi, g, p| bars.update(gi, g, p), store)
+        .map_err(|e| Failure::user(format!("training failed: {e}")))?;
+    bars.finish();
     Ok((pool, t, start.elapsed().as_secs_f64()))
 }
 

@@ -9,24 +9,23 @@
 
 use crate::checkpoint::{Checkpoint, key};
 use crate::fail::{Failure, write_atomic};
-use crate::invent::{Budgets, InventArgs, checkpoint_key, invent_config, run_invention};
+use crate::invent::{Budgets, GroupBars, InventArgs, checkpoint_key, invent_config};
 use crate::load;
 use crate::output::{Kind, check_replaceable, holds};
 use crate::planning::{eval_seed, plan_failure, progress};
-use ivntr_compiler::ir::{Dist, Domain};
-use ivntr_compiler::state::{State, Task};
+use ivntr_compiler::ir::Domain;
 use ivntr_compiler::taskgen;
-use ivntr_learner::agreement::{Match, Recovery, recovery};
-use ivntr_learner::approach::{Approach, Ivntr, Oracle, evaluate as evaluate_tasks};
-use ivntr_learner::model::{Model, Source, learn_reported};
+use ivntr_learner::agreement::Match;
+use ivntr_learner::approach::{Evaluation, Ivntr};
+use ivntr_learner::model::Model;
 use ivntr_learner::model_file;
-use ivntr_planner::Settings;
-use ivntr_planner::demos::{self, Demo};
+use ivntr_learner::pipeline::{
+    Phase, Recoveries, SeedError, SeedIo, SeedSettings, run_seed as run_seed_lib,
+};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 /// The options of `ivntr run`.
 #[derive(clap::Args, Debug)]
@@ -36,9 +35,6 @@ pub struct RunCmd {
     #[command(flatten)]
     pub args: crate::run::RunArgs,
 }
-
-/// Train success this many points below the oracle's on the same tasks is worth a warning.
-const FAR_BELOW: f64 = 10.0;
 
 /// Schema tag of `run.json`.
 pub const SCHEMA: &str = "ivntr.run/1";
@@ -204,47 +200,8 @@ struct SeedRow {
     seconds: StageSeconds,
 }
 
-fn oracle_demos(
-    src: &load::Source,
-    domain: &Domain,
-    n: u64,
-    seed: u64,
-    quiet: bool,
-) -> Result<Vec<Demo>, Failure> {
-    let tasks = taskgen::generate(domain, Dist::Train, n, seed)
-        .map_err(|e| Failure::user(e.to_string()))?;
-    let bar = progress(n, quiet, &format!("seed {seed}: demos"));
-    let collected = demos::collect_oracle(
-        domain,
-        tasks,
-        &Settings::from_domain(domain, seed),
-        &mut |_| bar.inc(1),
-    )
-    .map_err(|e| plan_failure(src, e))?;
-    bar.finish_and_clear();
-    Ok(collected.into_demos())
-}
-
-fn evaluate(
-    src: &load::Source,
-    domain: &Domain,
-    approach: &mut dyn Approach,
-    tasks: &[Task],
-    seed: u64,
-    label: &str,
-    quiet: bool,
-) -> Result<(DistRow, Vec<Vec<State>>), Failure> {
-    let settings = Settings::from_domain(domain, seed);
-    let bar = progress(tasks.len() as u64, quiet, label);
-    let mut paths = Vec::new();
-    let e = evaluate_tasks(approach, tasks, &settings, &mut |_, r, reached| {
-        if reached {
-            paths.push(r.states.clone());
-        }
-        bar.inc(1);
-    })
-    .map_err(|e| plan_failure(src, e))?;
-    bar.finish_and_clear();
+/// A distribution's row of the report from its evaluation.
+fn dist_row(e: &Evaluation) -> DistRow {
     let mut row = DistRow {
         tasks: e.tasks,
         solved: e.solved,
@@ -263,7 +220,7 @@ fn evaluate(
         };
         *row.failures.entry(why).or_default() += 1;
     }
-    Ok((row, paths))
+    row
 }
 
 fn match_row(domain: &Domain, model: &Model, m: &(usize, Match)) -> MatchRow {
@@ -278,42 +235,21 @@ fn match_row(domain: &Domain, model: &Model, m: &(usize, Match)) -> MatchRow {
     }
 }
 
-/// Per oracle predicate, the best pool candidate and the best selected predicate on the two
-/// state sets.
-fn recovery_rows(
-    domain: &Domain,
-    model: &Model,
-    heldout: &[&State],
-    test: &[&State],
-) -> Result<Vec<RecoveryRow>, Failure> {
-    let all: Vec<usize> = (0..model.pool.predicates.len()).collect();
-    let selected: Vec<usize> = model
-        .predicates
-        .iter()
-        .filter_map(|p| match p.0 {
-            Source::Invented(i) => Some(i),
-            Source::Spec(_) => None,
-        })
-        .collect();
-    let fail = |e: ivntr_learner::classifier::Error| {
-        Failure::user(format!("measuring agreement failed: {e}"))
-    };
-    let sets: Vec<Vec<Recovery>> = [
-        (&all, heldout),
-        (&all, test),
-        (&selected, heldout),
-        (&selected, test),
-    ]
-    .into_iter()
-    .map(|(among, states)| recovery(domain, &model.pool, among, states).map_err(fail))
-    .collect::<Result<_, _>>()?;
+/// The report's rows of the recovered oracle predicates.
+fn recovery_rows(domain: &Domain, model: &Model, r: &Recoveries) -> Vec<RecoveryRow> {
+    let sets = [
+        &r.pool_heldout,
+        &r.pool_test,
+        &r.selected_heldout,
+        &r.selected_test,
+    ];
     let row = |k: usize, i: usize| {
         sets[k][i]
             .best
             .as_ref()
             .map(|m| match_row(domain, model, m))
     };
-    Ok((0..sets[0].len())
+    (0..sets[0].len())
         .map(|i| RecoveryRow {
             oracle: domain.predicates[sets[0][i].oracle].name.clone(),
             pool_heldout: row(0, i),
@@ -321,7 +257,7 @@ fn recovery_rows(
             selected_heldout: row(2, i),
             selected_test: row(3, i),
         })
-        .collect())
+        .collect()
 }
 
 /// Everything one seed does; the model is written to `out/model-seedS` before evaluation.
@@ -333,16 +269,6 @@ fn run_seed(
     seed: u64,
     quiet: bool,
 ) -> Result<SeedRow, Failure> {
-    let mut sec = StageSeconds::default();
-    let start = Instant::now();
-    let demos = oracle_demos(src, domain, args.demos, seed, quiet)?;
-    if demos.is_empty() {
-        return Err(Failure::user(format!(
-            "the oracle solved none of the {} train tasks of seed {seed}",
-            args.demos
-        )));
-    }
-    sec.demos = start.elapsed().as_secs_f64();
     let iargs = InventArgs {
         seed,
         max_demos: None,
@@ -353,6 +279,7 @@ fn run_seed(
         force: false,
     };
     let cfg = invent_config(domain, &iargs)?;
+    eval_seed(seed)?;
     // Demonstrations are a function of the spec, the seed and their number.
     let demos_key = key(&[format!("oracle demos: {} of seed {seed}", args.demos).as_bytes()]);
     let mut checkpoint = Checkpoint::open(
@@ -360,117 +287,88 @@ fn run_seed(
         domain,
         &checkpoint_key(&src.text, demos_key.as_bytes(), &cfg),
     )?;
-    let (pool, transitions, invention) =
-        run_invention(domain, &demos, &cfg, quiet, &mut checkpoint)?;
-    sec.invention = invention;
-    let candidates = pool.predicates.len();
-    let (model, report) = learn_reported(
-        domain,
-        &demos,
-        pool,
-        &crate::learning::learn_config(domain, &iargs),
-    )
-    .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
-    let stages = report.stages;
-    let mut advice: Vec<String> = report.advice.iter().map(|a| a.to_string()).collect();
-    sec.atoms = stages.atoms;
-    sec.feasibility = stages.feasibility;
-    sec.selection = stages.selection;
-    sec.operators = stages.operators;
-    sec.samplers = stages.samplers;
-    sec.learning = start.elapsed().as_secs_f64();
-    let files = model_file::encode(domain, &model, &src.text, seed)
-        .map_err(|e| Failure::user(format!("cannot encode the model: {e}")))?;
-    crate::learning::write_model(&out.join(format!("model-seed{seed}")), &files, true)?;
-    checkpoint.remove();
-
-    let eseed = eval_seed(seed)?;
-    let tasks_of = |dist| {
-        taskgen::generate(domain, dist, args.n, eseed).map_err(|e| Failure::user(e.to_string()))
+    let settings = SeedSettings {
+        demos: args.demos,
+        tasks: args.n,
+        invent: cfg.clone(),
+        learn: crate::learning::learn_config(domain, &iargs),
     };
-    let (train_tasks, test_tasks) = (tasks_of(Dist::Train)?, tasks_of(Dist::Test)?);
-    let mut ivntr = Ivntr::new(domain, model);
-    let t = Instant::now();
-    let (train, _) = evaluate(
-        src,
+    let bars = GroupBars::new(domain, &cfg, quiet);
+    let mut phase_bar: Option<(Phase, indicatif::ProgressBar)> = None;
+    let mut model_dir = |ivntr: &Ivntr<'_>| -> Result<(), String> {
+        bars.finish();
+        let files = ivntr
+            .files(&src.text, seed)
+            .map_err(|e| format!("cannot encode the model: {e}"))?;
+        crate::learning::write_model(&out.join(format!("model-seed{seed}")), &files, true)
+            .map_err(|f| f.message)
+    };
+    let outcome = run_seed_lib(
         domain,
-        &mut ivntr,
-        &train_tasks,
         seed,
-        &format!("seed {seed}: train"),
-        quiet,
-    )?;
-    sec.eval_train = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let (test, _) = evaluate(
-        src,
-        domain,
-        &mut ivntr,
-        &test_tasks,
-        seed,
-        &format!("seed {seed}: test"),
-        quiet,
-    )?;
-    sec.eval_test = t.elapsed().as_secs_f64();
-    // The oracle on the same train tasks: far below it, the learned abstraction is what fails
-    // (train tasks are the demonstrations' distribution), not the generalisation to test.
-    let (oracle_train, _) = evaluate(
-        src,
-        domain,
-        &mut Oracle::new(domain),
-        &train_tasks,
-        seed,
-        &format!("seed {seed}: oracle train"),
-        quiet,
-    )?;
-    if train.percent() + FAR_BELOW < oracle_train.percent() {
-        advice.push(format!(
-            "the learned model solves {:.0}% of train tasks where the oracle solves {:.0}%: the learned abstraction, not the larger test tasks, is what fails; see the recovered predicates and the operators in model-seed{seed}/domain.pddl",
-            train.percent(),
-            oracle_train.percent()
-        ));
+        &settings,
+        SeedIo {
+            store: &mut checkpoint,
+            groups: &mut |g| bars.start(g),
+            search: &|i, g, p| bars.update(i, g, p),
+            task_done: &mut |phase, done, total| {
+                let bar = match &mut phase_bar {
+                    Some((p, bar)) if *p == phase => bar,
+                    slot => {
+                        if let Some((_, old)) = slot.take() {
+                            old.finish_and_clear();
+                        }
+                        bars.finish();
+                        let label = match phase {
+                            Phase::Demos => "demos",
+                            Phase::Train => "train",
+                            Phase::Test => "test",
+                            Phase::OracleTrain => "oracle train",
+                            Phase::OracleTest => "oracle test plans",
+                        };
+                        let bar = progress(total, quiet, &format!("seed {seed}: {label}"));
+                        &mut slot.insert((phase, bar)).1
+                    }
+                };
+                bar.set_position(done);
+            },
+            learned: &mut model_dir,
+        },
+    );
+    if let Some((_, bar)) = phase_bar {
+        bar.finish_and_clear();
     }
-
-    // Agreement on states the learner never trained on: the held-out demonstrations', and
-    // those of oracle plans of the test tasks (more objects than any demonstration).
-    let t = Instant::now();
-    let heldout: Vec<&State> = transitions
-        .val_demos
-        .iter()
-        .flat_map(|&k| demos[k].states.iter())
-        .collect();
-    let (_, oracle_paths) = evaluate(
-        src,
-        domain,
-        &mut Oracle::new(domain),
-        &test_tasks,
-        seed,
-        &format!("seed {seed}: oracle test plans"),
-        quiet,
-    )?;
-    let test_states: Vec<&State> = oracle_paths.iter().flatten().collect();
-    let model = ivntr.into_model();
-    let recovery = recovery_rows(domain, &model, &heldout, &test_states)?;
-    sec.agreement = t.elapsed().as_secs_f64();
-
+    let outcome = outcome.map_err(|e| match e {
+        SeedError::Plan(e) => plan_failure(src, e),
+        other => Failure::user(other.to_string()),
+    })?;
+    checkpoint.remove();
+    let s = outcome.seconds;
     Ok(SeedRow {
         seed,
-        demos: demos.len(),
-        transitions: transitions.all.len(),
-        heldout_demos: transitions.val_demos.len(),
-        candidates,
-        selected: model
-            .predicates
-            .iter()
-            .filter(|p| matches!(p.0, Source::Invented(_)))
-            .map(|p| p.1.clone())
-            .collect(),
-        train,
-        test,
-        oracle_train_solved: oracle_train.solved,
-        recovery,
-        advice,
-        seconds: sec,
+        demos: outcome.demos,
+        transitions: outcome.transitions,
+        heldout_demos: outcome.heldout_demos,
+        candidates: outcome.candidates,
+        selected: outcome.selected(),
+        train: dist_row(&outcome.train),
+        test: dist_row(&outcome.test),
+        oracle_train_solved: outcome.oracle_train.solved,
+        recovery: recovery_rows(domain, &outcome.model, &outcome.recovery),
+        advice: outcome.advice.clone(),
+        seconds: StageSeconds {
+            demos: s.demos,
+            invention: s.invention,
+            atoms: s.atoms,
+            feasibility: s.feasibility,
+            selection: s.selection,
+            operators: s.operators,
+            samplers: s.samplers,
+            learning: s.learning,
+            eval_train: s.eval_train,
+            eval_test: s.eval_test,
+            agreement: s.agreement,
+        },
     })
 }
 

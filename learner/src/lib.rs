@@ -27,6 +27,7 @@ pub mod model;
 pub mod model_file;
 pub mod operators;
 pub mod pairs;
+pub mod pipeline;
 pub mod pool;
 pub mod pool_file;
 pub mod poses;

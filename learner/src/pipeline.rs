@@ -1,0 +1,339 @@
+//! One seed of the evaluation protocol, end to end: oracle demonstrations of the seed's train
+//! tasks, invention, selection, operators and samplers, then the learned model and the oracle
+//! on held-out tasks of both distributions, and how well the invented predicates recover the
+//! oracle's ([`run_seed`]).
+//!
+//! This is `ivntr run`'s work for one seed, with the side effects left to the caller through
+//! [`SeedIo`]: where finished invention groups are kept (a checkpoint), progress, and what to do
+//! with the model once it is learned (write it before the long evaluation starts).
+
+use crate::agreement::{Recovery, recovery};
+use crate::approach::{Evaluation, Ivntr, Oracle, evaluate};
+use crate::classifier::Error;
+use crate::group::Group;
+use crate::model::{LearnConfig, Model, Source};
+use crate::pool::{GroupStore, InventConfig, groups_of, invent_with};
+use crate::search::SearchProgress;
+use crate::transitions::Transitions;
+use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::state::State;
+use ivntr_compiler::taskgen::{self, TaskGenError};
+use ivntr_planner::Settings;
+use ivntr_planner::demos;
+use ivntr_planner::protocol::eval_seed;
+use ivntr_planner::sesame::PlanError;
+use std::time::Instant;
+
+/// What one seed runs with.
+#[derive(Clone, Debug)]
+pub struct SeedSettings {
+    /// Oracle demonstrations (train tasks drawn with the seed).
+    pub demos: u64,
+    /// Evaluation tasks per distribution (drawn with seed + 10 000).
+    pub tasks: u64,
+    /// Invention settings (their seeds are the seed's).
+    pub invent: InventConfig,
+    /// Model-learning settings.
+    pub learn: LearnConfig,
+}
+
+/// Which stage a task of [`SeedIo::task_done`] belongs to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Phase {
+    /// Collecting oracle demonstrations.
+    Demos,
+    /// The learned model on train-distribution tasks.
+    Train,
+    /// The learned model on test-distribution tasks.
+    Test,
+    /// The oracle on the same train tasks.
+    OracleTrain,
+    /// The oracle on the test tasks (its states measure recovery).
+    OracleTest,
+}
+
+/// The caller's side of [`run_seed`]: storage and progress.
+pub struct SeedIo<'a> {
+    /// Keeps finished invention groups and hands them back after an interruption.
+    pub store: &'a mut dyn GroupStore,
+    /// Called once with the groups invention will search, before it starts.
+    pub groups: &'a mut dyn FnMut(&[Group]),
+    /// Called as invention searches group `index`, from worker threads.
+    pub search: &'a (dyn Fn(usize, &Group, SearchProgress) + Sync),
+    /// Called after each task of a phase, with the tasks of the phase done so far and in all.
+    pub task_done: &'a mut dyn FnMut(Phase, u64, u64),
+    /// Called with the learned model before evaluation starts (to keep it whatever happens
+    /// next).
+    pub learned: &'a mut dyn FnMut(&Ivntr<'_>) -> Result<(), String>,
+}
+
+/// Wall time per stage, seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageSeconds {
+    /// Collecting demonstrations.
+    pub demos: f64,
+    /// Invention.
+    pub invention: f64,
+    /// The atom table of the pool's predicates on the demonstrations' states.
+    pub atoms: f64,
+    /// Where the controllers cannot run ([`crate::feasibility`]).
+    pub feasibility: f64,
+    /// Selection.
+    pub selection: f64,
+    /// Operators.
+    pub operators: f64,
+    /// Samplers.
+    pub samplers: f64,
+    /// Demonstrations through samplers.
+    pub learning: f64,
+    /// The learned model on the train tasks.
+    pub eval_train: f64,
+    /// The learned model on the test tasks.
+    pub eval_test: f64,
+    /// Oracle plans of the test tasks and the agreement measurements.
+    pub agreement: f64,
+}
+
+/// How the invented predicates recover each oracle predicate: the best of the whole pool and
+/// the best selected one, on the held-out demonstrations' states and on the states of oracle
+/// plans of the test tasks (more objects than any demonstration).
+#[derive(Clone, Debug)]
+pub struct Recoveries {
+    /// The pool, held-out demonstrations.
+    pub pool_heldout: Vec<Recovery>,
+    /// The pool, test-task states.
+    pub pool_test: Vec<Recovery>,
+    /// The selected predicates, held-out demonstrations.
+    pub selected_heldout: Vec<Recovery>,
+    /// The selected predicates, test-task states.
+    pub selected_test: Vec<Recovery>,
+}
+
+/// What one seed produced.
+pub struct SeedOutcome {
+    /// Demonstrations collected.
+    pub demos: usize,
+    /// Their transitions.
+    pub transitions: usize,
+    /// Demonstrations held out from training (whole).
+    pub heldout_demos: usize,
+    /// Candidates in the pool.
+    pub candidates: usize,
+    /// The learned model.
+    pub model: Model,
+    /// The learned model on the train tasks.
+    pub train: Evaluation,
+    /// The learned model on the test tasks.
+    pub test: Evaluation,
+    /// The oracle on the same train tasks.
+    pub oracle_train: Evaluation,
+    /// Recovery of the oracle predicates.
+    pub recovery: Recoveries,
+    /// Warnings an author can act on ([`crate::advice`]), as text.
+    pub advice: Vec<String>,
+    /// Wall time per stage.
+    pub seconds: StageSeconds,
+}
+
+impl SeedOutcome {
+    /// The names of the invented predicates the model selected.
+    pub fn selected(&self) -> Vec<String> {
+        (self.model.predicates.iter())
+            .filter(|p| matches!(p.0, Source::Invented(_)))
+            .map(|p| p.1.clone())
+            .collect()
+    }
+}
+
+/// Why a seed failed.
+#[derive(Debug)]
+pub enum SeedError {
+    /// The oracle solved none of the train tasks.
+    NoDemonstrations {
+        /// Tasks tried.
+        tasks: u64,
+        /// The seed.
+        seed: u64,
+    },
+    /// The seed has no evaluation seed (it is within 10 000 of `u64::MAX`).
+    SeedTooLarge(u64),
+    /// The task generator failed.
+    Tasks(TaskGenError),
+    /// Planning failed (the spec at runtime, or an external planner).
+    Plan(PlanError),
+    /// Training a network failed.
+    Training(Error),
+    /// The caller's [`SeedIo::learned`] failed.
+    Keep(String),
+}
+
+impl std::fmt::Display for SeedError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SeedError::NoDemonstrations { tasks, seed } => write!(
+                f,
+                "the oracle solved none of the {tasks} train tasks of seed {seed}"
+            ),
+            SeedError::SeedTooLarge(s) => write!(f, "seed {s} has no evaluation seed"),
+            SeedError::Tasks(e) => write!(f, "{e}"),
+            SeedError::Plan(e) => write!(f, "{e}"),
+            SeedError::Training(e) => write!(f, "training failed: {e}"),
+            SeedError::Keep(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for SeedError {}
+
+/// Runs seed `seed` of the evaluation protocol on `domain` (see the module docs).
+pub fn run_seed(
+    domain: &Domain,
+    seed: u64,
+    settings: &SeedSettings,
+    io: SeedIo<'_>,
+) -> Result<SeedOutcome, SeedError> {
+    let mut sec = StageSeconds::default();
+    let start = Instant::now();
+    let train_tasks =
+        taskgen::generate(domain, Dist::Train, settings.demos, seed).map_err(SeedError::Tasks)?;
+    let n = settings.demos;
+    let mut done = 0;
+    let demos = demos::collect_oracle(
+        domain,
+        train_tasks,
+        &Settings::from_domain(domain, seed),
+        &mut |_| {
+            done += 1;
+            (io.task_done)(Phase::Demos, done, n)
+        },
+    )
+    .map_err(SeedError::Plan)?
+    .into_demos();
+    if demos.is_empty() {
+        return Err(SeedError::NoDemonstrations { tasks: n, seed });
+    }
+    sec.demos = start.elapsed().as_secs_f64();
+
+    let t = Instant::now();
+    let transitions = Transitions::from_demos(&demos, settings.invent.unary.seed);
+    (io.groups)(&groups_of(domain, &transitions, &settings.invent));
+    let pool = invent_with(domain, &transitions, &settings.invent, io.search, io.store)
+        .map_err(SeedError::Training)?;
+    sec.invention = t.elapsed().as_secs_f64();
+    let candidates = pool.predicates.len();
+    let (ivntr, report) =
+        Ivntr::learn(domain, &demos, pool, &settings.learn).map_err(SeedError::Training)?;
+    let stages = report.stages;
+    let mut advice: Vec<String> = report.advice.iter().map(|a| a.to_string()).collect();
+    sec.atoms = stages.atoms;
+    sec.feasibility = stages.feasibility;
+    sec.selection = stages.selection;
+    sec.operators = stages.operators;
+    sec.samplers = stages.samplers;
+    sec.learning = start.elapsed().as_secs_f64();
+    (io.learned)(&ivntr).map_err(SeedError::Keep)?;
+
+    let eseed = eval_seed(seed).ok_or(SeedError::SeedTooLarge(seed))?;
+    let tasks_of = |dist| taskgen::generate(domain, dist, settings.tasks, eseed);
+    let train_tasks = tasks_of(Dist::Train).map_err(SeedError::Tasks)?;
+    let test_tasks = tasks_of(Dist::Test).map_err(SeedError::Tasks)?;
+    let plan_settings = Settings::from_domain(domain, seed);
+    let mut learned = ivntr;
+    let mut phase = |approach: &mut dyn crate::approach::Approach,
+                     tasks: &[ivntr_compiler::state::Task],
+                     phase: Phase,
+                     paths: Option<&mut Vec<Vec<State>>>|
+     -> Result<Evaluation, SeedError> {
+        let total = tasks.len() as u64;
+        let mut paths = paths;
+        evaluate(approach, tasks, &plan_settings, &mut |i, r, reached| {
+            if let (true, Some(p)) = (reached, paths.as_deref_mut()) {
+                p.push(r.states.clone());
+            }
+            (io.task_done)(phase, i as u64 + 1, total)
+        })
+        .map_err(SeedError::Plan)
+    };
+    let t = Instant::now();
+    let train = phase(&mut learned, &train_tasks, Phase::Train, None)?;
+    sec.eval_train = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let test = phase(&mut learned, &test_tasks, Phase::Test, None)?;
+    sec.eval_test = t.elapsed().as_secs_f64();
+    // The oracle on the same train tasks: far below it, the learned abstraction is what fails
+    // (train tasks are the demonstrations' distribution), not the generalisation to test.
+    let oracle_train = phase(
+        &mut Oracle::new(domain),
+        &train_tasks,
+        Phase::OracleTrain,
+        None,
+    )?;
+    let percent = |e: &Evaluation| 100.0 * e.solved as f64 / e.tasks.max(1) as f64;
+    if percent(&train) + FAR_BELOW < percent(&oracle_train) {
+        advice.push(format!(
+            "the learned model solves {:.0}% of train tasks where the oracle solves {:.0}%: the learned abstraction, not the larger test tasks, is what fails; see the recovered predicates and the operators in model-seed{seed}/domain.pddl",
+            percent(&train),
+            percent(&oracle_train)
+        ));
+    }
+
+    // Agreement on states the learner never trained on: the held-out demonstrations', and
+    // those of oracle plans of the test tasks (more objects than any demonstration).
+    let t = Instant::now();
+    let heldout: Vec<&State> = (transitions.val_demos.iter())
+        .flat_map(|&k| demos[k].states.iter())
+        .collect();
+    let mut oracle_paths = Vec::new();
+    phase(
+        &mut Oracle::new(domain),
+        &test_tasks,
+        Phase::OracleTest,
+        Some(&mut oracle_paths),
+    )?;
+    let test_states: Vec<&State> = oracle_paths.iter().flatten().collect();
+    let model = learned.into_model();
+    let recovery =
+        recoveries(domain, &model, &heldout, &test_states).map_err(SeedError::Training)?;
+    sec.agreement = t.elapsed().as_secs_f64();
+
+    Ok(SeedOutcome {
+        demos: demos.len(),
+        transitions: transitions.all.len(),
+        heldout_demos: transitions.val_demos.len(),
+        candidates,
+        model,
+        train,
+        test,
+        oracle_train,
+        recovery,
+        advice,
+        seconds: sec,
+    })
+}
+
+/// Train success this many percentage points below the oracle's on the same tasks is worth a
+/// warning.
+pub const FAR_BELOW: f64 = 10.0;
+
+/// Per oracle predicate, the best pool candidate and the best selected predicate on the two
+/// state sets.
+fn recoveries(
+    domain: &Domain,
+    model: &Model,
+    heldout: &[&State],
+    test: &[&State],
+) -> Result<Recoveries, Error> {
+    let all: Vec<usize> = (0..model.pool.predicates.len()).collect();
+    let selected: Vec<usize> = (model.predicates.iter())
+        .filter_map(|p| match p.0 {
+            Source::Invented(i) => Some(i),
+            Source::Spec(_) => None,
+        })
+        .collect();
+    Ok(Recoveries {
+        pool_heldout: recovery(domain, &model.pool, &all, heldout)?,
+        pool_test: recovery(domain, &model.pool, &all, test)?,
+        selected_heldout: recovery(domain, &model.pool, &selected, heldout)?,
+        selected_test: recovery(domain, &model.pool, &selected, test)?,
+    })
+}
