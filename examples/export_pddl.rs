@@ -5,7 +5,6 @@
 //! were learned from, then its learned domain and the problem of one held-out task (its initial
 //! atoms given by the learned classifiers) are printed for any PDDL planner.
 
-use ivntr_compiler::compile;
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::taskgen;
 use ivntr_learner::approach::Ivntr;
@@ -18,9 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .nth(1)
         .map_or_else(|| PathBuf::from("target/example-model"), PathBuf::from);
     let spec = ivntr_domains::find("satellites").ok_or("Satellites is bundled")?;
-    let domain = compile(spec.source, &ivntr_domains::natives())
-        .domain
-        .ok_or("the bundled spec compiles")?;
+    let domain = ivntr_domains::compile_bundled(spec.name).ok_or("the bundled spec compiles")?;
     let read =
         |f: &str| std::fs::read(dir.join(f)).map_err(|e| format!("{}: {e}", dir.join(f).display()));
     let manifest = String::from_utf8(read("model.json")?)?;

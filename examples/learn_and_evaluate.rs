@@ -7,7 +7,6 @@
 //! same evaluation, and the model's files are written to MODEL_DIR (what `ivntr learn` writes;
 //! `--example export_pddl` reads them back).
 
-use ivntr_compiler::compile;
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::taskgen;
 use ivntr_learner::approach::{Approach, Ivntr, Oracle, evaluate};
@@ -24,9 +23,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .nth(1)
         .map_or_else(|| PathBuf::from("target/example-model"), PathBuf::from);
     let spec = ivntr_domains::find("satellites").ok_or("Satellites is bundled")?;
-    let domain = compile(spec.source, &ivntr_domains::natives())
-        .domain
-        .ok_or("the bundled spec compiles")?;
+    let domain = ivntr_domains::compile_bundled(spec.name).ok_or("the bundled spec compiles")?;
     let seed = 0;
 
     // Demonstrations: oracle plans of train tasks drawn with the seed itself.

@@ -128,10 +128,7 @@ fn our_optimal_plans_match_fast_downward_and_pass_val() {
     };
     let root = std::env::temp_dir().join(format!("ivntr-fdcmp-{}", std::process::id()));
     for name in ["satellites", "blocks"] {
-        let b = ivntr_domains::find(name).unwrap();
-        let domain = ivntr_compiler::compile(b.source, &ivntr_domains::natives())
-            .domain
-            .unwrap();
+        let domain = ivntr_domains::compile_bundled(name).unwrap();
         let dir = root.join(name);
         std::fs::create_dir_all(&dir).unwrap();
         std::fs::write(

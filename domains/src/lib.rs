@@ -59,6 +59,12 @@ pub fn find(name: &str) -> Option<&'static Bundled> {
     BUNDLED.iter().find(|b| b.name == name)
 }
 
+/// The bundled domain `name`, compiled with the native builtins; `None` if there is no such
+/// domain. Every bundled spec compiles without errors (`tests/bundled.rs`).
+pub fn compile_bundled(name: &str) -> Option<ivntr_compiler::ir::Domain> {
+    ivntr_compiler::compile(find(name)?.source, &natives()).domain
+}
+
 /// One domain's IVNTR row of the paper's Table I: the success rates it published.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PaperRow {

@@ -86,10 +86,7 @@ fn impossible_refinement_exhausts_its_budget() {
 
 #[test]
 fn skeletons_are_distinct_and_in_order() {
-    let b = ivntr_domains::find("blocks").unwrap();
-    let d = ivntr_compiler::compile(b.source, &ivntr_domains::natives())
-        .domain
-        .unwrap();
+    let d = ivntr_domains::compile_bundled("blocks").unwrap();
     let task = generate_one(&d, Dist::Test, 5, 1).unwrap();
     let ops = SpecAbstraction::oracle_operators(&d);
     let abs =

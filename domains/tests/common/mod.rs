@@ -10,10 +10,7 @@ use rand::SeedableRng;
 use std::sync::Arc;
 
 pub fn domain(name: &str) -> Domain {
-    let b = ivntr_domains::find(name).expect("bundled");
-    ivntr_compiler::compile(b.source, &ivntr_domains::natives())
-        .domain
-        .expect("compiles")
+    ivntr_domains::compile_bundled(name).expect("a bundled domain that compiles")
 }
 
 /// A state with `counts` objects per type name, all features zero.

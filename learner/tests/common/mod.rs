@@ -10,12 +10,7 @@ use ivntr_learner::transitions::Transitions;
 use ivntr_planner::demos::Demo;
 
 pub fn domain(name: &str) -> Domain {
-    ivntr_compiler::compile(
-        ivntr_domains::find(name).unwrap().source,
-        &ivntr_domains::natives(),
-    )
-    .domain
-    .unwrap()
+    ivntr_domains::compile_bundled(name).expect("a bundled domain that compiles")
 }
 
 /// Oracle demonstrations on train tasks `0..n` of seed 0: the solved ones, as `ivntr demos`
