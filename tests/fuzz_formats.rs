@@ -10,12 +10,14 @@
 #[path = "../fuzz/src/lib.rs"]
 mod harness;
 
+mod support;
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::{taskgen, tasks_json};
 use ivntr_planner::demos::{self, Demo, DemoFile};
 use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
+use support::mutation::{self, Mutation};
 
 /// The targets, as (name, entry point).
 /// A fuzz target's harness: decodes one input, panicking only on a bug.
@@ -248,15 +250,6 @@ const OTHER_TOKENS: &[&str] = &[
     "\u{ff}\u{ff}\u{ff}\u{ff}",
 ];
 
-#[derive(Clone, Debug)]
-enum Mutation {
-    Delete { at: f64, len: usize },
-    Insert { at: f64, text: String },
-    Duplicate { at: f64, len: usize, to: f64 },
-    Bytes { at: f64, bytes: Vec<u8> },
-    Overwrite { at: f64, bytes: Vec<u8> },
-}
-
 fn mutation() -> impl Strategy<Value = Mutation> {
     let tokens: Vec<&'static str> = JSON_TOKENS.iter().chain(OTHER_TOKENS).copied().collect();
     prop_oneof![
@@ -286,36 +279,7 @@ fn apply(input: &[u8], keep: usize, muts: &[Mutation]) -> Vec<u8> {
     let keep = keep.min(input.len());
     let (head, tail) = input.split_at(keep);
     let mut b = tail.to_vec();
-    let pos = |b: &Vec<u8>, f: f64| ((b.len() as f64) * f) as usize;
-    for m in muts {
-        match m {
-            Mutation::Delete { at, len } => {
-                let i = pos(&b, *at);
-                let j = (i + len).min(b.len());
-                b.drain(i..j);
-            }
-            Mutation::Insert { at, text } => {
-                let i = pos(&b, *at);
-                b.splice(i..i, text.bytes());
-            }
-            Mutation::Duplicate { at, len, to } => {
-                let i = pos(&b, *at);
-                let j = (i + len).min(b.len());
-                let piece = b[i..j].to_vec();
-                let k = pos(&b, *to);
-                b.splice(k..k, piece);
-            }
-            Mutation::Bytes { at, bytes } => {
-                let i = pos(&b, *at);
-                b.splice(i..i, bytes.iter().copied());
-            }
-            Mutation::Overwrite { at, bytes } => {
-                let i = pos(&b, *at);
-                let j = (i + bytes.len()).min(b.len());
-                b.splice(i..j, bytes[..j - i].iter().copied());
-            }
-        }
-    }
+    mutation::apply(&mut b, muts);
     let mut out = head.to_vec();
     out.extend(b);
     out

@@ -5,9 +5,11 @@
 //! `cargo test --release --test fuzz_specs` runs a few hundred cases; set `IVNTR_FUZZ_CASES`
 //! (e.g. 100000) for a long campaign. proptest prints a minimal failing input if one is found.
 
+mod support;
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::{Style, compile, pddl, render, taskgen};
 use proptest::prelude::*;
+use support::mutation::{self, Mutation};
 
 /// Fragments that steer mutations towards the interesting corners of the language.
 const TOKENS: &[&str] = &[
@@ -99,14 +101,6 @@ const TOKENS: &[&str] = &[
     "\n",
 ];
 
-#[derive(Clone, Debug)]
-enum Mutation {
-    Delete { at: f64, len: usize },
-    Insert { at: f64, text: String },
-    Duplicate { at: f64, len: usize, to: f64 },
-    Bytes { at: f64, bytes: Vec<u8> },
-}
-
 fn mutation() -> impl Strategy<Value = Mutation> {
     prop_oneof![
         (0.0..1.0, 1usize..40).prop_map(|(at, len)| Mutation::Delete { at, len }),
@@ -130,31 +124,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
 
 fn apply(src: &str, muts: &[Mutation]) -> String {
     let mut b = src.as_bytes().to_vec();
-    let pos = |b: &Vec<u8>, f: f64| ((b.len() as f64) * f) as usize;
-    for m in muts {
-        match m {
-            Mutation::Delete { at, len } => {
-                let i = pos(&b, *at);
-                let j = (i + len).min(b.len());
-                b.drain(i..j);
-            }
-            Mutation::Insert { at, text } => {
-                let i = pos(&b, *at);
-                b.splice(i..i, text.bytes());
-            }
-            Mutation::Duplicate { at, len, to } => {
-                let i = pos(&b, *at);
-                let j = (i + len).min(b.len());
-                let piece = b[i..j].to_vec();
-                let k = pos(&b, *to);
-                b.splice(k..k, piece);
-            }
-            Mutation::Bytes { at, bytes } => {
-                let i = pos(&b, *at);
-                b.splice(i..i, bytes.iter().copied());
-            }
-        }
-    }
+    mutation::apply(&mut b, muts);
     String::from_utf8_lossy(&b).into_owned()
 }
 

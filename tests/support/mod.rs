@@ -2,6 +2,8 @@
 //! that make a model in seconds.
 #![allow(dead_code)] // each test binary uses its own part of this
 
+pub mod mutation;
+
 use std::process::{Command, Output};
 
 /// The `ivntr` binary under test.
