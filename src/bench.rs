@@ -161,7 +161,7 @@ pub fn bench(cmd: &BenchCmd) -> Result<(), Failure> {
                 fd_search,
                 Some(timeout),
             )
-            .map_err(Failure::user)?;
+            .map_err(|e| Failure::user(e.to_string()))?;
             let r = out.log.contains("Solution found").then(|| {
                 let search = out.number("Search time:").unwrap_or(f64::NAN);
                 let expanded = out.number("Expanded ").unwrap_or(0.0) as u64;

@@ -218,7 +218,7 @@ impl PlanArgs {
                 },
             },
             TaskPlannerArg::FastDownward => TaskPlanner::FastDownward {
-                command: fast_downward::command().map_err(Failure::user)?,
+                command: fast_downward::command().map_err(|e| Failure::user(e.to_string()))?,
                 search: self.fd_search.clone(),
             },
         };

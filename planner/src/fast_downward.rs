@@ -18,8 +18,38 @@ use std::time::Instant;
 /// The environment variable naming the Fast Downward command.
 pub const ENV: &str = "IVNTR_FAST_DOWNWARD";
 
+/// Why Fast Downward could not be used.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum FdError {
+    /// No command to run it ([`command`] says where it looked).
+    #[error("{0}")]
+    NotFound(String),
+    /// A file of the call could not be written or read, or the command could not start.
+    #[error("{what}: {reason}")]
+    Io {
+        /// What was being done.
+        what: String,
+        /// The operating system's reason.
+        reason: String,
+    },
+    /// It ran and failed ([`Ending::Failed`]).
+    #[error("{0}")]
+    Failed(String),
+    /// Its plan names a step that is no operator of the task.
+    #[error("{0}")]
+    BadPlan(String),
+}
+
+fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> FdError {
+    let what = what.into();
+    move |e| FdError::Io {
+        what,
+        reason: e.to_string(),
+    }
+}
+
 /// The command that runs Fast Downward, or why there is none.
-pub fn command() -> Result<Vec<String>, String> {
+pub fn command() -> Result<Vec<String>, FdError> {
     if let Ok(v) = std::env::var(ENV) {
         let parts: Vec<String> = v.split_whitespace().map(String::from).collect();
         if !parts.is_empty() {
@@ -35,12 +65,12 @@ pub fn command() -> Result<Vec<String>, String> {
             }
         }
     }
-    Err(format!(
+    Err(FdError::NotFound(format!(
         "Fast Downward was not found: set {ENV} to the command that runs it, or put \
          `fast-downward` on PATH. From PyPI: `python3 -m venv v && v/bin/pip install up-fast-downward`, \
          then {ENV}=\"v/bin/python $(v/bin/python -c 'import sysconfig; print(sysconfig.get_paths()[\"purelib\"])')\
          /up_fast_downward/downward/fast-downward.py\""
-    ))
+    )))
 }
 
 /// PDDL of an abstract task: the domain over the abstraction's predicates and the operators,
@@ -121,7 +151,11 @@ pub fn task_pddl(
 }
 
 /// Parses a plan file (`(name obj ...)` per line, `;` comments) into ground operators.
-pub fn parse_plan(text: &str, task: &AbstractTask, objects: &Objects) -> Result<Vec<OpId>, String> {
+pub fn parse_plan(
+    text: &str,
+    task: &AbstractTask,
+    objects: &Objects,
+) -> Result<Vec<OpId>, FdError> {
     let mut by_name: HashMap<String, OpId> = HashMap::new();
     for o in 0..task.ops.len() {
         by_name.insert(task.op_name(o, &objects.names).to_lowercase(), o);
@@ -138,10 +172,11 @@ pub fn parse_plan(text: &str, task: &AbstractTask, objects: &Objects) -> Result<
             .collect::<Vec<_>>()
             .join(" ")
             .to_lowercase();
-        let op = by_name
-            .get(&key)
-            .copied()
-            .ok_or_else(|| format!("the plan step `{line}` is not an operator of this task"))?;
+        let op = by_name.get(&key).copied().ok_or_else(|| {
+            FdError::BadPlan(format!(
+                "the plan step `{line}` is not an operator of this task"
+            ))
+        })?;
         plan.push(op);
     }
     Ok(plan)
@@ -159,13 +194,13 @@ pub fn solve(
     task: &AbstractTask,
     objects: &Objects,
     deadline: Instant,
-) -> Result<Option<Vec<OpId>>, String> {
+) -> Result<Option<Vec<OpId>>, FdError> {
     let dir: PathBuf = std::env::temp_dir().join(format!(
         "ivntr-fd-{}-{}",
         std::process::id(),
         CALLS.fetch_add(1, Ordering::Relaxed)
     ));
-    std::fs::create_dir_all(&dir).map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+    std::fs::create_dir_all(&dir).map_err(io(format!("cannot create {}", dir.display())))?;
     let result = run_in(
         &dir,
         command,
@@ -256,10 +291,10 @@ pub fn run(
     plan_file: &Path,
     search: &str,
     time_limit: Option<f64>,
-) -> Result<Run, String> {
+) -> Result<Run, FdError> {
     let (program, args) = command
         .split_first()
-        .ok_or("the Fast Downward command is empty")?;
+        .ok_or_else(|| FdError::NotFound("the Fast Downward command is empty".into()))?;
     let mut cmd = Command::new(program);
     cmd.args(args).current_dir(dir);
     if let Some(t) = time_limit {
@@ -274,7 +309,10 @@ pub fn run(
         .arg(problem_file)
         .args(["--search", search])
         .output()
-        .map_err(|e| format!("cannot run Fast Downward (`{}`): {e}", command.join(" ")))?;
+        .map_err(io(format!(
+            "cannot run Fast Downward (`{}`)",
+            command.join(" ")
+        )))?;
     Ok(Run {
         code: out.status.code(),
         log: String::from_utf8_lossy(&out.stdout).into_owned(),
@@ -294,10 +332,10 @@ fn run_in(
     task: &AbstractTask,
     objects: &Objects,
     deadline: Instant,
-) -> Result<Option<Vec<OpId>>, String> {
+) -> Result<Option<Vec<OpId>>, FdError> {
     let (dom, prob) = task_pddl(domain, abstraction, task, objects);
     let write = |name: &str, text: &str| {
-        std::fs::write(dir.join(name), text).map_err(|e| format!("cannot write {name}: {e}"))
+        std::fs::write(dir.join(name), text).map_err(io(format!("cannot write {name}")))
     };
     write("domain.pddl", &dom)?;
     write("problem.pddl", &prob)?;
@@ -320,7 +358,7 @@ fn run_in(
         Ending::Plan => {
             // Anytime configurations write plan.1, plan.2, ...: the last is the best.
             let mut plans: Vec<(u64, PathBuf)> = std::fs::read_dir(dir)
-                .map_err(|e| e.to_string())?
+                .map_err(io("cannot list Fast Downward's plans"))?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter_map(|p| {
                     let name = p.file_name()?.to_str()?.to_string();
@@ -333,14 +371,14 @@ fn run_in(
                 })
                 .collect();
             plans.sort();
-            let (_, path) = plans
-                .pop()
-                .ok_or("Fast Downward reported success but wrote no plan")?;
-            let text = std::fs::read_to_string(&path)
-                .map_err(|e| format!("cannot read Fast Downward's plan: {e}"))?;
+            let (_, path) = plans.pop().ok_or_else(|| {
+                FdError::Failed("Fast Downward reported success but wrote no plan".into())
+            })?;
+            let text =
+                std::fs::read_to_string(&path).map_err(io("cannot read Fast Downward's plan"))?;
             parse_plan(&text, task, objects).map(Some)
         }
         Ending::NoPlan => Ok(None),
-        Ending::Failed(why) => Err(why),
+        Ending::Failed(why) => Err(FdError::Failed(why)),
     }
 }

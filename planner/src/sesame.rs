@@ -138,7 +138,7 @@ pub enum PlanError {
     Sim(#[from] SimError),
     /// Fast Downward failed.
     #[error("{0}")]
-    External(String),
+    External(#[from] crate::fast_downward::FdError),
     /// The abstraction cannot state the task's goal (a learned model without one of the
     /// goal's predicates).
     #[error("{0}")]
