@@ -195,7 +195,9 @@ fn malformed_demonstrations_are_rejected_with_a_reason() {
     let tamper = |f: &dyn Fn(&mut serde_json::Value)| {
         let mut w = v.clone();
         f(&mut w);
-        ivntr_planner::demos::parse(&domain, &w.to_string()).unwrap_err()
+        ivntr_planner::demos::parse(&domain, &w.to_string())
+            .unwrap_err()
+            .to_string()
     };
     assert!(tamper(&|w| w["schema"] = "ivntr.demos/0".into()).contains("schema"));
     assert!(
@@ -230,6 +232,7 @@ fn malformed_demonstrations_are_rejected_with_a_reason() {
     assert!(
         ivntr_planner::demos::parse(&domain, &v.to_string())
             .unwrap_err()
+            .to_string()
             .contains("for domain")
     );
 }

@@ -129,21 +129,43 @@ pub fn to_json(domain: &Domain, index: Option<u64>, demo: &Demo) -> DemoJson {
     }
 }
 
+/// Why a demonstrations file was refused.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum DemoFileError {
+    /// Not JSON of the file's shape.
+    #[error("not a demonstrations file: {0}")]
+    Shape(String),
+    /// The schema or the domain does not match.
+    #[error("{0}")]
+    Header(String),
+    /// One demonstration does not fit the domain.
+    #[error("demo {index}: {reason}")]
+    Demo {
+        /// Its position in the file.
+        index: usize,
+        /// What is wrong with it.
+        reason: String,
+    },
+}
+
 /// Parses and validates a demonstrations file against the domain.
-pub fn parse(domain: &Domain, text: &str) -> Result<Vec<Demo>, String> {
+pub fn parse(domain: &Domain, text: &str) -> Result<Vec<Demo>, DemoFileError> {
     let file: DemoFile =
-        serde_json::from_str(text).map_err(|e| format!("not a demonstrations file: {e}"))?;
+        serde_json::from_str(text).map_err(|e| DemoFileError::Shape(e.to_string()))?;
     ivntr_compiler::tasks_json::check_header(
         &file.schema,
         SCHEMA,
         &file.domain,
         domain,
         "demonstrations",
-    )?;
+    )
+    .map_err(DemoFileError::Header)?;
     file.demos
         .iter()
         .enumerate()
-        .map(|(i, d)| from_json(domain, d).map_err(|m| format!("demo {i}: {m}")))
+        .map(|(index, d)| {
+            from_json(domain, d).map_err(|reason| DemoFileError::Demo { index, reason })
+        })
         .collect()
 }
 
