@@ -289,3 +289,28 @@ fn writing_to_a_device_or_symlink_writes_through_it() {
             .contains("ivntr.tasks/1")
     );
 }
+
+/// Stable outputs an author or a script reads, pinned as snapshots (`tests/snapshots`): the
+/// feature layout, `check --json`, and the exported PDDL of a bundled domain and of an example.
+#[test]
+fn stable_outputs_match_their_snapshots() {
+    let stdout = |args: &[&str]| {
+        let out = ivntr(args);
+        assert_eq!(
+            out.status.code(),
+            Some(0),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
+        text(&out.stdout)
+    };
+    let rooms = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/rooms.ivn");
+    insta::assert_snapshot!("layout_satellites", stdout(&["layout", "satellites"]));
+    // The check's wall time is the one field that changes from run to run.
+    let mut check: serde_json::Value =
+        serde_json::from_str(&stdout(&["check", "blocks", "--json"])).unwrap();
+    check["seconds"] = serde_json::Value::Null;
+    insta::assert_snapshot!("check_json_blocks", check.to_string());
+    insta::assert_snapshot!("pddl_blocks", stdout(&["compile", "blocks"]));
+    insta::assert_snapshot!("pddl_rooms", stdout(&["compile", rooms]));
+}
