@@ -2,6 +2,7 @@
 
 mod bench;
 mod bench_training;
+mod chart;
 mod checkpoint;
 mod cmd;
 mod fail;

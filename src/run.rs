@@ -555,7 +555,7 @@ fn write_outputs(
         report_md(name, file, failed).as_bytes(),
     )?;
     let rows: Vec<&SeedRow> = file.seeds.iter().collect();
-    write_atomic(&out.join("success.svg"), chart(name, &rows).as_bytes())
+    write_atomic(&out.join("success.svg"), chart(name, &rows)?.as_bytes())
 }
 
 fn table_row(name: &str, train: f64, test: f64) -> String {
@@ -702,52 +702,17 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
 }
 
 /// A bar chart of train and test success per seed, as SVG.
-fn chart(name: &str, rows: &[&SeedRow]) -> String {
-    let (w, h, pad) = (120 + 90 * rows.len().max(1), 260, 40);
-    let mut s = format!(
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" font-family=\"sans-serif\" font-size=\"12\">\n<text x=\"{pad}\" y=\"20\">{name}: success per seed (%)</text>\n"
-    );
-    let base = h - pad;
-    let scale = (h - 2 * pad - 10) as f64 / 100.0;
-    let _ = writeln!(
-        s,
-        "<line x1=\"{pad}\" y1=\"{base}\" x2=\"{}\" y2=\"{base}\" stroke=\"black\"/>",
-        w - 10
-    );
-    for (i, r) in rows.iter().enumerate() {
-        let x = pad + 20 + 90 * i;
-        for (j, (v, color)) in [
-            (r.train.percent(), "#4c78a8"),
-            (r.test.percent(), "#f58518"),
-        ]
+fn chart(name: &str, rows: &[&SeedRow]) -> Result<String, Failure> {
+    let bars: Vec<(String, f64, f64)> = rows
         .iter()
-        .enumerate()
-        {
-            let bh = (v * scale).round() as usize;
-            let _ = writeln!(
-                s,
-                "<rect x=\"{}\" y=\"{}\" width=\"30\" height=\"{bh}\" fill=\"{color}\"/><text x=\"{}\" y=\"{}\">{v:.0}</text>",
-                x + 32 * j,
-                base - bh,
-                x + 32 * j,
-                base - bh - 3
-            );
-        }
-        let _ = writeln!(
-            s,
-            "<text x=\"{x}\" y=\"{}\">seed {}</text>",
-            base + 16,
-            r.seed
-        );
-    }
-    let _ = writeln!(
-        s,
-        "<rect x=\"{}\" y=\"30\" width=\"10\" height=\"10\" fill=\"#4c78a8\"/><text x=\"{}\" y=\"40\">train</text><rect x=\"{}\" y=\"30\" width=\"10\" height=\"10\" fill=\"#f58518\"/><text x=\"{}\" y=\"40\">test</text>",
-        w - 110,
-        w - 96,
-        w - 60,
-        w - 46
-    );
-    s.push_str("</svg>\n");
-    s
+        .map(|r| {
+            (
+                format!("seed {}", r.seed),
+                r.train.percent(),
+                r.test.percent(),
+            )
+        })
+        .collect();
+    crate::chart::success_chart(&format!("{name}: success per seed (%)"), &bars)
+        .map_err(Failure::user)
 }
