@@ -1,8 +1,7 @@
 //! A classifier trained on the supervision of an oracle predicate's true effect vector recovers
 //! that predicate on held-out states (≥ 99% of groundings).
 
-mod common;
-use common::{agreement, demos, domain};
+use crate::common::{agreement, demos, domain};
 use ivntr_compiler::ir::Domain;
 use ivntr_learner::classifier::Classifier;
 use ivntr_learner::group::Group;

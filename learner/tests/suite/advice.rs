@@ -1,8 +1,7 @@
 //! Advice on hand-made atoms: an operator whose preconditions never held together where it was
 //! demonstrated is flagged; one whose preconditions held is not.
 
-mod common;
-use common::{demos, domain};
+use crate::common::{demos, domain};
 use ivntr_compiler::ir::LiftedAtom;
 use ivntr_learner::advice::{Advice, advise};
 use ivntr_planner::LiftedOperator;

@@ -2,8 +2,7 @@
 //! the excluded predicates on held-out states: Satellites' unary ones, and Blocks' relational
 //! On with its quantified variant Clear.
 
-mod common;
-use common::{agreement, demos, domain};
+use crate::common::{agreement, demos, domain};
 use ivntr_learner::group::Group;
 use ivntr_learner::search::{GroupData, SearchConfig, search_group};
 use ivntr_learner::transitions::Transitions;

@@ -2,8 +2,7 @@
 //! candidates, hill climbing finds a set under which A* + LM-cut finds every demonstration's
 //! skeleton, far below the score of the given predicates alone.
 
-mod common;
-use common::{demos, domain};
+use crate::common::{demos, domain};
 use ivntr_compiler::Role;
 use ivntr_learner::feasibility::Feasibility;
 use ivntr_learner::selection::{

@@ -1,7 +1,6 @@
 //! Task distributions: sizes, invariants and determinism per seed.
 
-mod common;
-use common::*;
+use crate::common::*;
 use ivntr_compiler::abstraction::goal_holds;
 use ivntr_compiler::eval::Machine;
 use ivntr_compiler::ir::Dist;

@@ -1,8 +1,7 @@
 //! Learned samplers: the acceptance classifier's negatives, what it learns, and a regressor
 //! that keeps its held-out spread instead of memorising its training steps.
 
-mod common;
-use common::domain;
+use crate::common::domain;
 use ivntr_compiler::eval::Rng;
 use ivntr_compiler::ir::{Dist, LiftedAtom};
 use ivntr_compiler::state::State;

@@ -4,8 +4,7 @@
 //! the oracle through the same evaluation ([`ivntr_learner::approach::evaluate`]); every plan
 //! is executed in the simulator and the goal checked.
 
-mod common;
-use common::{demos, domain};
+use crate::common::{demos, domain};
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::state::Task;
 use ivntr_compiler::taskgen::generate_one;

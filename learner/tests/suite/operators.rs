@@ -1,8 +1,7 @@
 //! Operators learned from the oracle predicates' truth values on demonstrations match the
 //! oracle operators: the same effects, and preconditions that include the oracle's.
 
-mod common;
-use common::{demos, domain};
+use crate::common::{demos, domain};
 use ivntr_compiler::eval::Machine;
 use ivntr_compiler::ir::{Domain, LiftedAtom};
 use ivntr_compiler::state::State;

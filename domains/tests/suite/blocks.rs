@@ -1,7 +1,6 @@
 //! Blocks dynamics against the reference facts (ivntr-reference §3.2).
 
-mod common;
-use common::*;
+use crate::common::*;
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
 

@@ -1,7 +1,6 @@
 //! The oracle samplers propose parameters whose steps achieve their operator's effects.
 
-mod common;
-use common::*;
+use crate::common::*;
 use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::sampler::sample;

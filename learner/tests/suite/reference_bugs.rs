@@ -17,8 +17,7 @@
 //!    [`selection_scores_every_demonstration`];
 //! 8. a cap on accepted vectors kept a useless one → [`every_accepted_vector_of_a_group_is_kept`].
 
-mod common;
-use common::{demos, domain};
+use crate::common::{demos, domain};
 use ivntr_learner::group::Group;
 use ivntr_learner::labels::{Effect, Labels, oracle_vector};
 use ivntr_learner::pairs::Normaliser;

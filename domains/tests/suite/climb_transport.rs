@@ -1,8 +1,7 @@
 //! Climb-Transport dynamics against the reference facts (ivntr-reference §3.5) and the
 //! geometry the spec documents.
 
-mod common;
-use common::*;
+use crate::common::*;
 use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::simulator::step;

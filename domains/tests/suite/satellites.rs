@@ -1,7 +1,6 @@
 //! Satellites dynamics against the reference facts (ivntr-reference §3.1).
 
-mod common;
-use common::*;
+use crate::common::*;
 use std::f64::consts::PI;
 
 /// One satellite at (0.5, 0.5) facing +x, one object straight ahead at distance `d`.

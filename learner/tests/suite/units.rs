@@ -2,9 +2,8 @@
 //! against hand-computed values, the effect-vector tree on a toy guidance function, and the
 //! distillation of variants.
 
-mod common;
+use crate::common::domain;
 use candle_core::{Device, Tensor};
-use common::domain;
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::{Objects, State};
 use ivntr_compiler::value::ObjId;

@@ -1,7 +1,6 @@
 //! Measure-Mul dynamics against the reference facts (ivntr-reference §3.3).
 
-mod common;
-use common::*;
+use crate::common::*;
 use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::sampler::sample;

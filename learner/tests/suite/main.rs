@@ -1,0 +1,16 @@
+//! The learner's integration tests, one binary: each module is one concern.
+//!
+//! One test binary links the crate once instead of once per file; `cargo test -p ivntr-learner --test suite NAME` runs one module's tests.
+
+mod common;
+
+mod advice;
+mod classifiers;
+mod learned_planner;
+mod moves;
+mod operators;
+mod reference_bugs;
+mod samplers;
+mod search;
+mod selection;
+mod units;

@@ -1,0 +1,7 @@
+//! The planner's integration tests, one binary.
+//!
+//! One test binary links the crate once instead of once per file; `cargo test -p ivntr-planner --test suite NAME` runs one module's tests.
+
+mod dynamics;
+mod heuristics;
+mod refinement;
