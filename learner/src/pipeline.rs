@@ -163,6 +163,8 @@ pub enum SeedError {
     Plan(PlanError),
     /// Training a network failed.
     Training(Error),
+    /// Evaluating the classifiers to measure recovery failed.
+    Agreement(Error),
     /// The caller's [`SeedIo::learned`] failed.
     Keep(String),
 }
@@ -178,6 +180,7 @@ impl std::fmt::Display for SeedError {
             SeedError::Tasks(e) => write!(f, "{e}"),
             SeedError::Plan(e) => write!(f, "{e}"),
             SeedError::Training(e) => write!(f, "training failed: {e}"),
+            SeedError::Agreement(e) => write!(f, "measuring agreement failed: {e}"),
             SeedError::Keep(e) => write!(f, "{e}"),
         }
     }
@@ -293,7 +296,7 @@ pub fn run_seed(
     let test_states: Vec<&State> = oracle_paths.iter().flatten().collect();
     let model = learned.into_model();
     let recovery =
-        recoveries(domain, &model, &heldout, &test_states).map_err(SeedError::Training)?;
+        recoveries(domain, &model, &heldout, &test_states).map_err(SeedError::Agreement)?;
     sec.agreement = t.elapsed().as_secs_f64();
 
     Ok(SeedOutcome {
