@@ -19,53 +19,34 @@ const BODY_Z: f64 = -0.05;
 /// (set by the first move).
 fn scene() -> (Domain, State) {
     let d = domain("climb-measure");
-    let mut s = state(&d, &[("robot", 1), ("target", 2), ("stair", 1)]);
-    set(
+    let s = scene_of(
         &d,
-        &mut s,
-        R,
-        &[("gripper_open", 1.0), ("calibration_obj_id", 0.0)],
-    );
-    set_floats(&d, &mut s, R, "body", &pose3(0.0, -2.0, BODY_Z, 0.0, 0.0));
-    set_floats(&d, &mut s, R, "hand", &pose3(0.55, -2.0, 0.26, 0.0, 0.0));
-    set_floats(
-        &d,
-        &mut s,
-        "target0",
-        "pose",
-        &pose3(1.0, 1.0, 0.55, 0.0, 0.0),
-    );
-    set(
-        &d,
-        &mut s,
-        "target0",
-        &[("object_id", 0.0), ("stair_id", -1.0)],
-    );
-    set_floats(
-        &d,
-        &mut s,
-        "target1",
-        "pose",
-        &pose3(1.0, 3.0, 1.0, 0.0, 0.0),
-    );
-    set(
-        &d,
-        &mut s,
-        "target1",
-        &[("object_id", 1.0), ("stair_id", 0.0)],
-    );
-    set_floats(
-        &d,
-        &mut s,
-        "stair0",
-        "pose",
-        &pose3(3.0, 0.0, GROUND_Z + 0.25, 0.0, 0.0),
-    );
-    set(
-        &d,
-        &mut s,
-        "stair0",
-        &[("object_id", 0.0), ("height", 0.25)],
+        &[("robot", 1), ("target", 2), ("stair", 1)],
+        &[
+            Placed {
+                name: R,
+                poses: &[
+                    ("body", pose3(0.0, -2.0, BODY_Z, 0.0, 0.0)),
+                    ("hand", pose3(0.55, -2.0, 0.26, 0.0, 0.0)),
+                ],
+                features: &[("gripper_open", 1.0), ("calibration_obj_id", 0.0)],
+            },
+            Placed {
+                name: "target0",
+                poses: &[("pose", pose3(1.0, 1.0, 0.55, 0.0, 0.0))],
+                features: &[("object_id", 0.0), ("stair_id", -1.0)],
+            },
+            Placed {
+                name: "target1",
+                poses: &[("pose", pose3(1.0, 3.0, 1.0, 0.0, 0.0))],
+                features: &[("object_id", 1.0), ("stair_id", 0.0)],
+            },
+            Placed {
+                name: "stair0",
+                poses: &[("pose", pose3(3.0, 0.0, GROUND_Z + 0.25, 0.0, 0.0))],
+                features: &[("object_id", 0.0), ("height", 0.25)],
+            },
+        ],
     );
     (d, s)
 }

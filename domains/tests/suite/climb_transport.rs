@@ -22,68 +22,42 @@ fn scene() -> (Domain, State) {
 /// `scene()` with `stairs` stairs; stair1 (applied to no target) is on the ground at (-1.5, 4).
 fn scene_with_stairs(stairs: usize) -> (Domain, State) {
     let d = domain("climb-transport");
-    let mut s = state(&d, &[("robot", 1), ("target", 2), ("stair", stairs)]);
-    if stairs > 1 {
-        set_floats(
-            &d,
-            &mut s,
-            "stair1",
-            "pose",
-            &pose3(-1.5, 4.0, GROUND_Z + 0.25, 0.0, 0.0),
-        );
-        set(
-            &d,
-            &mut s,
-            "stair1",
-            &[("object_id", 1.0), ("height", 0.25)],
-        );
-    }
-    set(
+    let placed = [
+        Placed {
+            name: R,
+            poses: &[
+                ("body", pose3(0.0, -2.0, BODY_Z, 0.0, 0.0)),
+                ("hand", pose3(0.55, -2.0, 0.26, 0.0, 0.0)),
+            ],
+            features: &[("gripper_open", 1.0), ("calibration_obj_id", 0.0)],
+        },
+        Placed {
+            name: "target0",
+            poses: &[("pose", pose3(1.0, 1.0, 0.1, 0.0, 0.0))],
+            features: &[("object_id", 0.0), ("stair_id", -1.0)],
+        },
+        Placed {
+            name: "target1",
+            poses: &[("pose", pose3(1.0, 3.5, 1.0, 0.0, 0.0))],
+            features: &[("object_id", 1.0), ("stair_id", 0.0)],
+        },
+        Placed {
+            name: "stair0",
+            poses: &[("pose", pose3(3.0, 0.0, GROUND_Z + 0.25, 0.0, 0.0))],
+            features: &[("object_id", 0.0), ("height", 0.25)],
+        },
+        Placed {
+            name: "stair1",
+            poses: &[("pose", pose3(-1.5, 4.0, GROUND_Z + 0.25, 0.0, 0.0))],
+            features: &[("object_id", 1.0), ("height", 0.25)],
+        },
+    ];
+    // stair1 exists only with two stairs.
+    let n = if stairs > 1 { 5 } else { 4 };
+    let s = scene_of(
         &d,
-        &mut s,
-        R,
-        &[("gripper_open", 1.0), ("calibration_obj_id", 0.0)],
-    );
-    set_floats(&d, &mut s, R, "body", &pose3(0.0, -2.0, BODY_Z, 0.0, 0.0));
-    set_floats(&d, &mut s, R, "hand", &pose3(0.55, -2.0, 0.26, 0.0, 0.0));
-    set_floats(
-        &d,
-        &mut s,
-        "target0",
-        "pose",
-        &pose3(1.0, 1.0, 0.1, 0.0, 0.0),
-    );
-    set(
-        &d,
-        &mut s,
-        "target0",
-        &[("object_id", 0.0), ("stair_id", -1.0)],
-    );
-    set_floats(
-        &d,
-        &mut s,
-        "target1",
-        "pose",
-        &pose3(1.0, 3.5, 1.0, 0.0, 0.0),
-    );
-    set(
-        &d,
-        &mut s,
-        "target1",
-        &[("object_id", 1.0), ("stair_id", 0.0)],
-    );
-    set_floats(
-        &d,
-        &mut s,
-        "stair0",
-        "pose",
-        &pose3(3.0, 0.0, GROUND_Z + 0.25, 0.0, 0.0),
-    );
-    set(
-        &d,
-        &mut s,
-        "stair0",
-        &[("object_id", 0.0), ("height", 0.25)],
+        &[("robot", 1), ("target", 2), ("stair", stairs)],
+        &placed[..n],
     );
     (d, s)
 }

@@ -14,32 +14,30 @@ use std::f64::consts::PI;
 /// hand 0.4 m along the target's x-axis, looking back at it. target1 is far away.
 fn scene() -> (Domain, State) {
     let d = domain("measure-mul");
-    let mut s = state(&d, &[("robot", 1), ("target", 2)]);
-    set_floats(
+    let s = scene_of(
         &d,
-        &mut s,
-        "robot0",
-        "body",
-        &pose3(5.2, 4.0, 0.94, 0.0, PI),
+        &[("robot", 1), ("target", 2)],
+        &[
+            Placed {
+                name: "robot0",
+                poses: &[
+                    ("body", pose3(5.2, 4.0, 0.94, 0.0, PI)),
+                    ("hand", pose3(4.4, 4.0, 1.1, 0.0, PI)),
+                ],
+                features: &[("calibration_obj_id", 0.0)],
+            },
+            Placed {
+                name: "target0",
+                poses: &[("pose", pose3(4.0, 4.0, 1.1, 0.0, 0.0))],
+                features: &[("object_id", 0.0)],
+            },
+            Placed {
+                name: "target1",
+                poses: &[("pose", pose3(1.0, 7.0, 1.1, 0.0, 0.5))],
+                features: &[("object_id", 1.0)],
+            },
+        ],
     );
-    set_floats(&d, &mut s, "robot0", "hand", &pose3(4.4, 4.0, 1.1, 0.0, PI));
-    set(&d, &mut s, "robot0", &[("calibration_obj_id", 0.0)]);
-    set_floats(
-        &d,
-        &mut s,
-        "target0",
-        "pose",
-        &pose3(4.0, 4.0, 1.1, 0.0, 0.0),
-    );
-    set(&d, &mut s, "target0", &[("object_id", 0.0)]);
-    set_floats(
-        &d,
-        &mut s,
-        "target1",
-        "pose",
-        &pose3(1.0, 7.0, 1.1, 0.0, 0.5),
-    );
-    set(&d, &mut s, "target1", &[("object_id", 1.0)]);
     (d, s)
 }
 

@@ -74,6 +74,29 @@ pub fn get_floats(d: &Domain, s: &State, o: &str, f: &str, n: usize) -> Vec<f64>
 }
 
 /// A pose3 `[x y z qw qx qy qz]` with yaw `yaw` and pitch `pitch` (radians).
+/// One object of a hand-built scene: its pose features and its other features.
+pub struct Placed<'a> {
+    /// The object's name (`robot0`, `target1`, …).
+    pub name: &'a str,
+    /// Pose features and their values.
+    pub poses: &'a [(&'a str, [f64; 7])],
+    /// Other features and their values.
+    pub features: &'a [(&'a str, f64)],
+}
+
+/// A state with `counts` objects per type name, all features zero but those `placed` sets: a
+/// scene written as a table.
+pub fn scene_of(d: &Domain, counts: &[(&str, usize)], placed: &[Placed]) -> State {
+    let mut s = state(d, counts);
+    for p in placed {
+        for (f, v) in p.poses {
+            set_floats(d, &mut s, p.name, f, v);
+        }
+        set(d, &mut s, p.name, p.features);
+    }
+    s
+}
+
 pub fn pose3(x: f64, y: f64, z: f64, pitch: f64, yaw: f64) -> [f64; 7] {
     let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, pitch, yaw);
     [x, y, z, q.w, q.i, q.j, q.k]
