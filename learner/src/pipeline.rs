@@ -242,7 +242,7 @@ pub fn run_seed(
     let test_tasks = tasks_of(Dist::Test).map_err(SeedError::Tasks)?;
     let plan_settings = Settings::from_domain(domain, seed);
     let mut learned = ivntr;
-    let mut phase = |approach: &mut dyn crate::approach::Approach,
+    let mut run_phase = |approach: &mut dyn crate::approach::Approach,
                      tasks: &[ivntr_compiler::state::Task],
                      phase: Phase,
                      paths: Option<&mut Vec<Vec<State>>>|
@@ -258,14 +258,14 @@ pub fn run_seed(
         .map_err(SeedError::Plan)
     };
     let t = Instant::now();
-    let train = phase(&mut learned, &train_tasks, Phase::Train, None)?;
+    let train = run_phase(&mut learned, &train_tasks, Phase::Train, None)?;
     sec.eval_train = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let test = phase(&mut learned, &test_tasks, Phase::Test, None)?;
+    let test = run_phase(&mut learned, &test_tasks, Phase::Test, None)?;
     sec.eval_test = t.elapsed().as_secs_f64();
     // The oracle on the same train tasks: far below it, the learned abstraction is what fails
     // (train tasks are the demonstrations' distribution), not the generalisation to test.
-    let oracle_train = phase(
+    let oracle_train = run_phase(
         &mut Oracle::new(domain),
         &train_tasks,
         Phase::OracleTrain,
@@ -287,7 +287,7 @@ pub fn run_seed(
         .flat_map(|&k| demos[k].states.iter())
         .collect();
     let mut oracle_paths = Vec::new();
-    phase(
+    run_phase(
         &mut Oracle::new(domain),
         &test_tasks,
         Phase::OracleTest,
