@@ -4,7 +4,7 @@
 //! `-rss_limit_mb`/`-malloc_limit_mb`).
 //!
 //! Shared by the libFuzzer targets in `fuzz/fuzz_targets/` and by the proptest smoke test
-//! `tests/fuzz_formats.rs`, which includes this file by path. It therefore uses only the crates
+//! `tests/suite/fuzz_formats.rs`, which includes this file by path. It therefore uses only the crates
 //! both can see: the five ivntr crates and `serde_json`.
 //!
 //! Inputs that need a domain (everything but a spec) start with one selector byte: the byte

@@ -1,7 +1,7 @@
 //! Fixture suite: one spec per diagnostic code, its rendering pinned by a snapshot.
 //!
 //! A fixture named `compiler__unknown_type.ivn` must produce `compiler::unknown_type`.
-//! Update snapshots with `INSTA_UPDATE=always cargo test --test diagnostics` and review the diff.
+//! Update snapshots with `INSTA_UPDATE=always cargo test --release --test suite diagnostics` and review the diff.
 
 use ivntr_compiler::{Style, codes, compile, render};
 use std::path::Path;
@@ -18,7 +18,7 @@ fn rendered(path: &Path) -> (String, Vec<&'static str>) {
 
 #[test]
 fn each_fixture_renders_as_its_snapshot() {
-    insta::glob!("fixtures/diagnostics/*.ivn", |path| {
+    insta::glob!("..", "fixtures/diagnostics/*.ivn", |path| {
         let (text, found) = rendered(path);
         let stem = path
             .file_stem()

@@ -1,9 +1,7 @@
 //! `ivntr learn` tells an author what to act on: a controller the demonstrations never use, one
 //! used in a handful of steps, a predicate no learned operator mentions.
 
-mod support;
-
-use support::{SMALL, run_ok as ivntr};
+use crate::support::{SMALL, run_ok as ivntr};
 
 #[test]
 fn learn_warns_about_controllers_and_predicates_the_data_cannot_support() {

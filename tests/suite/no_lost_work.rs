@@ -6,9 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
 
-mod support;
-
-use support::{SMALL, bin, run as ivntr};
+use crate::support::{SMALL, bin, run as ivntr};
 
 fn ok(out: Output) -> Output {
     assert!(

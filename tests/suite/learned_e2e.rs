@@ -8,9 +8,8 @@
 //! `cargo test --workspace --release -- --ignored heavy_`.
 
 use std::path::Path;
-mod support;
 
-use support::run_ok as ivntr;
+use crate::support::run_ok as ivntr;
 
 /// Learns `spec` from 60 demonstrations of seed 1 with 400 steps per binary candidate (the
 /// other budgets are the defaults) and returns the tasks solved of 10 train and 10 test tasks.

@@ -2,14 +2,13 @@
 //! rendering diagnostics, generating tasks and emitting PDDL must not panic, overflow the stack
 //! or hang (the evaluator's step budget bounds every run).
 //!
-//! `cargo test --release --test fuzz_specs` runs a few hundred cases; set `IVNTR_FUZZ_CASES`
+//! `cargo test --release --test suite fuzz_specs` runs a few hundred cases; set `IVNTR_FUZZ_CASES`
 //! (e.g. 100000) for a long campaign. proptest prints a minimal failing input if one is found.
 
-mod support;
+use crate::support::mutation::{self, Mutation};
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::{Style, compile, pddl, render, taskgen};
 use proptest::prelude::*;
-use support::mutation::{self, Mutation};
 
 /// Fragments that steer mutations towards the interesting corners of the language.
 const TOKENS: &[&str] = &[

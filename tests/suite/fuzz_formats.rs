@@ -3,21 +3,20 @@
 //! points the libFuzzer targets call (`fuzz/src/lib.rs`, included here by path). Whatever the
 //! input, nothing may panic.
 //!
-//! `cargo test --release --test fuzz_formats` runs 1,500 mutated cases per format; set
-//! `IVNTR_FUZZ_CASES` for more. `cargo test --release --test fuzz_formats -- --ignored
+//! `cargo test --release --test suite fuzz_formats` runs 1,500 mutated cases per format; set
+//! `IVNTR_FUZZ_CASES` for more. `cargo test --release --test suite fuzz_formats -- --ignored
 //! write_seeds` regenerates `fuzz/seeds/` (except the models, see docs/fuzzing.md).
 
-#[path = "../fuzz/src/lib.rs"]
+#[path = "../../fuzz/src/lib.rs"]
 mod harness;
 
-mod support;
+use crate::support::mutation::{self, Mutation};
 use ivntr_compiler::ir::Dist;
 use ivntr_compiler::{taskgen, tasks_json};
 use ivntr_planner::demos::{self, Demo, DemoFile};
 use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction};
 use proptest::prelude::*;
 use std::path::{Path, PathBuf};
-use support::mutation::{self, Mutation};
 
 /// The targets, as (name, entry point).
 /// A fuzz target's harness: decodes one input, panicking only on a bug.
