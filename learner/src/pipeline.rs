@@ -243,9 +243,9 @@ pub fn run_seed(
     let plan_settings = Settings::from_domain(domain, seed);
     let mut learned = ivntr;
     let mut run_phase = |approach: &mut dyn crate::approach::Approach,
-                     tasks: &[ivntr_compiler::state::Task],
-                     phase: Phase,
-                     paths: Option<&mut Vec<Vec<State>>>|
+                         tasks: &[ivntr_compiler::state::Task],
+                         phase: Phase,
+                         paths: Option<&mut Vec<Vec<State>>>|
      -> Result<Evaluation, SeedError> {
         let total = tasks.len() as u64;
         let mut paths = paths;
