@@ -3,13 +3,24 @@
 use crate::eval::{Machine, RuntimeError};
 use crate::ir::PredId;
 use crate::state::{GroundAtom, State};
+use crate::types::TypeId;
 use crate::value::ObjId;
 
 /// Every grounding of a predicate's typed arguments over the state's objects, in task order.
 pub fn groundings(machine: &Machine<'_>, pred: PredId, state: &State) -> Vec<Vec<ObjId>> {
-    let p = &machine.domain.predicates[pred];
+    let types: Vec<TypeId> = machine.domain.predicates[pred]
+        .params
+        .iter()
+        .map(|(_, t)| *t)
+        .collect();
+    tuples(&types, state)
+}
+
+/// Every tuple of the state's objects of the given types (repeats allowed), in task order: the
+/// groundings of any typed argument list.
+pub fn tuples(types: &[TypeId], state: &State) -> Vec<Vec<ObjId>> {
     let mut out: Vec<Vec<ObjId>> = vec![Vec::new()];
-    for (_, t) in &p.params {
+    for t in types {
         let objs = state.objects.by_type.get(*t).cloned().unwrap_or_default();
         out = out
             .into_iter()

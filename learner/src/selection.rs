@@ -162,23 +162,7 @@ pub fn state_atoms(
 }
 
 /// Every tuple of objects of the given types (repeats allowed, as in grounding).
-pub fn tuples(types: &[TypeId], s: &State) -> Vec<Vec<ObjId>> {
-    let mut out: Vec<Vec<ObjId>> = vec![Vec::new()];
-    for t in types {
-        let objs = s.objects.by_type.get(*t).cloned().unwrap_or_default();
-        out = out
-            .into_iter()
-            .flat_map(|pre| {
-                objs.iter().map(move |&o| {
-                    let mut v = pre.clone();
-                    v.push(o);
-                    v
-                })
-            })
-            .collect();
-    }
-    out
-}
+pub use ivntr_compiler::abstraction::tuples;
 
 /// An abstraction that answers from a precomputed set of true atoms (one state's).
 struct TableAbstraction<'a> {
