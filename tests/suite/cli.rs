@@ -1,15 +1,9 @@
 //! End-to-end tests of the `ivntr` binary: exit codes, outputs, and robustness to bad input.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn ivntr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("runs")
-}
+use crate::support::run as ivntr;
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

@@ -2,15 +2,8 @@
 //! with its controllers, exit 1 with a readable report for one that does not.
 
 use std::path::PathBuf;
-use std::process::{Command, Output};
 
-fn ivntr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("runs")
-}
+use crate::support::run as ivntr;
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

@@ -4,15 +4,9 @@
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn ivntr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .env("NO_COLOR", "1")
-        .output()
-        .expect("runs")
-}
+use crate::support::run as ivntr;
 
 fn json(out: &Output) -> serde_json::Value {
     assert!(

@@ -2,14 +2,9 @@
 //! bytes do not depend on the thread count, and whose report recovers IsCalibrated.
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn ivntr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
+use crate::support::run as ivntr;
 
 fn ok(out: &Output) -> &Output {
     assert!(

@@ -5,12 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-fn ivntr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
+use crate::support::run as ivntr;
 
 fn ok(out: Output) -> Output {
     assert!(

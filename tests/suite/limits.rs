@@ -3,12 +3,7 @@
 
 use std::process::{Command, Output};
 
-fn ivntr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
+use crate::support::run as ivntr;
 
 fn refused(out: &Output, needle: &str) {
     let err = String::from_utf8_lossy(&out.stderr);

@@ -3,14 +3,9 @@
 use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::simulator::step;
 use rand::SeedableRng;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn ivntr(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
-        .args(args)
-        .output()
-        .expect("runs")
-}
+use crate::support::run as ivntr;
 
 fn json(out: &Output) -> serde_json::Value {
     assert!(

@@ -6,9 +6,11 @@ pub mod mutation;
 
 use std::process::{Command, Output};
 
-/// The `ivntr` binary under test.
+/// The `ivntr` binary under test, with colour off so that outputs compare as text.
 pub fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_ivntr"))
+    let mut c = Command::new(env!("CARGO_BIN_EXE_ivntr"));
+    c.env("NO_COLOR", "1");
+    c
 }
 
 /// Runs `ivntr args` and returns what it printed, whatever its exit status.
