@@ -12,8 +12,9 @@ use candle_core::{Device, Tensor};
 /// Errors from candle.
 pub type Error = candle_core::Error;
 
-/// The hidden layers' activation.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+/// The hidden layers' activation; on disk `relu` or `gelu`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Activation {
     /// `max(0, x)`: the default.
     #[default]

@@ -18,14 +18,16 @@ use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
 use ivntr_compiler::value::ObjId;
 
-/// One entry of an effect vector.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// One entry of an effect vector; on disk `none`, `add`, `delete`, `move-in`, `move-out`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
 pub enum Effect {
     /// The controller leaves the predicate unchanged.
     None,
     /// It makes the operated grounding true.
     Add,
     /// It makes the operated grounding false.
+    #[serde(rename = "delete")]
     Del,
     /// It makes the operated grounding true and its twin ([`Group::twin`]) false: the
     /// predicate moves in. A single binding cannot say this with add or delete: an add at

@@ -1,6 +1,7 @@
-//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/4`: the
-//! spec's hash, the feature layout, predicates, the pool they come from — the body of an
-//! `ivntr.pool/4` manifest —, operators, samplers, the selection), `classifiers.safetensors`
+//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/4`,
+//! [`ModelManifest`]: the spec's hash, the feature layout, predicates, the pool they come
+//! from — the body of an `ivntr.pool/4` manifest —, operators, samplers, the selection),
+//! `classifiers.safetensors`
 //! (the pool's base classifiers, names as in [`crate::pool_file`]), `samplers.safetensors`
 //! (operator `k`'s Gaussian regressor as `S{k}.l{l}.weight|bias`, `S{k}.shift|scale`, its
 //! acceptance classifier, when it has one, as `A{k}.…`) and `domain.pddl`.
@@ -9,11 +10,15 @@
 //! checks the feature layout against the spec, refuses predicates the learner may not use (the
 //! spec's `oracle` ones) or that are mistyped, operators whose variables are not their
 //! controller's arguments or whose atoms are mistyped, and samplers that do not fit their
-//! operator; each refusal is a message naming the field, never a panic.
+//! operator; each refusal is a [`FormatError`] naming the field, never a panic.
 
 use crate::classifier::Error;
+use crate::format_error::{Artifact, Entry, FormatError, parse};
+use crate::manifest::{
+    AcceptorEntry, AtomEntry, ModelManifest, OperatorEntry, PredicateEntry, SamplerEntry,
+    SelectionEntry, SourceEntry, TypeLayout,
+};
 use crate::model::{Model, Source};
-use crate::pool_file::Fields;
 use crate::samplers::{GaussianSampler, OperatorSampler};
 use crate::selection::Score;
 use crate::tensors::{Loaded, Named};
@@ -21,7 +26,6 @@ use ivntr_compiler::Role;
 use ivntr_compiler::ir::{Domain, LiftedAtom};
 use ivntr_compiler::pddl;
 use ivntr_planner::LiftedOperator;
-use serde_json::{Value, json};
 
 /// Schema tag of `model.json`.
 pub const SCHEMA: &str = "ivntr.model/4";
@@ -48,12 +52,8 @@ pub struct ModelFiles {
     pub domain_pddl: String,
 }
 
-fn atoms(v: &[LiftedAtom]) -> Value {
-    json!(
-        v.iter()
-            .map(|a| json!([a.pred, a.args]))
-            .collect::<Vec<_>>()
-    )
+fn atoms(v: &[LiftedAtom]) -> Vec<AtomEntry> {
+    v.iter().map(|a| (a.pred, a.args.clone())).collect()
 }
 
 /// The learned domain as PDDL: the model's predicates and operators.
@@ -118,18 +118,20 @@ pub fn domain_pddl(domain: &Domain, model: &Model) -> String {
 }
 
 /// The spec's feature layout as recorded in `model.json`, and checked on loading.
-fn layout(domain: &Domain) -> Value {
-    json!(
-        domain
-            .types
-            .iter()
-            .map(|t| json!({
-                "type": t.name,
-                "width": t.width,
-                "features": t.features.iter().map(|f| json!([f.name, f.offset, f.kind.width()])).collect::<Vec<_>>(),
-            }))
-            .collect::<Vec<_>>()
-    )
+fn layout(domain: &Domain) -> Vec<TypeLayout> {
+    domain
+        .types
+        .iter()
+        .map(|t| TypeLayout {
+            ty: t.name.clone(),
+            width: t.width,
+            features: t
+                .features
+                .iter()
+                .map(|f| (f.name.clone(), f.offset, f.kind.width()))
+                .collect(),
+        })
+        .collect()
 }
 
 /// Encodes a model. `spec_text` is hashed into the manifest; `seed` recorded.
@@ -140,82 +142,81 @@ pub fn encode(
     seed: u64,
 ) -> Result<ModelFiles, Error> {
     let tname = |t: &usize| domain.types[*t].name.clone();
-    let predicates: Vec<Value> = model
+    let predicates = model
         .predicates
         .iter()
-        .map(|(src, name, types)| {
-            let source = match src {
-                Source::Spec(p) => json!({"spec": domain.predicates[*p].name}),
-                Source::Invented(i) => json!({"pool": i}),
-            };
-            json!({"name": name, "types": types.iter().map(tname).collect::<Vec<_>>(), "source": source})
+        .map(|(src, name, types)| PredicateEntry {
+            name: name.clone(),
+            types: types.iter().map(tname).collect(),
+            source: match src {
+                Source::Spec(p) => SourceEntry::Spec(domain.predicates[*p].name.clone()),
+                Source::Invented(i) => SourceEntry::Pool(*i),
+            },
         })
         .collect();
-    let operators: Vec<Value> = model
+    let operators = model
         .operators
         .iter()
-        .map(|op| {
-            json!({
-                "name": op.name,
-                "controller": domain.controllers[op.controller].name,
-                "vars": op.vars.iter().map(|(n, t)| json!([n, domain.types[*t].name])).collect::<Vec<_>>(),
-                "pre": atoms(&op.pre),
-                "add": atoms(&op.add),
-                "del": atoms(&op.del),
-                "distinct": op.distinct,
-            })
+        .map(|op| OperatorEntry {
+            name: op.name.clone(),
+            controller: domain.controllers[op.controller].name.clone(),
+            vars: op.vars.iter().map(|(n, t)| (n.clone(), tname(t))).collect(),
+            pre: atoms(&op.pre),
+            add: atoms(&op.add),
+            del: atoms(&op.del),
+            distinct: op.distinct.clone(),
         })
         .collect();
     let mut tensors = Named::default();
     let mut samplers = Vec::new();
     for (k, s) in model.samplers.iter().enumerate() {
         let Some(s) = s else {
-            samplers.push(Value::Null);
+            samplers.push(None);
             continue;
         };
         let g = &s.gaussian;
         tensors.push_network(&format!("S{k}"), &g.layers, &g.normaliser)?;
         let acceptor = match &s.acceptor {
-            None => Value::Null,
+            None => None,
             Some(a) => {
                 tensors.push_network(&format!("A{k}"), &a.layers, &a.normaliser)?;
-                json!({
-                    "input_width": a.width(),
-                    "hidden": a.hidden(),
-                    "val_loss": a.val_loss,
+                Some(AcceptorEntry {
+                    input_width: a.width(),
+                    hidden: a.hidden(),
+                    val_loss: a.val_loss as f64,
                 })
             }
         };
-        samplers.push(json!({
-            "controller": domain.controllers[g.controller].name,
-            "input_width": g.normaliser.shift.len(),
-            "hidden": g.layers[0].0.dims()[1],
-            "bounds": g.bounds,
-            "loss": g.loss,
-            "acceptor": acceptor,
+        samplers.push(Some(SamplerEntry {
+            controller: domain.controllers[g.controller].name.clone(),
+            input_width: g.normaliser.shift.len(),
+            hidden: g.layers[0].0.dims()[1],
+            bounds: g.bounds.clone(),
+            loss: g.loss as f64,
+            acceptor,
         }));
     }
     let (score, climb) = &model.selection;
-    let manifest = json!({
-        "schema": SCHEMA,
-        "domain": domain.name,
-        "spec_hash": spec_hash(spec_text),
-        "seed": seed,
-        "ivntr_version": env!("CARGO_PKG_VERSION"),
-        "feature_layout": layout(domain),
-        "predicates": predicates,
-        "operators": operators,
-        "samplers": samplers,
-        "pool": crate::pool_file::body(domain, &model.pool),
-        "selection": {
-            "missed": score.missed,
-            "by_steps": score.by_steps,
-            "unsound": score.unsound,
-            "by_near": score.by_near,
-            "by_length": score.by_length,
-            "added": climb.iter().map(|s| s.added).collect::<Vec<_>>(),
+    let manifest = ModelManifest {
+        schema: SCHEMA.into(),
+        domain: domain.name.clone(),
+        spec_hash: spec_hash(spec_text),
+        seed,
+        ivntr_version: env!("CARGO_PKG_VERSION").into(),
+        feature_layout: layout(domain),
+        predicates,
+        operators,
+        samplers,
+        pool: crate::pool_file::body(domain, &model.pool),
+        selection: SelectionEntry {
+            missed: score.missed,
+            by_steps: score.by_steps,
+            unsound: score.unsound,
+            by_near: score.by_near,
+            by_length: score.by_length,
+            added: climb.iter().map(|s| s.added).collect(),
         },
-    });
+    };
     let mut text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| Error::Msg(format!("model.json: {e}")))?;
     text.push('\n');
@@ -228,7 +229,7 @@ pub fn encode(
 }
 
 /// Why a model cannot be loaded.
-pub type LoadError = String;
+pub type LoadError = FormatError;
 
 /// Loads a model for `domain` (whose spec text is `spec_text`) from its files' contents.
 pub fn decode(
@@ -237,84 +238,62 @@ pub fn decode(
     manifest: &str,
     classifiers: &[u8],
     samplers: &[u8],
-) -> Result<Model, LoadError> {
+) -> Result<Model, FormatError> {
     let file = "model.json";
-    let m: Value =
-        serde_json::from_str(manifest).map_err(|e| format!("{file} is not valid JSON: {e}"))?;
-    let top = Fields::new(&m, file, "the model");
-    match m.get("schema").and_then(Value::as_str) {
-        Some(SCHEMA) => {}
-        Some(s) if s.starts_with("ivntr.model/") => {
-            return Err(format!(
-                "{file}: an `{s}` model, from an older ivntr; this one reads `{SCHEMA}`: learn it again with `ivntr learn`"
-            ));
-        }
-        _ => return Err(format!("{file}: not an `{SCHEMA}` model")),
-    }
     let hash = spec_hash(spec_text);
-    if m.get("spec_hash").and_then(Value::as_str) != Some(hash.as_str()) {
-        return Err(format!(
-            "this model was learned from a different spec (model.json records {}, the spec given hashes to {hash}); learn it again with `ivntr learn`",
-            m.get("spec_hash")
-                .and_then(Value::as_str)
-                .unwrap_or("no hash")
-        ));
-    }
-    if top.str("domain")? != domain.name {
+    let m: ModelManifest = parse(manifest, file, Artifact::Model, SCHEMA, Some(&hash))?;
+    let top = Entry::new(file, "the model");
+    if m.domain != domain.name {
         return Err(top.err(format!("`domain` is not `{}`", domain.name)));
     }
-    if *top.get("feature_layout")? != layout(domain) {
+    if m.feature_layout != layout(domain) {
         return Err(top.err(
             "`feature_layout` does not match the spec's (types, features, offsets or widths differ)",
         ));
     }
     let ct = Loaded::parse(classifiers, "classifiers.safetensors")?;
     let st = Loaded::parse(samplers, "samplers.safetensors")?;
-    let pool = crate::pool_file::decode(domain, top.get("pool")?, &ct, file)?;
+    let pool = crate::pool_file::decode(domain, &m.pool, &ct, file)?;
     let mut predicates = Vec::new();
-    for (i, p) in top.list("predicates")?.iter().enumerate() {
-        let f = Fields::new(p, file, format!("predicate {}", i + 1));
-        let name = f.str("name")?.to_string();
-        let types = f.types(domain, "types")?;
-        let src = Fields::new(
-            f.get("source")?,
-            file,
-            format!("predicate {}'s source", i + 1),
-        );
-        let source = if let Some(n) = src.value_str("spec") {
-            let id = domain
-                .pred_id(n)
-                .ok_or_else(|| src.err(format!("the spec has no predicate `{n}`")))?;
-            let spec = &domain.predicates[id];
-            if spec.role == Role::Oracle {
-                return Err(src.err(format!(
-                    "`{n}` is an oracle predicate of the spec: a learned model may use only the given, goal and static ones"
-                )));
+    for (i, p) in m.predicates.iter().enumerate() {
+        let f = Entry::new(file, format!("predicate {}", i + 1));
+        let src = Entry::new(file, format!("predicate {}'s source", i + 1));
+        let types = crate::pool_file::type_ids(domain, &p.types, &f, "types")?;
+        let source = match &p.source {
+            SourceEntry::Spec(n) => {
+                let id = domain
+                    .pred_id(n)
+                    .ok_or_else(|| src.err(format!("the spec has no predicate `{n}`")))?;
+                let spec = &domain.predicates[id];
+                if spec.role == Role::Oracle {
+                    return Err(src.err(format!(
+                        "`{n}` is an oracle predicate of the spec: a learned model may use only the given, goal and static ones"
+                    )));
+                }
+                let want: Vec<usize> = spec.params.iter().map(|(_, t)| *t).collect();
+                if types != want || p.name != spec.name {
+                    return Err(f.err(format!("its name and types are not the spec's `{n}`'s")));
+                }
+                Source::Spec(id)
             }
-            let want: Vec<usize> = spec.params.iter().map(|(_, t)| *t).collect();
-            if types != want || name != spec.name {
-                return Err(f.err(format!("its name and types are not the spec's `{n}`'s")));
+            SourceEntry::Pool(k) => {
+                let c = pool
+                    .predicates
+                    .get(*k)
+                    .ok_or_else(|| src.err(format!("no pool candidate {k}")))?;
+                if types != c.types || p.name != c.name {
+                    return Err(f.err(format!(
+                        "its name and types are not pool candidate {k}'s (`{}`)",
+                        c.name
+                    )));
+                }
+                Source::Invented(*k)
             }
-            Source::Spec(id)
-        } else if let Ok(k) = src.index("pool") {
-            let c = pool
-                .predicates
-                .get(k)
-                .ok_or_else(|| src.err(format!("no pool candidate {k}")))?;
-            if types != c.types || name != c.name {
-                return Err(f.err(format!(
-                    "its name and types are not pool candidate {k}'s (`{}`)",
-                    c.name
-                )));
-            }
-            Source::Invented(k)
-        } else {
-            return Err(src.err("neither `spec` nor `pool`"));
         };
         if predicates.iter().any(|(s, _, _)| *s == source) {
             return Err(f.err("the same predicate twice"));
         }
-        predicates.push((source, name, types));
+        predicates.push((source, p.name.clone(), types));
     }
     for (id, p) in domain.predicates.iter().enumerate() {
         if p.role == Role::Goal && !predicates.iter().any(|(s, _, _)| *s == Source::Spec(id)) {
@@ -324,37 +303,41 @@ pub fn decode(
             )));
         }
     }
-    let mut operators = Vec::new();
-    for (i, o) in top.list("operators")?.iter().enumerate() {
-        operators.push(operator(
-            domain,
-            &predicates,
-            &Fields::new(o, file, format!("operator {}", i + 1)),
-        )?);
-    }
-    let sampler_list = top.list("samplers")?;
-    if sampler_list.len() != operators.len() {
+    let operators = m
+        .operators
+        .iter()
+        .enumerate()
+        .map(|(i, o)| {
+            operator(
+                domain,
+                &predicates,
+                o,
+                &Entry::new(file, format!("operator {}", i + 1)),
+            )
+        })
+        .collect::<Result<Vec<_>, FormatError>>()?;
+    if m.samplers.len() != operators.len() {
         return Err(top.err(format!(
             "{} samplers for {} operators (one entry per operator, `null` for none)",
-            sampler_list.len(),
+            m.samplers.len(),
             operators.len()
         )));
     }
     let mut samplers = Vec::new();
-    for (k, (s, op)) in sampler_list.iter().zip(&operators).enumerate() {
-        if s.is_null() {
-            samplers.push(None);
-            continue;
-        }
-        samplers.push(Some(sampler(
-            domain,
-            op,
-            &st,
-            k,
-            &Fields::new(s, file, format!("sampler {k}")),
-        )?));
+    for (k, (s, op)) in m.samplers.iter().zip(&operators).enumerate() {
+        samplers.push(match s {
+            None => None,
+            Some(s) => Some(sampler(
+                domain,
+                op,
+                &st,
+                k,
+                s,
+                &Entry::new(file, format!("sampler {k}")),
+            )?),
+        });
     }
-    let sel = top.get("selection")?;
+    let sel = &m.selection;
     Ok(Model {
         predicates,
         operators,
@@ -362,26 +345,11 @@ pub fn decode(
         pool,
         selection: (
             Score {
-                missed: sel
-                    .get("missed")
-                    .and_then(Value::as_f64)
-                    .unwrap_or(f64::NAN),
-                by_steps: sel
-                    .get("by_steps")
-                    .and_then(Value::as_f64)
-                    .unwrap_or(f64::NAN),
-                unsound: sel
-                    .get("unsound")
-                    .and_then(Value::as_f64)
-                    .unwrap_or(f64::NAN),
-                by_near: sel
-                    .get("by_near")
-                    .and_then(Value::as_f64)
-                    .unwrap_or(f64::NAN),
-                by_length: sel
-                    .get("by_length")
-                    .and_then(Value::as_f64)
-                    .unwrap_or(f64::NAN),
+                missed: sel.missed,
+                by_steps: sel.by_steps,
+                unsound: sel.unsound,
+                by_near: sel.by_near,
+                by_length: sel.by_length,
             },
             Vec::new(),
         ),
@@ -392,27 +360,24 @@ pub fn decode(
 fn operator(
     domain: &Domain,
     predicates: &[(Source, String, Vec<usize>)],
-    f: &Fields,
-) -> Result<LiftedOperator, LoadError> {
-    let cname = f.str("controller")?;
+    o: &OperatorEntry,
+    f: &Entry,
+) -> Result<LiftedOperator, FormatError> {
+    let cname = &o.controller;
     let controller = domain
         .controllers
         .iter()
-        .position(|c| c.name == cname)
+        .position(|c| c.name == *cname)
         .ok_or_else(|| f.err(format!("the spec has no controller `{cname}`")))?;
-    let vars: Vec<(String, usize)> = f
-        .list("vars")?
+    let vars: Vec<(String, usize)> = o
+        .vars
         .iter()
-        .map(|v| {
-            let n = v.get(0).and_then(Value::as_str);
-            let t = v
-                .get(1)
-                .and_then(Value::as_str)
-                .and_then(|t| domain.type_id(t));
-            match (n, t) {
-                (Some(n), Some(t)) => Ok((n.to_string(), t)),
-                _ => Err(f.err(format!("bad variable {v}"))),
-            }
+        .map(|(n, t)| {
+            domain.type_id(t).map(|t| (n.clone(), t)).ok_or_else(|| {
+                f.err(format!(
+                    "bad variable [{n:?}, {t:?}]: the spec has no type `{t}`"
+                ))
+            })
         })
         .collect::<Result<_, _>>()?;
     let args = &domain.controllers[controller].args;
@@ -425,23 +390,10 @@ fn operator(
                 .join(", ")
         )));
     }
-    let lifted = |key: &str| -> Result<Vec<LiftedAtom>, LoadError> {
-        f.list(key)?
-            .iter()
-            .map(|a| {
-                let pred = a
-                    .get(0)
-                    .and_then(Value::as_u64)
-                    .and_then(|p| usize::try_from(p).ok());
-                let args: Option<Vec<usize>> = a.get(1).and_then(Value::as_array).and_then(|l| {
-                    l.iter()
-                        .map(|x| x.as_u64().and_then(|n| usize::try_from(n).ok()))
-                        .collect()
-                });
-                let (Some(p), Some(args)) = (pred, args) else {
-                    return Err(f.err(format!("bad atom {a} in `{key}`")));
-                };
-                let Some((_, pname, ptypes)) = predicates.get(p) else {
+    let lifted = |key: &str, list: &[AtomEntry]| -> Result<Vec<LiftedAtom>, FormatError> {
+        list.iter()
+            .map(|(p, args)| {
+                let Some((_, pname, ptypes)) = predicates.get(*p) else {
                     return Err(f.err(format!("`{key}`: no predicate {p}")));
                 };
                 let typed = args.len() == ptypes.len()
@@ -451,36 +403,29 @@ fn operator(
                         .all(|(&v, &t)| vars.get(v).is_some_and(|x| x.1 == t));
                 if !typed {
                     return Err(f.err(format!(
-                        "`{key}`: the atom {a} does not fit `{pname}`'s argument types"
+                        "`{key}`: the atom [{p}, {args:?}] does not fit `{pname}`'s argument types"
                     )));
                 }
-                Ok(LiftedAtom { pred: p, args })
+                Ok(LiftedAtom {
+                    pred: *p,
+                    args: args.clone(),
+                })
             })
             .collect()
     };
-    let distinct = f
-        .list("distinct")?
-        .iter()
-        .map(|p| {
-            let v: Option<Vec<usize>> = p.as_array().and_then(|l| {
-                l.iter()
-                    .map(|x| x.as_u64().and_then(|n| usize::try_from(n).ok()))
-                    .collect()
-            });
-            match v.as_deref() {
-                Some([i, j]) if *i < vars.len() && *j < vars.len() && i != j => Ok((*i, *j)),
-                _ => Err(f.err(format!("bad distinct pair {p}"))),
-            }
-        })
-        .collect::<Result<_, _>>()?;
+    for &(i, j) in &o.distinct {
+        if i >= vars.len() || j >= vars.len() || i == j {
+            return Err(f.err(format!("bad distinct pair [{i}, {j}]")));
+        }
+    }
     Ok(LiftedOperator {
-        name: f.str("name")?.to_string(),
+        name: o.name.clone(),
         controller,
-        pre: lifted("pre")?,
-        add: lifted("add")?,
-        del: lifted("del")?,
+        pre: lifted("pre", &o.pre)?,
+        add: lifted("add", &o.add)?,
+        del: lifted("del", &o.del)?,
         vars,
-        distinct,
+        distinct: o.distinct.clone(),
     })
 }
 
@@ -490,10 +435,11 @@ fn sampler(
     op: &LiftedOperator,
     st: &Loaded,
     k: usize,
-    f: &Fields,
-) -> Result<OperatorSampler, LoadError> {
+    s: &SamplerEntry,
+    f: &Entry,
+) -> Result<OperatorSampler, FormatError> {
     let ctrl = &domain.controllers[op.controller];
-    if f.str("controller")? != ctrl.name {
+    if s.controller != ctrl.name {
         return Err(f.err(format!(
             "its controller is not its operator's (`{}`)",
             ctrl.name
@@ -507,12 +453,7 @@ fn sampler(
         )));
     }
     let bounds: Vec<(f64, f64)> = ctrl.params.iter().map(|b| (b.lo, b.hi)).collect();
-    let recorded: Option<Vec<(f64, f64)>> = f.get("bounds")?.as_array().and_then(|l| {
-        l.iter()
-            .map(|b| Some((b.get(0)?.as_f64()?, b.get(1)?.as_f64()?)))
-            .collect()
-    });
-    if recorded.as_ref() != Some(&bounds) {
+    if s.bounds != bounds {
         return Err(f.err(format!(
             "`bounds` are not controller `{}`'s parameter box",
             ctrl.name
@@ -520,30 +461,30 @@ fn sampler(
     }
     let types: Vec<usize> = op.vars.iter().map(|(_, t)| *t).collect();
     let width = crate::samplers::input_width(domain, &types);
-    if f.index("input_width")? != width {
+    if s.input_width != width {
         return Err(f.err(format!(
             "input_width {} is not the width of its operator's objects' features ({width})",
-            f.index("input_width")?
+            s.input_width
         )));
     }
-    let hidden = f.index("hidden")?;
+    let hidden = s.hidden;
     if hidden == 0 || hidden > crate::tensors::MAX_HIDDEN {
         return Err(f.err(format!("hidden width {hidden} out of range")));
     }
     let (layers, normaliser) =
         st.network(&format!("S{k}"), &[width, hidden, hidden, 2 * params])?;
-    let acceptor = match f.get("acceptor")? {
-        Value::Null => None,
-        a => {
-            let af = Fields::new(a, "model.json", format!("sampler {k}'s acceptor"));
-            if af.index("input_width")? != width + params {
-                return Err(af.err("input_width is not the features' and parameters' width"));
+    let acceptor = match &s.acceptor {
+        None => None,
+        Some(a) => {
+            if a.input_width != width + params {
+                return Err(Entry::new("model.json", format!("sampler {k}'s acceptor"))
+                    .err("input_width is not the features' and parameters' width"));
             }
             Some(st.classifier(
                 &format!("A{k}"),
                 width + params,
-                af.index("hidden")?,
-                af.num("val_loss")? as f32,
+                a.hidden,
+                a.val_loss as f32,
             )?)
         }
     };
@@ -553,7 +494,7 @@ fn sampler(
             normaliser,
             bounds,
             layers,
-            loss: f.num("loss")? as f32,
+            loss: s.loss as f32,
             poses: crate::poses::PoseLayout::new(domain),
         },
         acceptor,

@@ -62,6 +62,95 @@ impl Named {
     }
 }
 
+/// Why a weights file cannot be read: each variant names the file and the tensor.
+#[derive(Debug, thiserror::Error)]
+pub enum WeightsError {
+    /// Not a safetensors file.
+    #[error("{file} is corrupt: {message}")]
+    Corrupt {
+        /// The file.
+        file: String,
+        /// The parser's message.
+        message: String,
+    },
+    /// A tensor of another dtype than f32.
+    #[error("{file}: `{name}` is {dtype}, not F32")]
+    Dtype {
+        /// The file.
+        file: String,
+        /// The tensor.
+        name: String,
+        /// Its dtype.
+        dtype: String,
+    },
+    /// A tensor of rank 0 or above 2, or too large.
+    #[error("{file}: `{name}` has shape {shape:?} (rank 1 or 2, at most {MAX_ELEMENTS} elements)")]
+    Rank {
+        /// The file.
+        file: String,
+        /// The tensor.
+        name: String,
+        /// Its shape.
+        shape: Vec<usize>,
+    },
+    /// A tensor the manifest names that the file lacks.
+    #[error("{file}: no tensor `{name}`")]
+    Missing {
+        /// The file.
+        file: String,
+        /// The tensor.
+        name: String,
+    },
+    /// A tensor of another shape than the manifest says.
+    #[error("{file}: `{name}` has shape {found:?}, the manifest says {expected:?}")]
+    Shape {
+        /// The file.
+        file: String,
+        /// The tensor.
+        name: String,
+        /// Its shape in the file.
+        found: Vec<usize>,
+        /// The shape the manifest implies.
+        expected: Vec<usize>,
+    },
+    /// A NaN or infinite weight.
+    #[error("{file}: `{name}` holds a non-finite value")]
+    NonFinite {
+        /// The file.
+        file: String,
+        /// The tensor.
+        name: String,
+    },
+    /// A normaliser scale of zero (it divides).
+    #[error("{file}: `{name}` has a zero entry")]
+    ZeroScale {
+        /// The file.
+        file: String,
+        /// The tensor.
+        name: String,
+    },
+    /// A hidden width out of range.
+    #[error("{file}: `{prefix}` has hidden width {hidden} (1 to {MAX_HIDDEN})")]
+    Hidden {
+        /// The file.
+        file: String,
+        /// The network's prefix.
+        prefix: String,
+        /// The width the manifest declares.
+        hidden: usize,
+    },
+    /// candle refused the tensor.
+    #[error("{file}: `{name}`: {source}")]
+    Candle {
+        /// The file.
+        file: String,
+        /// The tensor.
+        name: String,
+        /// candle's error (boxed: it is large, and this is the rare path).
+        source: Box<Error>,
+    },
+}
+
 /// Tensors read from a file named `file` (for messages).
 pub struct Loaded<'f> {
     tensors: HashMap<String, Tensor>,
@@ -73,69 +162,100 @@ impl<'f> Loaded<'f> {
     /// f32 of rank 1 or 2 with at most [`MAX_ELEMENTS`] elements, as ivntr writes them: the
     /// header is checked here, before candle sees it (candle computes strides unchecked and
     /// panicked on a zero-sized tensor with huge dimensions, found by fuzzing).
-    pub fn parse(bytes: &[u8], file: &'f str) -> Result<Self, String> {
-        let st = safetensors::SafeTensors::deserialize(bytes)
-            .map_err(|e| format!("{file} is corrupt: {e}"))?;
+    pub fn parse(bytes: &[u8], file: &'f str) -> Result<Self, WeightsError> {
+        let st =
+            safetensors::SafeTensors::deserialize(bytes).map_err(|e| WeightsError::Corrupt {
+                file: file.to_string(),
+                message: e.to_string(),
+            })?;
         let mut tensors = HashMap::new();
         for (name, view) in st.tensors() {
             let shape = view.shape().to_vec();
             if view.dtype() != Dtype::F32 {
-                return Err(format!("{file}: `{name}` is {:?}, not F32", view.dtype()));
+                return Err(WeightsError::Dtype {
+                    file: file.to_string(),
+                    name,
+                    dtype: format!("{:?}", view.dtype()),
+                });
             }
             let elements = shape
                 .iter()
                 .try_fold(1usize, |a, &d| a.checked_mul(d))
                 .filter(|&n| n <= MAX_ELEMENTS);
             if shape.is_empty() || shape.len() > 2 || elements.is_none() {
-                return Err(format!(
-                    "{file}: `{name}` has shape {shape:?} (rank 1 or 2, at most {MAX_ELEMENTS} elements)"
-                ));
+                return Err(WeightsError::Rank {
+                    file: file.to_string(),
+                    name,
+                    shape,
+                });
             }
             let data: Vec<f32> = view
                 .data()
                 .chunks_exact(4)
                 .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
                 .collect();
-            let t = Tensor::from_vec(data, shape.as_slice(), &Device::Cpu)
-                .map_err(|e| format!("{file}: `{name}`: {e}"))?;
+            let t = Tensor::from_vec(data, shape.as_slice(), &Device::Cpu).map_err(|source| {
+                WeightsError::Candle {
+                    file: file.to_string(),
+                    name: name.clone(),
+                    source: Box::new(source),
+                }
+            })?;
             tensors.insert(name, t);
         }
         Ok(Loaded { tensors, file })
     }
 
+    fn candle(&self, name: &str) -> impl Fn(Error) -> WeightsError {
+        let (file, name) = (self.file.to_string(), name.to_string());
+        move |source| WeightsError::Candle {
+            file: file.clone(),
+            name: name.clone(),
+            source: Box::new(source),
+        }
+    }
+
     /// The tensor `name`, which must have `shape`, as f32.
-    pub fn take(&self, name: &str, shape: &[usize]) -> Result<Tensor, String> {
-        let file = self.file;
+    pub fn take(&self, name: &str, shape: &[usize]) -> Result<Tensor, WeightsError> {
+        let file = self.file.to_string();
         let t = self
             .tensors
             .get(name)
-            .ok_or_else(|| format!("{file}: no tensor `{name}`"))?;
+            .ok_or_else(|| WeightsError::Missing {
+                file: file.clone(),
+                name: name.to_string(),
+            })?;
         if t.dims() != shape {
-            return Err(format!(
-                "{file}: `{name}` has shape {:?}, the manifest says {shape:?}",
-                t.dims()
-            ));
+            return Err(WeightsError::Shape {
+                file,
+                name: name.to_string(),
+                found: t.dims().to_vec(),
+                expected: shape.to_vec(),
+            });
         }
         let t = t
             .to_dtype(candle_core::DType::F32)
-            .map_err(|e| format!("{file}: `{name}`: {e}"))?;
+            .map_err(self.candle(name))?;
         let finite = t
             .flatten_all()
             .and_then(|f| f.to_vec1::<f32>())
-            .map_err(|e| format!("{file}: `{name}`: {e}"))?
+            .map_err(self.candle(name))?
             .iter()
             .all(|x| x.is_finite());
         if !finite {
-            return Err(format!("{file}: `{name}` holds a non-finite value"));
+            return Err(WeightsError::NonFinite {
+                file,
+                name: name.to_string(),
+            });
         }
         Ok(t)
     }
 
     /// The vector `name` of length `n`.
-    pub fn vector(&self, name: &str, n: usize) -> Result<Vec<f32>, String> {
+    pub fn vector(&self, name: &str, n: usize) -> Result<Vec<f32>, WeightsError> {
         self.take(name, &[n])?
             .to_vec1::<f32>()
-            .map_err(|e| format!("{}: `{name}`: {e}", self.file))
+            .map_err(self.candle(name))
     }
 
     /// A network under `prefix` with layer widths `sizes` (input first) and its normaliser.
@@ -143,7 +263,7 @@ impl<'f> Loaded<'f> {
         &self,
         prefix: &str,
         sizes: &[usize],
-    ) -> Result<(Vec<(Tensor, Tensor)>, Normaliser), String> {
+    ) -> Result<(Vec<(Tensor, Tensor)>, Normaliser), WeightsError> {
         let layers = (0..sizes.len().saturating_sub(1))
             .map(|l| {
                 Ok((
@@ -151,12 +271,15 @@ impl<'f> Loaded<'f> {
                     self.take(&format!("{prefix}.l{l}.bias"), &[sizes[l + 1]])?,
                 ))
             })
-            .collect::<Result<Vec<_>, String>>()?;
+            .collect::<Result<Vec<_>, WeightsError>>()?;
         let w = sizes.first().copied().unwrap_or(0);
         let shift = self.vector(&format!("{prefix}.shift"), w)?;
         let scale = self.vector(&format!("{prefix}.scale"), w)?;
         if scale.contains(&0.0) {
-            return Err(format!("{}: `{prefix}.scale` has a zero entry", self.file));
+            return Err(WeightsError::ZeroScale {
+                file: self.file.to_string(),
+                name: format!("{prefix}.scale"),
+            });
         }
         Ok((layers, Normaliser { shift, scale }))
     }
@@ -169,12 +292,13 @@ impl<'f> Loaded<'f> {
         width: usize,
         hidden: usize,
         val_loss: f32,
-    ) -> Result<Classifier, String> {
+    ) -> Result<Classifier, WeightsError> {
         if hidden == 0 || hidden > MAX_HIDDEN {
-            return Err(format!(
-                "{}: `{prefix}` has hidden width {hidden} (1 to {MAX_HIDDEN})",
-                self.file
-            ));
+            return Err(WeightsError::Hidden {
+                file: self.file.to_string(),
+                prefix: prefix.to_string(),
+                hidden,
+            });
         }
         let (layers, normaliser) = self.network(prefix, &[width, hidden, hidden, 1])?;
         Ok(Classifier {

@@ -16,8 +16,9 @@ use ivntr_compiler::types::TypeId;
 use ivntr_compiler::value::ObjId;
 use std::collections::HashMap;
 
-/// A quantifier over one argument of a binary predicate.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+/// A quantifier over one argument of a binary predicate; on disk `forall` or `exists`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Quantifier {
     /// Holds for every object.
     Forall,

@@ -6,6 +6,7 @@ mod common;
 
 mod advice;
 mod classifiers;
+mod formats;
 mod learned_planner;
 mod moves;
 mod operators;
