@@ -1,12 +1,11 @@
 //! `ivntr plan --render DIR`: a top view of each state of an executed plan as SVG.
 //!
-//! The view is generic over specs: every object with a pose feature is drawn at its pose, with
-//! its x-axis as a heading line and its name and height as a label. A few spec conventions add
-//! detail: a type with `body` and `hand` poses is a legged robot (its 0.85 × 0.25 m footprint
-//! and its hand, joined to the body), a type named `stair` is a square platform of side
-//! `STAIR_SIZE` (0.55 m if the spec has no such constant), an object whose `measured` or
-//! `achieved` feature is set is filled, and one whose `held` feature is set is dashed.
-//! Constants named `MAP` or `HULL_*` holding four corners (`vec[8]`) are the allowed regions.
+//! The view is generic over specs: every object with a pose feature is drawn at its first pose,
+//! with its x-axis as a heading line and its name and height as a label. What else is drawn
+//! the spec declares in its `render` block ([`ivntr_compiler::ir::RenderHints`]), never guessed
+//! from names: the legged robot's type (its 0.85 × 0.25 m footprint at the body, its second
+//! pose as the hand, joined to the body), the platforms' type and side, the features that mark
+//! an object done (filled) or held (dashed), and the constants that are allowed regions.
 
 use crate::fail::{Failure, write_atomic};
 use ivntr_compiler::eval::Machine;
@@ -14,7 +13,6 @@ use ivntr_compiler::ir::Domain;
 use ivntr_compiler::simulator::step;
 use ivntr_compiler::state::{State, Task};
 use ivntr_compiler::types::FeatureKind;
-use ivntr_compiler::value::Value;
 use ivntr_planner::refine::Action;
 use std::fmt::Write;
 use std::path::Path;
@@ -54,40 +52,18 @@ fn planar(kind: FeatureKind, f: &[f64]) -> Option<Planar> {
     }
 }
 
-/// The allowed regions the spec declares, each as corners in counter-clockwise order.
-fn regions(domain: &Domain) -> Vec<Vec<[f64; 2]>> {
-    domain
-        .constants
-        .iter()
-        .filter(|(name, _)| name == "MAP" || name.starts_with("HULL"))
-        .filter_map(|(_, v)| match v {
-            Value::Vec(c) if c.len() == 8 => {
-                let mut pts: Vec<[f64; 2]> = c.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
-                let cx = pts.iter().map(|p| p[0]).sum::<f64>() / 4.0;
-                let cy = pts.iter().map(|p| p[1]).sum::<f64>() / 4.0;
-                pts.sort_by(|a, b| {
-                    (a[1] - cy)
-                        .atan2(a[0] - cx)
-                        .total_cmp(&(b[1] - cy).atan2(b[0] - cx))
-                });
-                Some(pts)
-            }
-            _ => None,
-        })
-        .collect()
-}
-
-fn constant(domain: &Domain, name: &str) -> Option<f64> {
-    domain.constants.iter().find_map(|(n, v)| match v {
-        Value::Num(x) if n == name => Some(*x),
-        _ => None,
-    })
+/// How an object is drawn: platforms first, so robots standing on them stay visible.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Kind {
+    Platform,
+    Object,
+    Robot,
 }
 
 /// One object's drawable facts.
 struct Drawn {
     name: String,
-    kind: &'static str,
+    kind: Kind,
     pose: Planar,
     hand: Option<Planar>,
     done: bool,
@@ -96,41 +72,36 @@ struct Drawn {
 
 fn objects(domain: &Domain, state: &State) -> Vec<Drawn> {
     let o = &state.objects;
+    let hints = &domain.render;
     (0..o.names.len())
         .filter_map(|i| {
-            let ty = &domain.types[o.types[i]];
-            let at = |name: &str| {
-                ty.feature(name).and_then(|f| {
-                    let s = o.offsets[i] + f.offset;
-                    planar(f.kind, &state.data[s..s + f.kind.width()])
+            let t = o.types[i];
+            let ty = &domain.types[t];
+            let flag = |names: &[String]| {
+                names.iter().any(|n| {
+                    ty.feature(n)
+                        .is_some_and(|f| state.data[o.offsets[i] + f.offset] > 0.5)
                 })
             };
-            let flag = |name: &str| {
-                ty.feature(name)
-                    .is_some_and(|f| state.data[o.offsets[i] + f.offset] > 0.5)
-            };
-            let (pose, hand, kind) = match (at("body"), at("hand")) {
-                (Some(b), h @ Some(_)) => (b, h, "robot"),
-                _ => {
-                    let first = ty.features.iter().find_map(|f| {
-                        let s = o.offsets[i] + f.offset;
-                        planar(f.kind, &state.data[s..s + f.kind.width()])
-                    })?;
-                    let kind = if ty.name == "stair" {
-                        "stair"
-                    } else {
-                        "object"
-                    };
-                    (first, None, kind)
-                }
+            let mut poses = ty.features.iter().filter_map(|f| {
+                let s = o.offsets[i] + f.offset;
+                planar(f.kind, &state.data[s..s + f.kind.width()])
+            });
+            let pose = poses.next()?;
+            let (kind, hand) = if hints.legged == Some(t) {
+                (Kind::Robot, poses.next())
+            } else if hints.platform == Some(t) {
+                (Kind::Platform, None)
+            } else {
+                (Kind::Object, None)
             };
             Some(Drawn {
                 name: o.names[i].clone(),
                 kind,
                 pose,
                 hand,
-                done: flag("measured") || flag("achieved"),
-                held: flag("held"),
+                done: flag(&hints.done),
+                held: flag(&hints.held),
             })
         })
         .collect()
@@ -138,7 +109,7 @@ fn objects(domain: &Domain, state: &State) -> Vec<Drawn> {
 
 /// The SVG of one state, with `caption` under the drawing.
 pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
-    let regions = regions(domain);
+    let regions = &domain.render.regions;
     let drawn = objects(domain, state);
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
     let pts = regions
@@ -171,7 +142,7 @@ pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
         h + 24.0
     );
     let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
-    for r in &regions {
+    for r in regions {
         let p: Vec<String> = r
             .iter()
             .map(|q| format!("{:.1},{:.1}", px(q[0]), py(q[1])))
@@ -207,14 +178,9 @@ pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
             py(c.y + len * c.yaw.sin())
         );
     };
-    let stair = constant(domain, "STAIR_SIZE").unwrap_or(0.55);
-    // Stairs first, so robots standing on them stay visible.
+    let side = domain.render.platform_size;
     let mut order: Vec<&Drawn> = drawn.iter().collect();
-    order.sort_by_key(|d| match d.kind {
-        "stair" => 0,
-        "object" => 1,
-        _ => 2,
-    });
+    order.sort_by_key(|d| d.kind);
     for d in order {
         let dash = if d.held {
             r#" stroke-dasharray="4 3""#
@@ -222,7 +188,7 @@ pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
             ""
         };
         match d.kind {
-            "robot" => {
+            Kind::Robot => {
                 rotated_rect(
                     &mut s,
                     d.pose,
@@ -245,14 +211,14 @@ pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
                     heading(&mut s, hd, 0.25, "#444");
                 }
             }
-            "stair" => rotated_rect(
+            Kind::Platform => rotated_rect(
                 &mut s,
                 d.pose,
-                stair,
-                stair,
+                side,
+                side,
                 &format!(r##"fill="#d9d9e8" stroke="#557" stroke-width="1.5"{dash}"##),
             ),
-            _ => {
+            Kind::Object => {
                 let fill = if d.done { "#5b5" } else { "white" };
                 let _ = writeln!(
                     s,

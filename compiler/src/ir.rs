@@ -42,6 +42,8 @@ pub struct Domain {
     pub plan: PlanSettings,
     /// Learner settings from the `learn` block (`None`: the learner's default).
     pub learn: LearnSettings,
+    /// How states are drawn (`render { ... }`).
+    pub render: RenderHints,
 }
 
 impl Domain {
@@ -413,6 +415,43 @@ pub struct PlanSettings {
     /// Most controller steps in a plan.
     pub horizon: u64,
 }
+
+/// How `ivntr plan --render` draws the domain's states, from the spec's `render` block.
+/// Without one, every object with a pose feature is drawn plainly at its first pose.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RenderHints {
+    /// `legged: TYPE`: objects of this type are legged robots, drawn with the robot's
+    /// footprint at the type's first pose feature (the body) and, when it has a second, that
+    /// as the hand, joined to the body.
+    pub legged: Option<TypeId>,
+    /// `platform: TYPE`: objects of this type are square platforms.
+    pub platform: Option<TypeId>,
+    /// `platform_size: NUMBER | CONST`: the platforms' side, metres (default 0.5).
+    pub platform_size: f64,
+    /// `done: [FEATURE, ...]`: an object with one of these features above 0.5 is drawn
+    /// filled (measured, achieved).
+    pub done: Vec<String>,
+    /// `held: [FEATURE, ...]`: an object with one of these features above 0.5 is drawn dashed.
+    pub held: Vec<String>,
+    /// `regions: [CONST, ...]`: allowed regions, each a `vec[8]` constant of four corners.
+    pub regions: Vec<[[f64; 2]; 4]>,
+}
+
+impl Default for RenderHints {
+    fn default() -> Self {
+        RenderHints {
+            legged: None,
+            platform: None,
+            platform_size: 0.5,
+            done: Vec::new(),
+            held: Vec::new(),
+            regions: Vec::new(),
+        }
+    }
+}
+
+/// The keys of a `render` block.
+pub const RENDER_KEYS: &[&str] = &["legged", "platform", "platform_size", "done", "held", "regions"];
 
 /// Settings of predicate invention given by a spec's `learn` block; each overrides the
 /// learner's default for every group of its arity.

@@ -557,10 +557,10 @@ pub struct Count {
     pub span: Span,
 }
 
-/// `plan { key: value, ... }` or `learn { ... }`
+/// `plan { key: value, ... }`, `learn { ... }` or `render { ... }`
 #[derive(Clone, Debug, PartialEq)]
 pub struct Settings {
-    /// `plan` or `learn`.
+    /// `plan`, `learn` or `render`.
     pub kind: Ident,
     /// Entries in order.
     pub entries: Vec<Setting>,
@@ -586,4 +586,6 @@ pub enum SettingValue {
     Seconds(f64),
     /// A name.
     Name(String),
+    /// A list of names, `[a, b]`.
+    Names(Vec<String>),
 }

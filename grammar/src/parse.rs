@@ -175,7 +175,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::pred_decl | Rule::role => "a predicate (`goal`, `static`, `given`, `oracle`)",
         Rule::controller => "`controller`",
         Rule::tasks => "`tasks`",
-        Rule::settings | Rule::settings_kind => "`plan` or `learn`",
+        Rule::settings | Rule::settings_kind => "`plan`, `learn` or `render`",
         Rule::ident => "a name",
         Rule::integer => "an integer",
         Rule::number => "a number",
@@ -203,6 +203,7 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::goal_block => "`goal`",
         Rule::setting => "a setting `key: value`",
         Rule::setting_value | Rule::duration => "a value",
+        Rule::name_list => "a list of names `[a, b]`",
         Rule::block => "`{`",
         Rule::let_stmt
         | Rule::require_stmt
@@ -386,6 +387,9 @@ impl Builder {
                             SettingValue::Seconds(num.parse::<f64>().unwrap_or(f64::NAN) * scale)
                         }
                         Rule::number => SettingValue::Number(text.parse().unwrap_or(f64::NAN)),
+                        Rule::name_list => SettingValue::Names(
+                            v.into_inner().map(|n| n.as_str().to_string()).collect(),
+                        ),
                         _ => SettingValue::Name(text.to_string()),
                     };
                     entries.push(Setting {

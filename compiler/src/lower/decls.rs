@@ -14,7 +14,7 @@ use std::collections::HashMap;
 const BUILTIN_TYPES: &[&str] = &["real", "bool", "pose2", "pose3", "vec", "cloud", "list"];
 
 impl Lowerer<'_> {
-    fn duplicate(&mut self, what: &str, name: &ast::Ident, first: Span) {
+    pub(super) fn duplicate(&mut self, what: &str, name: &ast::Ident, first: Span) {
         self.diags.push(
             Diagnostic::error(
                 codes::DUPLICATE,
@@ -945,6 +945,10 @@ impl Lowerer<'_> {
             self.learn_settings(s);
             return;
         }
+        if s.kind.name == "render" {
+            self.render_settings(s);
+            return;
+        }
         const KEYS: &[&str] = &["timeout", "samples_per_step", "skeletons", "horizon"];
         let mut seen: HashMap<String, Span> = HashMap::new();
         for e in &s.entries {
@@ -956,7 +960,7 @@ impl Lowerer<'_> {
             let plan = &mut self.domain.plan;
             let number = match e.value {
                 ast::SettingValue::Number(x) | ast::SettingValue::Seconds(x) => Some(x),
-                ast::SettingValue::Name(_) => None,
+                ast::SettingValue::Name(_) | ast::SettingValue::Names(_) => None,
             };
             let ok = match (e.key.name.as_str(), &e.value, number) {
                 ("timeout", _, Some(x)) if x > 0.0 && x.is_finite() => {

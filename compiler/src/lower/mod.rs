@@ -6,10 +6,13 @@
 
 mod decls;
 mod expr;
+mod render;
 mod stmt;
 
 #[cfg(test)]
 mod learn_tests;
+#[cfg(test)]
+mod render_tests;
 
 use crate::diagnostic::{Diagnostic, did_you_mean};
 use crate::ir::*;
@@ -294,6 +297,7 @@ impl<'n> Lowerer<'n> {
                 tasks: TaskGen::default(),
                 plan: PlanSettings::default(),
                 learn: Default::default(),
+                render: RenderHints::default(),
             },
             diags: Vec::new(),
             types: HashMap::new(),

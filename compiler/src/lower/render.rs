@@ -1,0 +1,166 @@
+//! The `render` block: how `ivntr plan --render` draws the domain's states. The renderer
+//! knows no spec's conventions; what is a legged robot, a platform, a finished or a held
+//! object, or an allowed region is declared here and checked against the spec's types,
+//! features and constants.
+
+use super::{Lowerer, codes};
+use crate::diagnostic::did_you_mean;
+use crate::ir::RENDER_KEYS;
+use crate::types::FeatureKind;
+use crate::value::Value;
+use ivntr_grammar::ast::{self, Span};
+use std::collections::HashMap;
+
+impl Lowerer<'_> {
+    /// A `render` block: types for `legged` and `platform`, a positive size, feature names for
+    /// `done` and `held`, `vec[8]` constants for `regions`.
+    pub(super) fn render_settings(&mut self, s: &ast::Settings) {
+        let mut seen: HashMap<String, Span> = HashMap::new();
+        for e in &s.entries {
+            if let Some(&first) = seen.get(&e.key.name) {
+                self.duplicate("setting", &e.key, first);
+                continue;
+            }
+            seen.insert(e.key.name.clone(), e.key.span);
+            let names: Vec<String> = match &e.value {
+                ast::SettingValue::Name(n) => vec![n.clone()],
+                ast::SettingValue::Names(v) => v.clone(),
+                _ => Vec::new(),
+            };
+            match e.key.name.as_str() {
+                key @ ("legged" | "platform") => {
+                    let [name] = names.as_slice() else {
+                        self.invalid(e, format!("`{key}` must name one type"));
+                        continue;
+                    };
+                    let Some(t) = self.domain.type_id(name) else {
+                        let help = did_you_mean(name, self.domain.types.iter().map(|t| t.name.as_str()));
+                        let d = self.error(
+                            codes::SETTING,
+                            format!("`{key}`: no type `{name}`"),
+                            e.value_span,
+                            "not a declared type",
+                        );
+                        d.help = help;
+                        continue;
+                    };
+                    let poses = self.domain.types[t]
+                        .features
+                        .iter()
+                        .filter(|f| matches!(f.kind, FeatureKind::Pose2 | FeatureKind::Pose3))
+                        .count();
+                    if poses == 0 {
+                        self.invalid(
+                            e,
+                            format!("type `{name}` has no pose feature to draw it at"),
+                        );
+                        continue;
+                    }
+                    if key == "legged" {
+                        self.domain.render.legged = Some(t);
+                    } else {
+                        self.domain.render.platform = Some(t);
+                    }
+                }
+                "platform_size" => {
+                    let size = match &e.value {
+                        ast::SettingValue::Number(x) => Some(*x),
+                        ast::SettingValue::Name(n) => self.number_constant(n),
+                        _ => None,
+                    };
+                    match size {
+                        Some(x) if x > 0.0 && x.is_finite() => self.domain.render.platform_size = x,
+                        _ => self.invalid(
+                            e,
+                            "`platform_size` must be a positive number or a constant holding one",
+                        ),
+                    }
+                }
+                key @ ("done" | "held") => {
+                    if names.is_empty() {
+                        self.invalid(e, format!("`{key}` must name features, `[a, b]`"));
+                        continue;
+                    }
+                    let mut ok = Vec::new();
+                    for n in names {
+                        let found = self.domain.types.iter().any(|t| t.feature(&n).is_some());
+                        if found {
+                            ok.push(n);
+                        } else {
+                            self.invalid(e, format!("`{key}`: no type has a feature `{n}`"));
+                        }
+                    }
+                    if key == "done" {
+                        self.domain.render.done = ok;
+                    } else {
+                        self.domain.render.held = ok;
+                    }
+                }
+                "regions" => {
+                    if names.is_empty() {
+                        self.invalid(e, "`regions` must name constants, `[A, B]`");
+                        continue;
+                    }
+                    let mut regions = Vec::new();
+                    for n in names {
+                        match self.corners(&n) {
+                            Some(c) => regions.push(c),
+                            None => self.invalid(
+                                e,
+                                format!(
+                                    "`regions`: `{n}` is not a constant of four corners `[x0, y0, ..., x3, y3]`"
+                                ),
+                            ),
+                        }
+                    }
+                    self.domain.render.regions = regions;
+                }
+                k => {
+                    let help = did_you_mean(k, RENDER_KEYS.iter().copied());
+                    let d = self.error(
+                        codes::SETTING,
+                        format!("unknown render setting `{k}`"),
+                        e.key.span,
+                        "unknown",
+                    );
+                    d.help = help.or(Some(format!("render settings: {}", RENDER_KEYS.join(", "))));
+                }
+            }
+        }
+    }
+
+    fn invalid(&mut self, e: &ast::Setting, message: impl Into<String>) {
+        self.error(codes::SETTING, message, e.value_span, "invalid value");
+    }
+
+    /// The value of constant `name` when it is a number.
+    fn number_constant(&self, name: &str) -> Option<f64> {
+        self.domain.constants.iter().find_map(|(n, v)| match v {
+            Value::Num(x) if n == name => Some(*x),
+            _ => None,
+        })
+    }
+
+    /// The four corners of constant `name`, counter-clockwise about their centre, when it is a
+    /// `vec[8]` of finite numbers.
+    fn corners(&self, name: &str) -> Option<[[f64; 2]; 4]> {
+        let c = self.domain.constants.iter().find_map(|(n, v)| match v {
+            Value::Vec(c) if n == name && c.len() == 8 && c.iter().all(|x| x.is_finite()) => {
+                Some(c.clone())
+            }
+            _ => None,
+        })?;
+        let mut pts = [[0.0; 2]; 4];
+        for (p, xy) in pts.iter_mut().zip(c.chunks_exact(2)) {
+            *p = [xy[0], xy[1]];
+        }
+        let cx = pts.iter().map(|p| p[0]).sum::<f64>() / 4.0;
+        let cy = pts.iter().map(|p| p[1]).sum::<f64>() / 4.0;
+        pts.sort_by(|a, b| {
+            (a[1] - cy)
+                .atan2(a[0] - cx)
+                .total_cmp(&(b[1] - cy).atan2(b[0] - cx))
+        });
+        Some(pts)
+    }
+}
