@@ -91,13 +91,17 @@ impl GroupStore for Checkpoint<'_> {
         Some(r)
     }
 
-    fn save(&mut self, index: usize, result: &GroupResult) -> Result<(), String> {
+    fn save(
+        &mut self,
+        index: usize,
+        result: &GroupResult,
+    ) -> Result<(), ivntr_learner::pool::StoreError> {
         let (json, weights) = self.paths(index);
         let (text, bytes) =
             pool_file::encode_group(self.domain, result).map_err(|e| e.to_string())?;
         // Weights first: a group file on disk always names weights that are there.
         write_atomic(&weights, &bytes).map_err(|f| f.message)?;
-        write_atomic(&json, text.as_bytes()).map_err(|f| f.message)
+        write_atomic(&json, text.as_bytes()).map_err(|f| f.message.into())
     }
 }
 

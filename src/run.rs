@@ -295,13 +295,13 @@ fn run_seed(
     };
     let bars = GroupBars::new(domain, &cfg, quiet);
     let mut phase_bar: Option<(Phase, indicatif::ProgressBar)> = None;
-    let mut model_dir = |ivntr: &Ivntr<'_>| -> Result<(), String> {
+    let mut model_dir = |ivntr: &Ivntr<'_>| -> Result<(), ivntr_learner::pool::StoreError> {
         bars.finish();
         let files = ivntr
             .files(&src.text, seed)
             .map_err(|e| format!("cannot encode the model: {e}"))?;
         crate::learning::write_model(&out.join(format!("model-seed{seed}")), &files, true)
-            .map_err(|f| f.message)
+            .map_err(|f| f.message.into())
     };
     let outcome = run_seed_lib(
         domain,

@@ -108,13 +108,17 @@ fn point(v: &Value) -> Result<[f64; 2], String> {
 fn in_region4(a: &[Value]) -> Result<Value, String> {
     let p = point(&a[0])?;
     Ok(Value::Bool(
-        ConvexRegion::from_flat(a[1].floats())?.contains(p),
+        ConvexRegion::from_flat(a[1].floats())
+            .map_err(|e| e.to_string())?
+            .contains(p),
     ))
 }
 
 fn project_region4(a: &[Value]) -> Result<Value, String> {
     let p = point(&a[0])?;
-    let q = ConvexRegion::from_flat(a[1].floats())?.project(p, a[2].num())?;
+    let q = ConvexRegion::from_flat(a[1].floats())
+        .and_then(|r| r.project(p, a[2].num()))
+        .map_err(|e| e.to_string())?;
     Ok(Value::Vec(VecVal::from_slice(&q)))
 }
 

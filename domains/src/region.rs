@@ -10,6 +10,31 @@
 //! the shrunk polygon; we take the nearest feasible candidate. Exact, deterministic, and about
 //! a hundred floating-point operations.
 
+/// Why a region cannot be built or a point not projected.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum RegionError {
+    /// A corner is NaN or infinite.
+    #[error("region corners must be finite")]
+    NonFinite,
+    /// The corners are collinear or repeated.
+    #[error("region corners span no area")]
+    NoArea,
+    /// The point or the margin is not finite.
+    #[error("cannot project {point:?} with margin {margin}")]
+    BadProjection {
+        /// The point.
+        point: [f64; 2],
+        /// The margin.
+        margin: f64,
+    },
+    /// The margin leaves nothing of the region.
+    #[error("the region shrunk by {margin} is empty")]
+    Empty {
+        /// The margin.
+        margin: f64,
+    },
+}
+
 /// A convex polygon as half-planes `n · p ≤ c`, with unit outward normals `n`.
 #[derive(Clone, Debug)]
 pub struct ConvexRegion {
@@ -25,9 +50,9 @@ fn cross(o: [f64; 2], a: [f64; 2], b: [f64; 2]) -> f64 {
 
 impl ConvexRegion {
     /// The convex hull of `points`; an error when they span no area.
-    pub fn hull(points: &[[f64; 2]]) -> Result<Self, String> {
+    pub fn hull(points: &[[f64; 2]]) -> Result<Self, RegionError> {
         if points.iter().flatten().any(|v| !v.is_finite()) {
-            return Err("region corners must be finite".into());
+            return Err(RegionError::NonFinite);
         }
         let mut pts = points.to_vec();
         pts.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
@@ -52,7 +77,7 @@ impl ConvexRegion {
             hull.pop();
         }
         if hull.len() < 3 {
-            return Err("region corners span no area".into());
+            return Err(RegionError::NoArea);
         }
         let half_planes = (0..hull.len())
             .map(|i| {
@@ -68,7 +93,7 @@ impl ConvexRegion {
     }
 
     /// The region read from a flat list of corners `x0 y0 x1 y1 ...`.
-    pub fn from_flat(corners: &[f64]) -> Result<Self, String> {
+    pub fn from_flat(corners: &[f64]) -> Result<Self, RegionError> {
         let pts: Vec<[f64; 2]> = corners.chunks_exact(2).map(|c| [c[0], c[1]]).collect();
         Self::hull(&pts)
     }
@@ -88,9 +113,9 @@ impl ConvexRegion {
 
     /// The point nearest to `p` that lies at least `margin` inside every edge; an error when
     /// the shrunk region is empty.
-    pub fn project(&self, p: [f64; 2], margin: f64) -> Result<[f64; 2], String> {
+    pub fn project(&self, p: [f64; 2], margin: f64) -> Result<[f64; 2], RegionError> {
         if !(p[0].is_finite() && p[1].is_finite() && margin.is_finite()) {
-            return Err(format!("cannot project {p:?} with margin {margin}"));
+            return Err(RegionError::BadProjection { point: p, margin });
         }
         if self.depth(p) >= margin - EPS {
             return Ok(p);
@@ -125,7 +150,7 @@ impl ConvexRegion {
             }
         }
         best.map(|(q, _)| q)
-            .ok_or_else(|| format!("the region shrunk by {margin} is empty"))
+            .ok_or(RegionError::Empty { margin })
     }
 }
 
@@ -161,7 +186,10 @@ mod tests {
             (q[0] - 7.5).abs() < 1e-9 && (q[1] - 7.5).abs() < 1e-9,
             "{q:?}"
         );
-        assert!(s.project([1.0, 1.0], 5.0).is_err());
+        assert_eq!(
+            s.project([1.0, 1.0], 5.0),
+            Err(RegionError::Empty { margin: 5.0 })
+        );
     }
 
     #[test]
@@ -186,7 +214,13 @@ mod tests {
 
     #[test]
     fn degenerate_corners_are_an_error() {
-        assert!(ConvexRegion::hull(&[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [1.0, 1.0]]).is_err());
-        assert!(ConvexRegion::hull(&[[f64::NAN, 0.0], [1.0, 0.0], [0.0, 1.0]]).is_err());
+        assert_eq!(
+            ConvexRegion::hull(&[[0.0, 0.0], [1.0, 1.0], [2.0, 2.0], [1.0, 1.0]]).unwrap_err(),
+            RegionError::NoArea
+        );
+        assert_eq!(
+            ConvexRegion::hull(&[[f64::NAN, 0.0], [1.0, 0.0], [0.0, 1.0]]).unwrap_err(),
+            RegionError::NonFinite
+        );
     }
 }

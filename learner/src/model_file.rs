@@ -501,6 +501,20 @@ fn sampler(
     })
 }
 
+/// Why a task cannot be written as a problem of the learned domain.
+#[derive(Debug, thiserror::Error)]
+pub enum ExportError {
+    /// A classifier could not be evaluated on the task's initial state.
+    #[error("{0}")]
+    Classifier(#[from] ivntr_compiler::eval::RuntimeError),
+    /// The task's goal uses a predicate the model lacks.
+    #[error("the model has no predicate for the goal `{predicate}`")]
+    NoGoalPredicate {
+        /// The goal's predicate.
+        predicate: String,
+    },
+}
+
 /// A problem file for the learned domain: the task's objects, the model predicates' atoms that
 /// hold in its initial state (classifiers for the invented ones), and its goal.
 pub fn problem_pddl(
@@ -508,7 +522,7 @@ pub fn problem_pddl(
     model: &Model,
     task: &ivntr_compiler::state::Task,
     problem_name: &str,
-) -> Result<String, String> {
+) -> Result<String, ExportError> {
     use ivntr_planner::Abstraction;
     let mut abs = crate::model::LearnedAbstraction::new(domain, model);
     let s = &task.init;
@@ -516,7 +530,7 @@ pub fn problem_pddl(
     let mut init = Vec::new();
     for (p, (_, name, types)) in model.predicates.iter().enumerate() {
         for args in crate::selection::tuples(types, s) {
-            if abs.holds(p, &args, s).map_err(|e| e.message)? {
+            if abs.holds(p, &args, s)? {
                 let mut a = format!("({name}");
                 for o in &args {
                     a.push(' ');
@@ -531,15 +545,14 @@ pub fn problem_pddl(
         .goal
         .iter()
         .map(|g| {
-            let p = model.spec_pred(g.pred).ok_or_else(|| {
-                format!(
-                    "the model has no predicate for the goal `{}`",
-                    domain.predicates[g.pred].name
-                )
-            })?;
+            let p = model
+                .spec_pred(g.pred)
+                .ok_or_else(|| ExportError::NoGoalPredicate {
+                    predicate: domain.predicates[g.pred].name.clone(),
+                })?;
             Ok(pddl::ground_atom(&model.predicates[p].1, g, names))
         })
-        .collect::<Result<Vec<_>, String>>()?;
+        .collect::<Result<Vec<_>, ExportError>>()?;
     Ok(pddl::write_problem(
         problem_name,
         &format!("{}-learned", domain.name),

@@ -64,7 +64,7 @@ pub struct SeedIo<'a> {
     pub task_done: &'a mut dyn FnMut(Phase, u64, u64),
     /// Called with the learned model before evaluation starts (to keep it whatever happens
     /// next).
-    pub learned: &'a mut dyn FnMut(&Ivntr<'_>) -> Result<(), String>,
+    pub learned: &'a mut dyn FnMut(&Ivntr<'_>) -> Result<(), crate::pool::StoreError>,
 }
 
 /// Wall time per stage, seconds.
@@ -166,7 +166,7 @@ pub enum SeedError {
     /// Evaluating the classifiers to measure recovery failed.
     Agreement(Error),
     /// The caller's [`SeedIo::learned`] failed.
-    Keep(String),
+    Keep(crate::pool::StoreError),
 }
 
 impl std::fmt::Display for SeedError {

@@ -262,6 +262,9 @@ pub struct GroupResult {
     pub accepted: Vec<Accepted>,
 }
 
+/// Why a store could not keep what it was handed (the caller's I/O error, whatever its type).
+pub type StoreError = Box<dyn std::error::Error + Send + Sync>;
+
 /// Where finished groups are kept between runs (an invention checkpoint). Invention asks the
 /// store before searching a group and hands it every group it finishes; the store decides
 /// where the bytes go ([`crate::pool_file::encode_group`]). The learner does no I/O itself.
@@ -269,7 +272,7 @@ pub trait GroupStore {
     /// The result of group `index` (of [`searched_groups`]) from an earlier run, if kept.
     fn load(&mut self, index: usize, group: &Group) -> Option<GroupResult>;
     /// Keeps the result of group `index`.
-    fn save(&mut self, index: usize, result: &GroupResult) -> Result<(), String>;
+    fn save(&mut self, index: usize, result: &GroupResult) -> Result<(), StoreError>;
 }
 
 /// A store that keeps nothing.
@@ -279,7 +282,7 @@ impl GroupStore for NoStore {
     fn load(&mut self, _: usize, _: &Group) -> Option<GroupResult> {
         None
     }
-    fn save(&mut self, _: usize, _: &GroupResult) -> Result<(), String> {
+    fn save(&mut self, _: usize, _: &GroupResult) -> Result<(), StoreError> {
         Ok(())
     }
 }
@@ -381,7 +384,9 @@ pub fn invent_with(
             }
             _ => {
                 let r = search_one(domain, t, cfg, gi, &group, progress)?;
-                store.save(gi, &r).map_err(Error::Msg)?;
+                store
+                    .save(gi, &r)
+                    .map_err(|e| Error::Msg(format!("keeping a finished group: {e}")))?;
                 r
             }
         };
