@@ -451,7 +451,14 @@ impl Default for RenderHints {
 }
 
 /// The keys of a `render` block.
-pub const RENDER_KEYS: &[&str] = &["legged", "platform", "platform_size", "done", "held", "regions"];
+pub const RENDER_KEYS: &[&str] = &[
+    "legged",
+    "platform",
+    "platform_size",
+    "done",
+    "held",
+    "regions",
+];
 
 /// Settings of predicate invention given by a spec's `learn` block; each overrides the
 /// learner's default for every group of its arity.

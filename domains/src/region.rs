@@ -149,8 +149,7 @@ impl ConvexRegion {
                 }
             }
         }
-        best.map(|(q, _)| q)
-            .ok_or(RegionError::Empty { margin })
+        best.map(|(q, _)| q).ok_or(RegionError::Empty { margin })
     }
 }
 

@@ -34,7 +34,8 @@ impl Lowerer<'_> {
                         continue;
                     };
                     let Some(t) = self.domain.type_id(name) else {
-                        let help = did_you_mean(name, self.domain.types.iter().map(|t| t.name.as_str()));
+                        let help =
+                            did_you_mean(name, self.domain.types.iter().map(|t| t.name.as_str()));
                         let d = self.error(
                             codes::SETTING,
                             format!("`{key}`: no type `{name}`"),

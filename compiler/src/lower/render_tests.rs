@@ -64,8 +64,14 @@ fn bad_render_hints_are_errors() {
         ("render { legged: [robot, parcel] }", "must name one type"),
         ("render { platform_size: 0 }", "positive number"),
         ("render { platform_size: FLOOR }", "positive number"),
-        ("render { done: [colour] }", "no type has a feature `colour`"),
-        ("render { regions: [ORIGIN] }", "not a constant of four corners"),
+        (
+            "render { done: [colour] }",
+            "no type has a feature `colour`",
+        ),
+        (
+            "render { regions: [ORIGIN] }",
+            "not a constant of four corners",
+        ),
         ("render { regions: 3 }", "must name constants"),
         ("render { scale: 2 }", "unknown render setting `scale`"),
         ("render { done: delivered, done: carried }", "defined twice"),

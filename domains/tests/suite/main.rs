@@ -6,6 +6,7 @@ mod common;
 
 mod blocks;
 mod bundled;
+mod climb;
 mod climb_measure;
 mod climb_transport;
 mod measure_mul;

@@ -99,13 +99,18 @@ fn each_kind_of_damage_is_refused_with_its_own_error() {
     let effect = decode(
         &fx,
         &edited(&fx, |v| {
-            let e = v["pool"]["candidates"][0]["effects"].as_object_mut().unwrap();
+            let e = v["pool"]["candidates"][0]["effects"]
+                .as_object_mut()
+                .unwrap();
             let first = e.keys().next().unwrap().clone();
             e[&first] = "sometimes".into();
         }),
     )
     .unwrap_err();
-    assert!(effect.to_string().contains("unknown variant `sometimes`"), "{effect}");
+    assert!(
+        effect.to_string().contains("unknown variant `sometimes`"),
+        "{effect}"
+    );
     let older = decode(&fx, &edited(&fx, |v| v["schema"] = "ivntr.model/3".into())).unwrap_err();
     assert!(
         matches!(
@@ -165,13 +170,19 @@ fn a_pool_reads_back_and_writes_out_byte_for_byte() {
         spec_hash: model_file::spec_hash(spec),
     };
     let again = serde_json::to_string_pretty(&pool_file::manifest(&d, &pool, &info)).unwrap();
-    assert!(again.trim_end() == text.trim_end(), "pool.json does not round-trip");
+    assert!(
+        again.trim_end() == text.trim_end(),
+        "pool.json does not round-trip"
+    );
     assert_eq!(pool_file::weights(&pool).unwrap(), weights);
     // Another domain's spec is refused before the file's shape is looked at.
     let blocks = crate::common::domain("blocks");
     let other = ivntr_domains::find("blocks").unwrap().source;
     assert!(matches!(
         pool_file::read(&blocks, other, &text, &weights).unwrap_err(),
-        FormatError::OtherSpec { artifact: Artifact::Pool, .. }
+        FormatError::OtherSpec {
+            artifact: Artifact::Pool,
+            ..
+        }
     ));
 }

@@ -9,6 +9,8 @@ use ivntr_compiler::value::ObjId;
 use rand::SeedableRng;
 use std::sync::Arc;
 
+pub mod climb;
+
 pub fn domain(name: &str) -> Domain {
     ivntr_domains::compile_bundled(name).expect("a bundled domain that compiles")
 }
@@ -73,7 +75,6 @@ pub fn get_floats(d: &Domain, s: &State, o: &str, f: &str, n: usize) -> Vec<f64>
     s.data[i..i + n].to_vec()
 }
 
-/// A pose3 `[x y z qw qx qy qz]` with yaw `yaw` and pitch `pitch` (radians).
 /// One object of a hand-built scene: its pose features and its other features.
 pub struct Placed<'a> {
     /// The object's name (`robot0`, `target1`, …).
@@ -97,6 +98,7 @@ pub fn scene_of(d: &Domain, counts: &[(&str, usize)], placed: &[Placed]) -> Stat
     s
 }
 
+/// A pose3 `[x y z qw qx qy qz]` with yaw `yaw` and pitch `pitch` (radians).
 pub fn pose3(x: f64, y: f64, z: f64, pitch: f64, yaw: f64) -> [f64; 7] {
     let q = nalgebra::UnitQuaternion::from_euler_angles(0.0, pitch, yaw);
     [x, y, z, q.w, q.i, q.j, q.k]
