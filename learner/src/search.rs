@@ -44,6 +44,14 @@ pub struct SearchConfig {
     pub val_cap: usize,
     /// Classifier training.
     pub train: TrainConfig,
+    /// A candidate that misses acceptance narrowly — validation loss below the threshold,
+    /// summed guidance below `refine_guidance` — is trained again for `refine_factor` times the
+    /// steps before it is judged (1: never). Under-trained, not wrong: a "the hand sees the
+    /// target" classifier over relative poses needs about 4× the steps of a distance
+    /// threshold, and 1 in 10 binary candidates is such a near miss (docs/deviations.md).
+    pub refine_factor: usize,
+    /// The summed guidance below which a rejected candidate is refined.
+    pub refine_guidance: f64,
     /// Seed of every network's initialisation and mini-batches, and of the validation sample.
     pub seed: u64,
     /// Worker threads training the candidates of an iteration (results do not depend on it).
@@ -62,6 +70,8 @@ impl Default for SearchConfig {
             loss_w: 0.5,
             val_cap: 4096,
             train: TrainConfig::default(),
+            refine_factor: 4,
+            refine_guidance: 0.5,
             seed: 0,
             threads: 1,
         }
@@ -577,12 +587,52 @@ pub fn search_group(
             &cfg.train,
             cfg.threads,
         )?;
-        for (vector, classifier) in vectors.into_iter().zip(classifiers) {
-            let truth = OperatedTruth::new(data, &classifier)?;
-            let g = guidance(&truth, &vector, cfg.entropy_w, cfg.loss_w);
+        let judge = |classifier: &Classifier, vector: &EffectVector| -> Result<_, Error> {
+            let truth = OperatedTruth::new(data, classifier)?;
+            let g = guidance(&truth, vector, cfg.entropy_w, cfg.loss_w);
             let accepted = g.iter().sum::<f64>() < cfg.guidance_thresh
                 && classifier.val_loss < cfg.loss_thresh
-                && usable_as_precondition(&truth, &vector);
+                && usable_as_precondition(&truth, vector);
+            Ok((g, accepted))
+        };
+        let mut judged = Vec::with_capacity(vectors.len());
+        for (vector, classifier) in vectors.iter().zip(&classifiers) {
+            judged.push(judge(classifier, vector)?);
+        }
+        let mut classifiers = classifiers;
+        // Near misses are trained again, longer, from the same seed (so the first steps are
+        // the same), all of the batch's together; then judged anew.
+        let near: Vec<usize> = (0..vectors.len())
+            .filter(|&k| {
+                let (g, accepted) = &judged[k];
+                cfg.refine_factor > 1
+                    && !accepted
+                    && classifiers[k].val_loss < cfg.loss_thresh
+                    && g.iter().sum::<f64>() < cfg.refine_guidance
+            })
+            .collect();
+        if !near.is_empty() {
+            let long = TrainConfig {
+                steps: cfg.train.steps * cfg.refine_factor,
+                ..cfg.train.clone()
+            };
+            let again: Vec<Job> = near.iter().map(|&k| jobs[k].clone()).collect();
+            let refined = train_parallel(
+                &data.train,
+                &data.val,
+                &data.normaliser,
+                &again,
+                &long,
+                cfg.threads,
+            )?;
+            for (&k, c) in near.iter().zip(refined) {
+                judged[k] = judge(&c, &vectors[k])?;
+                classifiers[k] = c;
+            }
+        }
+        for ((vector, classifier), (g, accepted)) in
+            vectors.into_iter().zip(classifiers).zip(judged)
+        {
             tree.update(&vector, &g);
             out.push(Candidate {
                 group: data.group.clone(),

@@ -96,3 +96,44 @@ fn blocks_on_and_its_quantified_variant_clear_are_invented() {
     assert_eq!(clear.types, vec![b]);
     assert!(clear.form.quantified.iter().any(Option::is_some));
 }
+
+/// "The hand sees the target" (Measure-Mul's HandSees: the hand within 0.3–0.5 m of the target,
+/// its camera axis within 5° of the target's) is a narrow band of relative poses. Its vector's
+/// classifier after the binary steps misses acceptance narrowly (summed guidance 0.31 on the
+/// 500 demonstrations of development seed 3) and is accepted once refined; without refinement
+/// the best accepted candidate agreed with HandSees on 86.6% of held-out groundings.
+#[test]
+#[ignore = "heavy: searches a binary group of Measure-Mul twice"]
+fn heavy_measure_mul_hand_sees_is_invented_once_near_misses_are_refined() {
+    use ivntr_learner::pool::{InventConfig, invent};
+    let d = domain("measure-mul");
+    let seed = 3;
+    let demos = ivntr_planner::demos::oracle_demos(&d, 500, seed)
+        .unwrap()
+        .into_demos();
+    let t = Transitions::from_demos(&demos, seed);
+    let group = Group {
+        types: vec![d.type_id("robot").unwrap(), d.type_id("target").unwrap()],
+        binding: vec![0, 0],
+    };
+    let best_hand_sees = |refine_factor: usize| {
+        let mut cfg = InventConfig::new(seed, 2);
+        cfg.groups = Some(vec![group.clone()]);
+        cfg.binary.refine_factor = refine_factor;
+        let pool = invent(&d, &t, &cfg, &|_, _, _| {}).unwrap();
+        pool.predicates
+            .iter()
+            .filter_map(|p| p.agreement.as_ref())
+            .filter(|a| a.predicate == "HandSees")
+            .map(|a| a.fraction)
+            .fold(0.0, f64::max)
+    };
+    let (without, with) = (best_hand_sees(1), best_hand_sees(4));
+    eprintln!(
+        "HandSees: {:.1}% without refinement, {:.1}% with",
+        100.0 * without,
+        100.0 * with
+    );
+    assert!(with >= 0.98, "{with}");
+    assert!(with > without, "{with} vs {without}");
+}
