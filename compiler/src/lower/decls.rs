@@ -14,6 +14,18 @@ use std::collections::HashMap;
 const BUILTIN_TYPES: &[&str] = &["real", "bool", "pose2", "pose3", "vec", "cloud", "list"];
 
 impl Lowerer<'_> {
+    /// An unknown key of a `kind` block: the nearest known one, else the list of them.
+    pub(super) fn unknown_setting(&mut self, kind: &str, key: &ast::Ident, keys: &[&str]) {
+        let help = did_you_mean(&key.name, keys.iter().copied());
+        let d = self.error(
+            codes::SETTING,
+            format!("unknown {kind} setting `{}`", key.name),
+            key.span,
+            "unknown",
+        );
+        d.help = help.or(Some(format!("{kind} settings: {}", keys.join(", "))));
+    }
+
     pub(super) fn duplicate(&mut self, what: &str, name: &ast::Ident, first: Span) {
         self.diags.push(
             Diagnostic::error(
@@ -980,14 +992,7 @@ impl Lowerer<'_> {
                     true
                 }
                 (k, _, _) if !KEYS.contains(&k) => {
-                    let help = did_you_mean(k, KEYS.iter().copied());
-                    let d = self.error(
-                        codes::SETTING,
-                        format!("unknown plan setting `{k}`"),
-                        e.key.span,
-                        "unknown",
-                    );
-                    d.help = help.or(Some(format!("plan settings: {}", KEYS.join(", "))));
+                    self.unknown_setting("plan", &e.key, KEYS);
                     continue;
                 }
                 _ => false,
@@ -1023,14 +1028,7 @@ impl Lowerer<'_> {
             seen.insert(e.key.name.clone(), e.key.span);
             let key = e.key.name.as_str();
             if !LEARN_KEYS.contains(&key) {
-                let help = did_you_mean(key, LEARN_KEYS.iter().copied());
-                let d = self.error(
-                    codes::SETTING,
-                    format!("unknown learn setting `{key}`"),
-                    e.key.span,
-                    "unknown",
-                );
-                d.help = help.or(Some(format!("learn settings: {}", LEARN_KEYS.join(", "))));
+                self.unknown_setting("learn", &e.key, LEARN_KEYS);
                 continue;
             }
             let threshold = matches!(key, "guidance" | "loss");

@@ -116,16 +116,7 @@ impl Lowerer<'_> {
                     }
                     self.domain.render.regions = regions;
                 }
-                k => {
-                    let help = did_you_mean(k, RENDER_KEYS.iter().copied());
-                    let d = self.error(
-                        codes::SETTING,
-                        format!("unknown render setting `{k}`"),
-                        e.key.span,
-                        "unknown",
-                    );
-                    d.help = help.or(Some(format!("render settings: {}", RENDER_KEYS.join(", "))));
-                }
+                _ => self.unknown_setting("render", &e.key, RENDER_KEYS),
             }
         }
     }
