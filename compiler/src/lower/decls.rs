@@ -14,6 +14,23 @@ use std::collections::HashMap;
 const BUILTIN_TYPES: &[&str] = &["real", "bool", "pose2", "pose3", "vec", "cloud", "list"];
 
 impl Lowerer<'_> {
+    /// A settings block's entries, each key once: a repeated key is reported, its later entries
+    /// skipped.
+    pub(super) fn unique_entries<'s>(&mut self, s: &'s ast::Settings) -> Vec<&'s ast::Setting> {
+        let mut seen: HashMap<&str, Span> = HashMap::new();
+        let mut out = Vec::new();
+        for e in &s.entries {
+            match seen.get(e.key.name.as_str()) {
+                Some(&first) => self.duplicate("setting", &e.key, first),
+                None => {
+                    seen.insert(&e.key.name, e.key.span);
+                    out.push(e);
+                }
+            }
+        }
+        out
+    }
+
     /// An unknown key of a `kind` block: the nearest known one, else the list of them.
     pub(super) fn unknown_setting(&mut self, kind: &str, key: &ast::Ident, keys: &[&str]) {
         let help = did_you_mean(&key.name, keys.iter().copied());
@@ -962,13 +979,7 @@ impl Lowerer<'_> {
             return;
         }
         const KEYS: &[&str] = &["timeout", "samples_per_step", "skeletons", "horizon"];
-        let mut seen: HashMap<String, Span> = HashMap::new();
-        for e in &s.entries {
-            if let Some(&first) = seen.get(&e.key.name) {
-                self.duplicate("setting", &e.key, first);
-                continue;
-            }
-            seen.insert(e.key.name.clone(), e.key.span);
+        for e in self.unique_entries(s) {
             let plan = &mut self.domain.plan;
             let number = match e.value {
                 ast::SettingValue::Number(x) | ast::SettingValue::Seconds(x) => Some(x),
@@ -1019,13 +1030,7 @@ impl Lowerer<'_> {
     /// positive numbers for the thresholds.
     fn learn_settings(&mut self, s: &ast::Settings) {
         use crate::ir::LEARN_KEYS;
-        let mut seen: HashMap<String, Span> = HashMap::new();
-        for e in &s.entries {
-            if let Some(&first) = seen.get(&e.key.name) {
-                self.duplicate("setting", &e.key, first);
-                continue;
-            }
-            seen.insert(e.key.name.clone(), e.key.span);
+        for e in self.unique_entries(s) {
             let key = e.key.name.as_str();
             if !LEARN_KEYS.contains(&key) {
                 self.unknown_setting("learn", &e.key, LEARN_KEYS);

@@ -8,20 +8,13 @@ use crate::diagnostic::did_you_mean;
 use crate::ir::RENDER_KEYS;
 use crate::types::FeatureKind;
 use crate::value::Value;
-use ivntr_grammar::ast::{self, Span};
-use std::collections::HashMap;
+use ivntr_grammar::ast;
 
 impl Lowerer<'_> {
     /// A `render` block: types for `legged` and `platform`, a positive size, feature names for
     /// `done` and `held`, `vec[8]` constants for `regions`.
     pub(super) fn render_settings(&mut self, s: &ast::Settings) {
-        let mut seen: HashMap<String, Span> = HashMap::new();
-        for e in &s.entries {
-            if let Some(&first) = seen.get(&e.key.name) {
-                self.duplicate("setting", &e.key, first);
-                continue;
-            }
-            seen.insert(e.key.name.clone(), e.key.span);
+        for e in self.unique_entries(s) {
             let names: Vec<String> = match &e.value {
                 ast::SettingValue::Name(n) => vec![n.clone()],
                 ast::SettingValue::Names(v) => v.clone(),
