@@ -68,7 +68,9 @@ fn nan() -> f64 {
     f64::NAN
 }
 
-/// `pool.json`: the run's facts, then the pool's body.
+/// `pool.json`: the run's facts, then the pool's body. The body's three fields are spelled out
+/// rather than a `#[serde(flatten)]` [`PoolBody`]: through flatten a misshapen field is reported
+/// at `.` instead of its path (`bases[0].hidden`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PoolManifest {
     /// `ivntr.pool/4`.
