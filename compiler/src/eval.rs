@@ -606,7 +606,7 @@ pub fn read_feature(state: &State, o: ObjId, slots: &FeatureSlots) -> Option<Val
     let start = objs.offsets[o as usize] + offset;
     let d = &state.data[start..start + kind.width()];
     Some(match kind {
-        FeatureKind::Real => Value::Num(d[0]),
+        FeatureKind::Real | FeatureKind::Id => Value::Num(d[0]),
         FeatureKind::Vec(_) => Value::Vec(VecVal::from_slice(d)),
         FeatureKind::Pose2 => Value::Pose2([d[0], d[1], d[2]]),
         FeatureKind::Pose3 => Value::Pose3([d[0], d[1], d[2], d[3], d[4], d[5], d[6]]),

@@ -81,7 +81,7 @@ pub fn to_file(
                         .map(|f| {
                             let d = &data[f.offset..f.offset + f.kind.width()];
                             let v = match f.kind {
-                                FeatureKind::Real => Json::from(d[0]),
+                                FeatureKind::Real | FeatureKind::Id => Json::from(d[0]),
                                 _ => Json::Array(d.iter().map(|x| Json::from(*x)).collect()),
                             };
                             (f.name.clone(), v)
@@ -227,11 +227,12 @@ fn from_json(domain: &Domain, t: &TaskJson) -> Result<Task, String> {
                 }
             };
             let want = match f.kind {
-                FeatureKind::Real => "a number".to_string(),
+                FeatureKind::Real | FeatureKind::Id => "a number".to_string(),
                 k => format!("an array of {} numbers", k.width()),
             };
             if vals.len() != f.kind.width()
-                || (f.kind == FeatureKind::Real) != matches!(v, Json::Number(_))
+                || matches!(f.kind, FeatureKind::Real | FeatureKind::Id)
+                    != matches!(v, Json::Number(_))
             {
                 return Err(format!(
                     "object `{}`: feature `{}` must be {want}",

@@ -43,6 +43,10 @@ impl TypeSet {
 pub enum FeatureKind {
     /// One float.
     Real,
+    /// `id`: one float naming an object (an index, compared only for equality). Reads as a
+    /// `real`; the learner gives networks whether two ids are equal, never the id's value,
+    /// whose magnitude means nothing and whose range grows with the object count.
+    Id,
     /// `vec[N]`: N floats.
     Vec(usize),
     /// `pose2`: x, y, theta.
@@ -57,7 +61,7 @@ impl FeatureKind {
     /// Floats this feature occupies.
     pub fn width(self) -> usize {
         match self {
-            FeatureKind::Real => 1,
+            FeatureKind::Real | FeatureKind::Id => 1,
             FeatureKind::Vec(n) => n,
             FeatureKind::Pose2 => 3,
             FeatureKind::Pose3 => 7,
@@ -67,7 +71,7 @@ impl FeatureKind {
     /// The value type of reading the feature.
     pub fn ty(self) -> Ty {
         match self {
-            FeatureKind::Real => Ty::Real,
+            FeatureKind::Real | FeatureKind::Id => Ty::Real,
             FeatureKind::Vec(n) => Ty::Vec(n),
             FeatureKind::Pose2 => Ty::Pose2,
             FeatureKind::Pose3 => Ty::Pose3,
@@ -77,7 +81,7 @@ impl FeatureKind {
     /// Names of the flat columns, `name` for scalars and `name.part` otherwise.
     pub fn column_names(self, name: &str) -> Vec<String> {
         let parts: Vec<String> = match self {
-            FeatureKind::Real => return vec![name.to_string()],
+            FeatureKind::Real | FeatureKind::Id => return vec![name.to_string()],
             FeatureKind::Vec(n) => (0..n).map(|i| i.to_string()).collect(),
             FeatureKind::Pose2 => ["x", "y", "theta"].map(String::from).to_vec(),
             FeatureKind::Pose3 => ["x", "y", "z", "qw", "qx", "qy", "qz"]

@@ -273,7 +273,7 @@ fn load_pool(p: &PoolFixture, manifest: &str, weights: &[u8]) {
     let _ = pool_file::body(domain, &pool);
 }
 
-/// Pool manifest (`pool.json`, `ivntr.pool/4`): the selector picks the pool (its spec and
+/// Pool manifest (`pool.json`, `ivntr.pool/5`): the selector picks the pool (its spec and
 /// weights) and whether the weights are its valid file or empty; the rest is the manifest.
 pub fn pool_manifest(data: &[u8]) {
     let fx = fixtures();

@@ -82,7 +82,7 @@ impl Examples {
     pub fn build(
         op: &LiftedOperator,
         bounds: &[(f64, f64)],
-        poses: &crate::poses::PoseLayout,
+        layout: &crate::samplers::InputLayout,
         steps: &[AcceptanceStep],
         seed: u64,
     ) -> Self {
@@ -94,7 +94,7 @@ impl Examples {
         for s in steps {
             let objects = &s.objects[..k.min(s.objects.len())];
             features.clear();
-            input(poses, s.state, objects, &mut features);
+            input(layout, s.state, objects, &mut features);
             row(&features, s.params, bounds, &mut ex.positive);
             let added: BTreeSet<&GroundAtom> = s.after.difference(s.before).collect();
             let deleted: BTreeSet<&GroundAtom> = s.before.difference(s.after).collect();
@@ -106,7 +106,7 @@ impl Examples {
                     && ground(&op.del, &g).iter().all(|a| deleted.contains(a));
                 if !explained {
                     features.clear();
-                    input(poses, s.state, &g, &mut features);
+                    input(layout, s.state, &g, &mut features);
                     let mut r = Vec::new();
                     row(&features, s.params, bounds, &mut r);
                     negatives.push(r);

@@ -16,6 +16,7 @@ use crate::group::Group;
 use crate::pairs::{PairKind, Pairs};
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
+use ivntr_compiler::types::FeatureKind;
 use ivntr_compiler::value::ObjId;
 
 /// One entry of an effect vector; on disk `none`, `add`, `delete`, `move-in`, `move-out`.
@@ -119,7 +120,8 @@ pub fn groundings(group: &Group, state: &State) -> Vec<Vec<ObjId>> {
 
 /// The classifier input of a group's groundings: the flat features of its objects,
 /// concatenated, and for a binary group the differences `first − second` of every float of the
-/// features the two types share by name and kind (positions, say), then their absolute values.
+/// features the two types share by name and kind (positions, say), then their absolute values;
+/// pose features get [`crate::poses`]' encodings and id features [`crate::ids`]' equalities.
 /// A relational input, as the reference's `PosRelRot` encoders give the Climb domains; without
 /// it a binary MLP on raw features settles on shortcuts (Blocks `On` learned as "the first
 /// block is not lifted", 20–30% agreement; with the differences it is recovered).
@@ -141,6 +143,8 @@ pub struct Encoder {
     pub differences: Vec<(usize, usize)>,
     /// The domain's pose features.
     poses: crate::poses::PoseLayout,
+    /// The domain's id features ([`crate::ids`]).
+    ids: crate::ids::IdLayout,
 }
 
 impl Encoder {
@@ -155,8 +159,7 @@ impl Encoder {
                     && g.kind == f.kind
                     && !matches!(
                         f.kind,
-                        ivntr_compiler::types::FeatureKind::Pose3
-                            | ivntr_compiler::types::FeatureKind::Pose2
+                        FeatureKind::Pose3 | FeatureKind::Pose2 | FeatureKind::Id
                     )
                 {
                     let n = f.kind.width();
@@ -169,6 +172,7 @@ impl Encoder {
             widths,
             differences,
             poses: crate::poses::PoseLayout::new(domain),
+            ids: crate::ids::IdLayout::new(domain),
         }
     }
 
@@ -176,18 +180,18 @@ impl Encoder {
     pub fn width(&self) -> usize {
         let unary: usize = self.types.iter().map(|&t| self.poses.unary_width(t)).sum();
         let pair = match self.types.as_slice() {
-            [a, b] => self.poses.pair_width(*a, *b),
+            [a, b] => self.poses.pair_width(*a, *b) + self.ids.pair_width(*a, *b),
             _ => 0,
         };
         self.widths.iter().sum::<usize>() + unary + 2 * self.differences.len() + pair
     }
 
-    /// Appends the input of `grounding` in `state` to `out`: the objects' flat features, their
-    /// pose orientations, then for a binary group the shared features' differences and their
-    /// absolute values, and the relative poses.
+    /// Appends the input of `grounding` in `state` to `out`: the objects' flat features (ids
+    /// read as 0), their pose orientations, then for a binary group the shared features'
+    /// differences and their absolute values, the relative poses and the id equalities.
     pub fn encode(&self, state: &State, grounding: &[ObjId], out: &mut Vec<f32>) {
-        for &o in grounding {
-            out.extend(state.object(o).iter().map(|&x| x as f32));
+        for (&o, &t) in grounding.iter().zip(&self.types) {
+            self.ids.flat(t, state.object(o), out);
         }
         for (&o, &t) in grounding.iter().zip(&self.types) {
             self.poses.unary(t, state.object(o), out);
@@ -203,6 +207,7 @@ impl Encoder {
                 );
             }
             self.poses.pair(self.types[0], a, self.types[1], b, out);
+            self.ids.pair(self.types[0], a, self.types[1], b, out);
         }
     }
 }

@@ -23,6 +23,7 @@ pub mod dense;
 pub mod feasibility;
 pub mod format_error;
 pub mod group;
+pub mod ids;
 pub mod labels;
 pub mod manifest;
 pub mod model;

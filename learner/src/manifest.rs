@@ -1,5 +1,5 @@
-//! The JSON manifests of the learner's files as serde structs: the pool (`ivntr.pool/4`,
-//! [`PoolManifest`]), the model (`ivntr.model/4`, [`ModelManifest`], which embeds the pool's
+//! The JSON manifests of the learner's files as serde structs: the pool (`ivntr.pool/5`,
+//! [`PoolManifest`]), the model (`ivntr.model/5`, [`ModelManifest`], which embeds the pool's
 //! [`PoolBody`]) and an invention checkpoint's group file (`ivntr.group/1`,
 //! [`GroupCheckpoint`]). `docs/formats.md` documents the fields.
 //!
@@ -73,7 +73,7 @@ fn nan() -> f64 {
 /// at `.` instead of its path (`bases[0].hidden`).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct PoolManifest {
-    /// `ivntr.pool/4`.
+    /// `ivntr.pool/5`.
     pub schema: String,
     /// The spec's domain name.
     pub domain: String,
@@ -206,7 +206,7 @@ pub struct TriedEntry {
 /// `model.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct ModelManifest {
-    /// `ivntr.model/4`.
+    /// `ivntr.model/5`.
     pub schema: String,
     /// The spec's domain name.
     pub domain: String,

@@ -235,7 +235,7 @@ pub fn learn_reported(
             continue;
         };
         let seed = sampler_seed(op.controller);
-        let examples = Examples::build(op, &gaussian.bounds, &gaussian.poses, &steps, seed);
+        let examples = Examples::build(op, &gaussian.bounds, &gaussian.layout, &steps, seed);
         let acceptor = acceptance::train(&examples, &cfg.sampler, seed.wrapping_add(1))?;
         samplers.push(Some(OperatorSampler { gaussian, acceptor }));
     }

@@ -1,6 +1,6 @@
-//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/4`,
+//! The model directory written by `ivntr learn`: `model.json` (schema `ivntr.model/5`,
 //! [`ModelManifest`]: the spec's hash, the feature layout, predicates, the pool they come
-//! from — the body of an `ivntr.pool/4` manifest —, operators, samplers, the selection),
+//! from — the body of an `ivntr.pool/5` manifest —, operators, samplers, the selection),
 //! `classifiers.safetensors`
 //! (the pool's base classifiers, names as in [`crate::pool_file`]), `samplers.safetensors`
 //! (operator `k`'s Gaussian regressor as `S{k}.l{l}.weight|bias`, `S{k}.shift|scale`, its
@@ -28,7 +28,7 @@ use ivntr_compiler::pddl;
 use ivntr_planner::LiftedOperator;
 
 /// Schema tag of `model.json`.
-pub const SCHEMA: &str = "ivntr.model/4";
+pub const SCHEMA: &str = "ivntr.model/5";
 
 /// FNV-1a (64 bit) of the spec's text, as recorded in and checked against `model.json`.
 pub fn spec_hash(text: &str) -> String {
@@ -495,7 +495,7 @@ fn sampler(
             bounds,
             layers,
             loss: s.loss as f32,
-            poses: crate::poses::PoseLayout::new(domain),
+            layout: crate::samplers::InputLayout::new(domain),
         },
         acceptor,
     })

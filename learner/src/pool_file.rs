@@ -1,4 +1,4 @@
-//! The pool on disk: a JSON manifest (schema `ivntr.pool/4`, [`PoolManifest`]) and the base
+//! The pool on disk: a JSON manifest (schema `ivntr.pool/5`, [`PoolManifest`]) and the base
 //! classifiers' weights as safetensors. Both are encoded to bytes here; the caller writes them
 //! atomically. Reading parses the manifest's shape with serde, then checks every value against
 //! the spec.
@@ -20,7 +20,7 @@ use crate::variants::{Form, Quantifier};
 use ivntr_compiler::ir::Domain;
 
 /// Schema tag of the manifest.
-pub const SCHEMA: &str = "ivntr.pool/4";
+pub const SCHEMA: &str = "ivntr.pool/5";
 
 /// Facts about the run recorded in the manifest.
 #[derive(Clone, Debug, PartialEq)]

@@ -16,6 +16,7 @@
 //! the operator's expected atoms.
 
 use crate::classifier::{Classifier, Error};
+use crate::ids::IdLayout;
 use crate::pairs::Normaliser;
 use crate::poses::PoseLayout;
 use crate::training::{TrainConfig, xavier};
@@ -51,8 +52,9 @@ pub struct GaussianSampler {
     /// Mean NLL per parameter of the kept weights: on the held-out steps when there were
     /// enough steps to hold some out, else on the last training batch.
     pub loss: f32,
-    /// The domain's pose features, for the input ([`input`]); from the spec, not stored.
-    pub poses: PoseLayout,
+    /// The domain's pose and id features, for the input ([`input`]); from the spec, not
+    /// stored.
+    pub layout: InputLayout,
 }
 
 /// An operator's sampler: the regressor and, when the data gave negatives, the acceptance
@@ -65,33 +67,55 @@ pub struct OperatorSampler {
     pub acceptor: Option<Classifier>,
 }
 
-/// The sampler's input: the flat features of the step's objects, concatenated, then each
-/// object's pose orientations and the relative poses of every pair of them in argument order
-/// ([`crate::poses`]).
-pub fn input(poses: &PoseLayout, state: &State, objects: &[ObjId], out: &mut Vec<f32>) {
-    for &o in objects {
-        out.extend(state.object(o).iter().map(|&x| x as f32));
+/// The domain's pose and id features: what a sampler's or acceptor's input adds to the raw
+/// features of the step's objects.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct InputLayout {
+    /// Pose features ([`crate::poses`]).
+    pub poses: PoseLayout,
+    /// Id features ([`crate::ids`]).
+    pub ids: IdLayout,
+}
+
+impl InputLayout {
+    /// The layout of `domain`'s types.
+    pub fn new(domain: &Domain) -> Self {
+        InputLayout {
+            poses: PoseLayout::new(domain),
+            ids: IdLayout::new(domain),
+        }
     }
+}
+
+/// The sampler's input: the flat features of the step's objects (ids read as 0), concatenated,
+/// then each object's pose orientations, and for every pair of them in argument order their
+/// relative poses ([`crate::poses`]) and id equalities ([`crate::ids`]).
+pub fn input(layout: &InputLayout, state: &State, objects: &[ObjId], out: &mut Vec<f32>) {
     let ty = |o: ObjId| state.objects.types[o as usize];
     for &o in objects {
-        poses.unary(ty(o), state.object(o), out);
+        layout.ids.flat(ty(o), state.object(o), out);
+    }
+    for &o in objects {
+        layout.poses.unary(ty(o), state.object(o), out);
     }
     for (i, &a) in objects.iter().enumerate() {
         for &b in &objects[i + 1..] {
-            poses.pair(ty(a), state.object(a), ty(b), state.object(b), out);
+            let (fa, fb) = (state.object(a), state.object(b));
+            layout.poses.pair(ty(a), fa, ty(b), fb, out);
+            layout.ids.pair(ty(a), fa, ty(b), fb, out);
         }
     }
 }
 
 /// The width of [`input`] for objects of `types`.
 pub fn input_width(domain: &Domain, types: &[TypeId]) -> usize {
-    let poses = PoseLayout::new(domain);
+    let layout = InputLayout::new(domain);
     let raw: usize = types.iter().map(|&t| domain.types[t].width).sum();
-    let unary: usize = types.iter().map(|&t| poses.unary_width(t)).sum();
+    let unary: usize = types.iter().map(|&t| layout.poses.unary_width(t)).sum();
     let mut pairs = 0;
     for (i, &a) in types.iter().enumerate() {
         for &b in &types[i + 1..] {
-            pairs += poses.pair_width(a, b);
+            pairs += layout.poses.pair_width(a, b) + layout.ids.pair_width(a, b);
         }
     }
     raw + unary + pairs
@@ -241,11 +265,11 @@ impl GaussianSampler {
             return Ok(None);
         }
         let bounds: Vec<(f64, f64)> = ctrl.params.iter().map(|b| (b.lo, b.hi)).collect();
-        let poses = PoseLayout::new(domain);
+        let layout = InputLayout::new(domain);
         let mut x = Vec::new();
         let mut y = Vec::new();
         for (s, objs, params) in steps {
-            input(&poses, s, objs, &mut x);
+            input(&layout, s, objs, &mut x);
             y.extend(
                 params
                     .iter()
@@ -302,7 +326,7 @@ impl GaussianSampler {
             bounds,
             layers,
             loss,
-            poses,
+            layout,
         }))
     }
 
@@ -315,7 +339,7 @@ impl GaussianSampler {
         rng: &mut Rng,
     ) -> Result<Vec<Vec<f64>>, Error> {
         let mut x = Vec::new();
-        input(&self.poses, state, objects, &mut x);
+        input(&self.layout, state, objects, &mut x);
         let d = x.len();
         let xt = Tensor::from_vec(self.normaliser.apply(&x), (1, d), &Device::Cpu)?;
         let out = forward(&self.layers, &xt)?.squeeze(0)?.to_vec1::<f32>()?;
@@ -349,7 +373,7 @@ impl OperatorSampler {
             None => vec![true; draws.len()],
             Some(acceptor) => {
                 let mut features = Vec::new();
-                input(&self.gaussian.poses, state, objects, &mut features);
+                input(&self.gaussian.layout, state, objects, &mut features);
                 let mut rows = Vec::with_capacity(draws.len() * (features.len() + bounds.len()));
                 for d in &draws {
                     crate::acceptance::row(&features, d, bounds, &mut rows);

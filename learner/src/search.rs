@@ -45,7 +45,7 @@ pub struct SearchConfig {
     /// Classifier training.
     pub train: TrainConfig,
     /// A candidate that misses acceptance narrowly — validation loss below the threshold,
-    /// summed guidance below `refine_guidance` — is trained again for `refine_factor` times the
+    /// summed guidance at or above `guidance_thresh` but below `refine_guidance` — is trained again for `refine_factor` times the
     /// steps before it is judged (1: never). Under-trained, not wrong: a "the hand sees the
     /// target" classifier over relative poses needs about 4× the steps of a distance
     /// threshold; 11 of Measure-Mul's 128 binary candidates were near misses on the seed
@@ -602,14 +602,18 @@ pub fn search_group(
         }
         let mut classifiers = classifiers;
         // Near misses are trained again, longer, from the same seed (so the first steps are
-        // the same), all of the batch's together; then judged anew.
+        // the same), all of the batch's together; then judged anew. Only those the guidance
+        // rejected: one rejected by `usable_as_precondition` alone is a classifier that
+        // already fits its vector, and a vector no precondition can use stays that way.
         let near: Vec<usize> = (0..vectors.len())
             .filter(|&k| {
                 let (g, accepted) = &judged[k];
+                let sum = g.iter().sum::<f64>();
                 cfg.refine_factor > 1
                     && !accepted
                     && classifiers[k].val_loss < cfg.loss_thresh
-                    && g.iter().sum::<f64>() < cfg.refine_guidance
+                    && sum >= cfg.guidance_thresh
+                    && sum < cfg.refine_guidance
             })
             .collect();
         if !near.is_empty() {

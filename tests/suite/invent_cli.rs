@@ -54,7 +54,7 @@ fn invent_writes_a_deterministic_pool_and_reports_agreement() {
     let report = invent(&demos, &a, "2");
     invent(&demos, &b, "1");
 
-    assert_eq!(report["schema"], "ivntr.pool/4");
+    assert_eq!(report["schema"], "ivntr.pool/5");
     assert!(report["wall_seconds"].as_f64().unwrap() > 0.0);
     let candidates = report["candidates"].as_array().unwrap();
     assert!(!candidates.is_empty());

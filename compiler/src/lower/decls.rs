@@ -11,7 +11,9 @@ use ivntr_grammar::ast::{self, Role, Span};
 use std::collections::HashMap;
 
 /// Names the language reserves for builtin types.
-const BUILTIN_TYPES: &[&str] = &["real", "bool", "pose2", "pose3", "vec", "cloud", "list"];
+const BUILTIN_TYPES: &[&str] = &[
+    "real", "bool", "id", "pose2", "pose3", "vec", "cloud", "list",
+];
 
 impl Lowerer<'_> {
     /// A settings block's entries, each key once: a repeated key is reported, its later entries
@@ -106,7 +108,11 @@ impl Lowerer<'_> {
                     continue;
                 }
                 seen.insert(f.name.name.clone(), f.name.span);
-                let kind = match self.ty(&f.ty) {
+                // `id` is a feature kind, not a value type: it reads as a `real`.
+                let is_id = matches!(&f.ty.kind, ast::TypeExprKind::Named(n)
+                    if n.len() == 1 && n[0].name == "id");
+                let kind = match if is_id { Ty::Real } else { self.ty(&f.ty) } {
+                    Ty::Real if is_id => FeatureKind::Id,
                     Ty::Real => FeatureKind::Real,
                     Ty::Vec(n) if n > 0 => FeatureKind::Vec(n),
                     Ty::Pose2 => FeatureKind::Pose2,
@@ -122,7 +128,7 @@ impl Lowerer<'_> {
                             "not a feature kind",
                         )
                         .help = Some(
-                            "features are `real`, `vec[N]`, `pose2`, `pose3` or `cloud[N]` (N ≥ 1)"
+                            "features are `real`, `id`, `vec[N]`, `pose2`, `pose3` or `cloud[N]` (N ≥ 1)"
                                 .into(),
                         );
                         continue;

@@ -10,6 +10,8 @@ mod render;
 mod stmt;
 
 #[cfg(test)]
+mod id_tests;
+#[cfg(test)]
 mod learn_tests;
 #[cfg(test)]
 mod render_tests;

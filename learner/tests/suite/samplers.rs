@@ -10,7 +10,7 @@ use ivntr_compiler::value::ObjId;
 use ivntr_learner::acceptance::{self, AcceptanceStep, Examples};
 use ivntr_learner::model::LearnConfig;
 use ivntr_learner::operators::GroundAtom;
-use ivntr_learner::poses::PoseLayout;
+use ivntr_learner::samplers::InputLayout;
 use ivntr_learner::samplers::{GaussianSampler, SamplerStep};
 use ivntr_planner::LiftedOperator;
 use rand::{RngExt, SeedableRng};
@@ -60,13 +60,14 @@ fn negatives_are_the_other_groundings_whose_effects_the_step_did_not_have() {
         before: &before,
         after: &after,
     };
-    let ex = Examples::build(&op, &bounds, &PoseLayout::new(&d), &[step], 0);
-    // 9 + 5 features, then the two parameters scaled to the box.
-    assert_eq!(ex.width, 16);
+    let ex = Examples::build(&op, &bounds, &InputLayout::new(&d), &[step], 0);
+    // 9 + 5 features, the equalities of the satellite's two ids with the object's, then the
+    // two parameters scaled to the box.
+    assert_eq!(ex.width, 18);
     assert_eq!((ex.positives(), ex.negatives()), (1, 3));
-    assert_eq!(&ex.positive[14..], &[0.25, 0.75]);
-    for r in ex.negative.chunks(16) {
-        assert_eq!(&r[14..], &[0.25, 0.75]);
+    assert_eq!(&ex.positive[16..], &[0.25, 0.75]);
+    for r in ex.negative.chunks(18) {
+        assert_eq!(&r[16..], &[0.25, 0.75]);
     }
     // A grounding whose add the step did have (an accidental second view) is no negative.
     let after2: BTreeSet<GroundAtom> =
@@ -75,12 +76,17 @@ fn negatives_are_the_other_groundings_whose_effects_the_step_did_not_have() {
         after: &after2,
         ..step
     };
-    let ex2 = Examples::build(&op, &bounds, &PoseLayout::new(&d), &[step2], 0);
+    let ex2 = Examples::build(&op, &bounds, &InputLayout::new(&d), &[step2], 0);
     assert_eq!(ex2.negatives(), 2);
-    let f = |o: ObjId| -> Vec<f32> { state.object(o).iter().map(|&x| x as f32).collect() };
-    let s1o0: Vec<f32> = [f(sats[1]), f(objs[0])].concat();
+    let mut s1o0 = Vec::new();
+    ivntr_learner::samplers::input(
+        &InputLayout::new(&d),
+        &state,
+        &[sats[1], objs[0]],
+        &mut s1o0,
+    );
     assert!(
-        ex2.negative.chunks(16).all(|r| r[..14] != s1o0[..]),
+        ex2.negative.chunks(18).all(|r| r[..16] != s1o0[..]),
         "(satellite1, object0) was explained by the step"
     );
 }
@@ -127,7 +133,7 @@ fn the_acceptor_tells_the_demonstrated_object_from_the_others() {
             after,
         })
         .collect();
-    let ex = Examples::build(&op, &bounds, &PoseLayout::new(&d), &steps, 0);
+    let ex = Examples::build(&op, &bounds, &InputLayout::new(&d), &steps, 0);
     assert_eq!((ex.positives(), ex.negatives()), (300, 900));
     let cfg = LearnConfig::for_domain(&d, 0).sampler;
     let acceptor = acceptance::train(&ex, &cfg, 0).unwrap().unwrap();
@@ -140,7 +146,7 @@ fn the_acceptor_tells_the_demonstrated_object_from_the_others() {
             .find(|&&x| x != o[1])
             .unwrap();
         let mut feats = Vec::new();
-        ivntr_learner::samplers::input(&PoseLayout::new(&d), &s, &o, &mut feats);
+        ivntr_learner::samplers::input(&InputLayout::new(&d), &s, &o, &mut feats);
         // The same offset around the other object.
         let (ox, oy) = {
             let t = d.type_id("object").unwrap();

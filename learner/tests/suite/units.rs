@@ -317,3 +317,54 @@ fn variants_quantify_and_distil() {
     );
     assert!(dd.precondition, "adds and deletes");
 }
+
+/// Measure-Mul's (robot, target) input: the ids' own floats read 0 and one float says whether
+/// the robot's calibration id names the target, however large the ids grow.
+#[test]
+fn the_encoder_compares_ids_and_hides_their_values() {
+    let d = domain("measure-mul");
+    let (rt, tt) = (d.type_id("robot").unwrap(), d.type_id("target").unwrap());
+    let mut counts = vec![0; d.types.len()];
+    counts[rt] = 1;
+    counts[tt] = 6;
+    let objects = Arc::new(Objects::new(&d, &counts));
+    let robot = objects.by_type[rt][0];
+    let targets = objects.by_type[tt].clone();
+    let mut s = State::zeroed(objects.clone());
+    let at = |o: ObjId, name: &str| {
+        let ty = &d.types[objects.types[o as usize]];
+        objects.offsets[o as usize] + ty.feature(name).unwrap().offset
+    };
+    s.data[at(robot, "calibration_obj_id")] = 5.0;
+    for (i, &t) in targets.iter().enumerate() {
+        s.data[at(t, "object_id")] = i as f64;
+    }
+    let e = Encoder::new(
+        &d,
+        &Group {
+            types: vec![rt, tt],
+            binding: vec![0, 0],
+        },
+    );
+    let rows: Vec<Vec<f32>> = targets
+        .iter()
+        .map(|&t| {
+            let mut row = Vec::new();
+            e.encode(&s, &[robot, t], &mut row);
+            row
+        })
+        .collect();
+    assert_eq!(rows[0].len(), e.width());
+    // One id pair (calibration_obj_id, object_id): the input's last float.
+    let last: Vec<f32> = rows.iter().map(|r| *r.last().unwrap()).collect();
+    assert_eq!(last, [0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let rw = d.types[rt].width;
+    let calib = d.types[rt].feature("calibration_obj_id").unwrap().offset;
+    let id = d.types[tt].feature("object_id").unwrap().offset;
+    for r in &rows {
+        assert_eq!((r[calib], r[rw + id]), (0.0, 0.0), "ids read as 0");
+    }
+    // Besides the equality, targets 4 and 5 (same pose, different ids) look the same.
+    let n = rows[4].len() - 1;
+    assert_eq!(rows[4][..n], rows[5][..n]);
+}
