@@ -62,9 +62,9 @@ pub struct EvalCmd {
 pub struct DemosCmd {
     /// Spec file or bundled domain name.
     pub spec: String,
-    /// How many train tasks.
-    #[arg(short, default_value_t = 500)]
-    pub n: u64,
+    /// How many train tasks [default: the spec's `learn { demos }`, else 500].
+    #[arg(short)]
+    pub n: Option<u64>,
     /// Seed of the train tasks.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -436,6 +436,7 @@ pub fn demos_cmd(cmd: &DemosCmd) -> Result<(), Failure> {
     );
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
+    let n = n.unwrap_or_else(|| ivntr_learner::pipeline::default_demos(&domain));
     let tasks = taskgen::generate(&domain, Dist::Train, n, seed)
         .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;

@@ -45,9 +45,9 @@ pub struct RunArgs {
     /// Seeds, as `A..B` (B excluded) or a single number.
     #[arg(long, default_value = "0..5")]
     pub seeds: String,
-    /// Demonstrations per seed.
-    #[arg(long, default_value_t = 500)]
-    pub demos: u64,
+    /// Demonstrations per seed [default: the spec's `learn { demos }`, else 500].
+    #[arg(long)]
+    pub demos: Option<u64>,
     /// Evaluation tasks per distribution and seed.
     #[arg(short, default_value_t = 50)]
     pub n: u64,
@@ -281,14 +281,15 @@ fn run_seed(
     let cfg = invent_config(domain, &iargs)?;
     eval_seed(seed)?;
     // Demonstrations are a function of the spec, the seed and their number.
-    let demos_key = key(&[format!("oracle demos: {} of seed {seed}", args.demos).as_bytes()]);
+    let demos_key =
+        key(&[format!("oracle demos: {} of seed {seed}", args.demos_for(domain)).as_bytes()]);
     let mut checkpoint = Checkpoint::open(
         &out.join(format!(".seed{seed}.checkpoint")),
         domain,
         &checkpoint_key(&src.text, demos_key.as_bytes(), &cfg),
     )?;
     let settings = SeedSettings {
-        demos: args.demos,
+        demos: args.demos_for(domain),
         tasks: args.n,
         invent: cfg.clone(),
         learn: crate::learning::learn_config(domain, &iargs),
@@ -425,13 +426,21 @@ fn prepare(out: &Path, file: &RunFile, args: &RunArgs) -> Result<Vec<SeedRow>, F
     Ok(Vec::new())
 }
 
+impl RunArgs {
+    /// Demonstrations per seed: `--demos`, else the spec's default.
+    pub fn demos_for(&self, domain: &Domain) -> u64 {
+        self.demos
+            .unwrap_or_else(|| ivntr_learner::pipeline::default_demos(domain))
+    }
+}
+
 /// `ivntr run`
 pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
     let (spec, args) = (cmd.spec.as_str(), &cmd.args);
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let seeds = seeds(&args.seeds)?;
-    for (flag, n) in [("--demos", args.demos), ("-n", args.n)] {
+    for (flag, n) in [("--demos", args.demos_for(&domain)), ("-n", args.n)] {
         if n > taskgen::MAX_TASKS {
             return Err(Failure::user(format!(
                 "{flag} {n}: at most {} tasks per seed",
@@ -448,7 +457,7 @@ pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
         domain: domain.name.clone(),
         spec_hash: model_file::spec_hash(&src.text),
         settings: RunSettings {
-            demos: args.demos,
+            demos: args.demos_for(&domain),
             n: args.n,
             unary_budget: args.budgets.unary_budget,
             binary_budget: args.budgets.binary_budget,

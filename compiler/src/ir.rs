@@ -464,6 +464,9 @@ pub const RENDER_KEYS: &[&str] = &[
 /// learner's default for every group of its arity.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct LearnSettings {
+    /// Oracle demonstrations to learn from when a command is not told (`ivntr run --demos`):
+    /// a data budget, not a prior.
+    pub demos: Option<u64>,
     /// Effect vectors trained per unary group.
     pub unary_budget: Option<u64>,
     /// Effect vectors trained per binary group.
@@ -486,6 +489,7 @@ pub struct LearnSettings {
 
 /// The keys of a `learn` block.
 pub const LEARN_KEYS: &[&str] = &[
+    "demos",
     "unary_budget",
     "binary_budget",
     "unary_steps",

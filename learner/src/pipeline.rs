@@ -24,6 +24,16 @@ use ivntr_planner::protocol::eval_seed;
 use ivntr_planner::sesame::PlanError;
 use std::time::Instant;
 
+/// Oracle demonstrations per seed when neither the caller nor the spec (`learn { demos: N }`)
+/// says.
+pub const DEFAULT_DEMOS: u64 = 500;
+
+/// The demonstrations a seed of `domain` learns from by default: the spec's `learn { demos }`,
+/// else [`DEFAULT_DEMOS`].
+pub fn default_demos(domain: &Domain) -> u64 {
+    domain.learn.demos.unwrap_or(DEFAULT_DEMOS)
+}
+
 /// What one seed runs with.
 #[derive(Clone, Debug)]
 pub struct SeedSettings {

@@ -309,3 +309,55 @@ fn noisy_demonstrations_are_deterministic_per_seed() {
     assert_ne!(a, c);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// A spec's `learn { demos: N }` is how many demonstrations `ivntr demos` collects when `-n`
+/// does not say; `-n` overrides it.
+#[test]
+fn the_spec_states_its_default_number_of_demonstrations() {
+    let dir = std::env::temp_dir().join(format!("ivntr-demos-default-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("push.ivn");
+    std::fs::write(
+        &spec,
+        "domain push
+type ball { x: real }
+goal Far(b: ball) = b.x > 1
+controller Push(b: ball) {
+  params { dx in [0, 1] }
+  effect { b.x = b.x + 1 + dx }
+  oracle { add Far(b) sample { dx = uniform(0, 1) } }
+}
+tasks {
+  train { ball: 1 }
+  test  { ball: 2 }
+  init { for b: ball { b.x = uniform(0, 1) } }
+  goal { for b: ball { achieve Far(b) } }
+}
+learn { demos: 7 }
+",
+    )
+    .unwrap();
+    let count = |extra: &[&str]| {
+        let out_file = dir.join("d.json");
+        let mut args = vec![
+            "demos",
+            spec.to_str().unwrap(),
+            "-o",
+            out_file.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        args.push("--quiet");
+        let out = ivntr(&args);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(&out_file).unwrap()).unwrap();
+        v["demos"].as_array().unwrap().len()
+    };
+    assert_eq!(count(&[]), 7);
+    assert_eq!(count(&["-n", "3"]), 3);
+    std::fs::remove_dir_all(&dir).ok();
+}

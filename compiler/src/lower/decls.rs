@@ -1032,7 +1032,8 @@ impl Lowerer<'_> {
 }
 
 impl Lowerer<'_> {
-    /// A `learn` block: whole numbers ≥ 1 for budgets, steps, widths and the level cap;
+    /// A `learn` block: whole numbers ≥ 1 for demonstrations, budgets, steps, widths and the
+    /// level cap;
     /// positive numbers for the thresholds.
     fn learn_settings(&mut self, s: &ast::Settings) {
         use crate::ir::LEARN_KEYS;
@@ -1060,6 +1061,7 @@ impl Lowerer<'_> {
                 Some(x) if !threshold && x >= 1.0 && x.fract() == 0.0 && x <= 1e9 => {
                     let v = Some(x as u64);
                     match key {
+                        "demos" => learn.demos = v,
                         "unary_budget" => learn.unary_budget = v,
                         "binary_budget" => learn.binary_budget = v,
                         "unary_steps" => learn.unary_steps = v,

@@ -25,9 +25,12 @@ fn with(learn: &str) -> crate::Compiled {
 
 #[test]
 fn learn_settings_reach_the_domain() {
-    let out = with("learn { binary_budget: 64, unary_steps: 200, guidance: 0.05, loss: 0.01 }");
+    let out = with(
+        "learn { demos: 2000, binary_budget: 64, unary_steps: 200, guidance: 0.05, loss: 0.01 }",
+    );
     assert!(out.diagnostics.is_empty(), "{:?}", out.diagnostics);
     let l = out.domain.unwrap().learn;
+    assert_eq!(l.demos, Some(2000));
     assert_eq!(l.binary_budget, Some(64));
     assert_eq!(l.unary_steps, Some(200));
     assert_eq!(l.guidance, Some(0.05));

@@ -98,10 +98,12 @@ fn blocks_on_and_its_quantified_variant_clear_are_invented() {
 }
 
 /// "The hand sees the target" (Measure-Mul's HandSees: the hand within 0.3–0.5 m of the target,
-/// its camera axis within 5° of the target's) is a narrow band of relative poses. Its vector's
-/// classifier after the binary steps misses acceptance narrowly (summed guidance 0.31 on the
-/// 500 demonstrations of development seed 3) and is accepted once refined; without refinement
-/// the best accepted candidate agreed with HandSees on 86.6% of held-out groundings.
+/// its camera axis within 5° of the target's) is a narrow band of relative poses, which a
+/// classifier learns late. With the default 1000 binary steps it is accepted outright on
+/// development seed 3 (since ids reach no network: with raw ids it missed acceptance narrowly,
+/// 86.6% best agreement, until refined). Here the search trains candidates for a quarter of
+/// the steps: HandSees' classifier is then a near miss, and refinement (4×, from the same seed)
+/// must recover it.
 #[test]
 #[ignore = "heavy: searches a binary group of Measure-Mul twice"]
 fn heavy_measure_mul_hand_sees_is_invented_once_near_misses_are_refined() {
@@ -120,6 +122,7 @@ fn heavy_measure_mul_hand_sees_is_invented_once_near_misses_are_refined() {
         let mut cfg = InventConfig::new(seed, 2);
         cfg.groups = Some(vec![group.clone()]);
         cfg.binary.refine_factor = refine_factor;
+        cfg.binary.train.steps /= 4;
         let pool = invent(&d, &t, &cfg, &|_, _, _| {}).unwrap();
         pool.predicates
             .iter()
