@@ -111,7 +111,8 @@ impl Lowerer<'_> {
                 // `id` is a feature kind, not a value type: it reads as a `real`.
                 let is_id = matches!(&f.ty.kind, ast::TypeExprKind::Named(n)
                     if n.len() == 1 && n[0].name == "id");
-                let kind = match if is_id { Ty::Real } else { self.ty(&f.ty) } {
+                let ty = if is_id { Ty::Real } else { self.ty(&f.ty) };
+                let kind = match ty {
                     Ty::Real if is_id => FeatureKind::Id,
                     Ty::Real => FeatureKind::Real,
                     Ty::Vec(n) if n > 0 => FeatureKind::Vec(n),
