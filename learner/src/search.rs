@@ -46,10 +46,10 @@ pub struct SearchConfig {
     pub train: TrainConfig,
     /// A candidate that misses acceptance narrowly — validation loss below the threshold,
     /// summed guidance at or above `guidance_thresh` but below `refine_guidance` — is trained
-    /// again for `refine_factor` times the steps before it is judged (1: never). Under-trained, not wrong: a "the hand sees the
-    /// target" classifier over relative poses needs about 4× the steps of a distance
-    /// threshold; 11 of Measure-Mul's 128 binary candidates were near misses on the seed
-    /// measured (docs/deviations.md).
+    /// again for `refine_factor` times the steps before it is judged (1: never). Under-trained,
+    /// not wrong: a "the hand sees the target" classifier over relative poses needs about 4×
+    /// the steps of a distance threshold; 11 of Measure-Mul's 128 binary candidates were near
+    /// misses on the seed measured (docs/deviations.md).
     pub refine_factor: usize,
     /// The summed guidance below which a rejected candidate is refined.
     pub refine_guidance: f64,
