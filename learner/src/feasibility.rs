@@ -12,6 +12,15 @@
 //! sampling refines, and on larger test tasks, with more contention, it offers little else.
 //! The random walks reach the states the demonstrations avoid (a second item fed while the
 //! first is still on the belt).
+//!
+//! The walks' steps are kept too ([`Walked`]): selection checks that the operators predict
+//! them. A STRIPS operator changes only atoms over its own arguments, so a set whose operator
+//! is applicable where its controller changes an atom over another object (walking to view a
+//! second target while the first is still viewable: the first stops being viewable) promises
+//! what the simulator does not keep. Measure-Mul (development seed 1) chose a "hand sees
+//! nothing" flag that MoveToHandViewObject keeps over the oracle's ViewClear that it deletes:
+//! both reproduce every demonstration as a multiset of steps, but the flag's skeletons walk to
+//! two targets first and no skeleton refined (0% train and test).
 
 use crate::classifier::Error;
 use crate::samplers::GaussianSampler;
@@ -62,10 +71,24 @@ pub struct Refused {
     pub objects: Vec<ObjId>,
 }
 
+/// One executed step of a random walk (indices in [`Feasibility::states`]).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Walked {
+    /// The state before the step.
+    pub before: usize,
+    /// The controller.
+    pub controller: usize,
+    /// Its objects.
+    pub objects: Vec<ObjId>,
+    /// The state after it.
+    pub after: usize,
+}
+
 /// The sampled states and the groundings refused in them.
 #[derive(Clone, Debug, Default)]
 pub struct Feasibility {
-    /// Demonstration states, then the states the walks reached.
+    /// Demonstration states, then the states the walks ended in, then the states the walks
+    /// passed through ([`Walked`]). Refused groundings are tried in the first two groups only.
     pub states: Vec<State>,
     /// The true atoms of every choice of selection (given predicates, then the pool's) in each
     /// state; filled in by the caller, which evaluates the classifiers.
@@ -74,6 +97,8 @@ pub struct Feasibility {
     pub refused: Vec<Refused>,
     /// Groundings tried in all.
     pub tried: usize,
+    /// Every step of every walk, in order.
+    pub walked: Vec<Walked>,
 }
 
 /// Which controllers were demonstrated, and per controller the pairs of argument positions
@@ -190,9 +215,12 @@ pub fn refused_groundings(
     let mut machine = Machine::new(domain);
     let mut out = Feasibility::default();
     let mut walked = Vec::new();
+    // Per walk: its steps, as (controller, objects, state after).
+    let mut steps: Vec<Vec<(usize, Vec<ObjId>, State)>> = Vec::new();
     for &(d, i) in &chosen {
         let start = demos[d].states[i].clone();
         let mut state = start.clone();
+        let mut path = Vec::new();
         for _ in 0..cfg.walk {
             let options = controllers.groundings(domain, &state);
             if options.is_empty() {
@@ -207,18 +235,22 @@ pub fn refused_groundings(
                     && s.applied
                     && s.state.data != state.data
                 {
-                    moved = Some(s.state);
+                    moved = Some((*c, objects.clone(), s.state));
                     break;
                 }
             }
             match moved {
-                Some(s) => state = s,
+                Some((c, objects, s)) => {
+                    path.push((c, objects, s.clone()));
+                    state = s;
+                }
                 None => break,
             }
         }
         if state.data != start.data {
             walked.push(state);
         }
+        steps.push(path);
         out.states.push(start);
     }
     out.states.extend(walked);
@@ -245,6 +277,22 @@ pub fn refused_groundings(
                     objects,
                 });
             }
+        }
+    }
+    // The walks' states go last, so that refused groundings are tried where they were before
+    // the steps were kept (one walk's end is stored twice; it is one state per walk).
+    for (start, path) in steps.into_iter().enumerate() {
+        let mut before = start;
+        for (controller, objects, state) in path {
+            let after = out.states.len();
+            out.states.push(state);
+            out.walked.push(Walked {
+                before,
+                controller,
+                objects,
+                after,
+            });
+            before = after;
         }
     }
     Ok(out)

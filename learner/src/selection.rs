@@ -17,7 +17,7 @@ use crate::labels::EffectVector;
 use crate::operators::{AtomStep, GroundAtom, OperatorPredicate, learn_operators};
 use ivntr_compiler::Role;
 use ivntr_compiler::eval::{Machine, RuntimeError};
-use ivntr_compiler::ir::Domain;
+use ivntr_compiler::ir::{Domain, LiftedAtom};
 use ivntr_compiler::state::State;
 use ivntr_compiler::types::TypeId;
 use ivntr_compiler::value::ObjId;
@@ -277,7 +277,9 @@ pub struct Score {
     /// J with the steps distance.
     pub by_steps: f64,
     /// Groundings the simulator refused in sampled demonstration states that the set's
-    /// operators allow ([`crate::feasibility`]).
+    /// operators allow, plus walked steps that change an atom no applicable operator's
+    /// effects mention ([`crate::feasibility`]): both are promises of the abstraction that
+    /// refinement cannot keep.
     pub unsound: f64,
     /// Summed distance of the closest skeleton to the demonstration.
     pub by_near: f64,
@@ -403,7 +405,9 @@ pub fn score(
     })
 }
 
-/// How many of the refused groundings the operators `ops` of the set `chosen` allow.
+/// How many of the refused groundings the operators `ops` of the set `chosen` allow, plus how
+/// many walked steps ([`crate::feasibility::Walked`]) change an atom that no applicable
+/// operator's effects mention.
 fn unsound(
     ops: &[LiftedOperator],
     choices: usize,
@@ -433,6 +437,49 @@ fn unsound(
                 })
         });
         n += allowed as usize;
+    }
+    // A walked step that every applicable operator of its controller mispredicts: an atom
+    // changed that the operator's effects do not mention. (A step no operator allows, or one
+    // whose add effects did not happen, is the abstraction's incompleteness or the proposal's
+    // failure, which refinement answers by not taking it or by sampling again.)
+    for w in &feasibility.walked {
+        let (Some(b), Some(a)) = (
+            feasibility.atoms.get(w.before),
+            feasibility.atoms.get(w.after),
+        ) else {
+            continue;
+        };
+        let before = truth[w.before]
+            .get_or_insert_with(|| restrict(b, &local))
+            .clone();
+        let after = truth[w.after].get_or_insert_with(|| restrict(a, &local));
+        let changed: Vec<&GroundAtom> = before.symmetric_difference(after).collect();
+        if changed.is_empty() {
+            continue;
+        }
+        let ground = |l: &LiftedAtom| -> GroundAtom {
+            (l.pred, l.args.iter().map(|&v| w.objects[v]).collect())
+        };
+        let mut applicable = false;
+        let mut predicted = false;
+        for op in ops.iter().filter(|op| op.controller == w.controller) {
+            let holds = op
+                .distinct
+                .iter()
+                .all(|&(i, j)| w.objects[i] != w.objects[j])
+                && op.pre.iter().all(|l| before.contains(&ground(l)));
+            if !holds {
+                continue;
+            }
+            applicable = true;
+            let mentioned: BTreeSet<GroundAtom> =
+                op.add.iter().chain(&op.del).map(ground).collect();
+            if changed.iter().all(|g| mentioned.contains(*g)) {
+                predicted = true;
+                break;
+            }
+        }
+        n += (applicable && !predicted) as usize;
     }
     n as f64
 }

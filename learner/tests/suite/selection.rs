@@ -112,3 +112,103 @@ fn soundness_and_steps_trade_by_the_planning_cost() {
     };
     assert_eq!(nearer.gain(&base, &tol), Some(2));
 }
+
+/// A walked step that changes an atom no applicable operator mentions counts against a set:
+/// without ViewClear, Measure-Mul's learned MoveToHandViewObject is applicable while a first
+/// target is still viewable, and walking to a second one makes the first unviewable, which a
+/// STRIPS operator over (robot, second target) cannot say. With ViewClear the operator is not
+/// applicable there, and the step says nothing against the set.
+#[test]
+fn walked_steps_an_operator_mispredicts_count_as_unsound() {
+    use ivntr_compiler::eval::{Machine, Rng};
+    use ivntr_compiler::simulator::step;
+    use ivntr_learner::feasibility::Walked;
+    use ivntr_learner::selection::state_atoms;
+    use rand::SeedableRng;
+
+    let d = domain("measure-mul");
+    let demos = demos(&d, 10);
+    let given = given_predicates(&d);
+    let names = ["HandSees", "Viewable", "Calibrated", "ViewClear"];
+    let oracle: Vec<usize> = names
+        .iter()
+        .map(|n| d.predicates.iter().position(|p| p.name == *n).unwrap())
+        .collect();
+    let all: Vec<usize> = given.iter().chain(&oracle).copied().collect();
+    let choices: Vec<Choice> = all
+        .iter()
+        .map(|&p| Choice {
+            name: d.predicates[p].name.clone(),
+            types: d.predicates[p].params.iter().map(|(_, t)| *t).collect(),
+            effects: None,
+        })
+        .collect();
+    let table = AtomTable::new(&d, &demos, &all, Vec::new()).unwrap();
+    let goal_of = |pred: usize| all.iter().position(|&p| p == pred);
+
+    // From the state after a demonstration's first MoveToHandViewObject, walk to the target
+    // of its second one, with that step's parameters (they are relative to the target).
+    let view = d.controller_id("MoveToHandViewObject").unwrap();
+    let (demo, first, second) = demos
+        .iter()
+        .find_map(|demo| {
+            let mut at = demo
+                .actions
+                .iter()
+                .enumerate()
+                .filter(|(_, a)| a.controller == view);
+            let (i, _) = at.next()?;
+            let (_, b) = at.next()?;
+            Some((demo, i, b))
+        })
+        .expect("a demonstration that views two targets");
+    let before = demo.states[first + 1].clone();
+    let mut machine = Machine::new(&d);
+    let walked = step(
+        &mut machine,
+        &before,
+        view,
+        &second.objects,
+        &second.params,
+        &mut Rng::seed_from_u64(0),
+    )
+    .unwrap();
+    assert!(walked.applied, "the second walk runs from there");
+    let states = vec![before, walked.state];
+    let refs: Vec<_> = states.iter().collect();
+    let feasibility = Feasibility {
+        atoms: state_atoms(&d, &refs, &all, vec![Default::default(); 2]).unwrap(),
+        states,
+        walked: vec![Walked {
+            before: 0,
+            controller: view,
+            objects: second.objects.clone(),
+            after: 1,
+        }],
+        ..Feasibility::default()
+    };
+    let cfg = SelectConfig::default();
+    let set = |k: usize| -> Vec<usize> { (0..given.len() + k).collect() };
+    let without = score(
+        &d,
+        &demos,
+        &choices,
+        &table,
+        &set(3),
+        &goal_of,
+        &feasibility,
+        &cfg,
+    );
+    let with = score(
+        &d,
+        &demos,
+        &choices,
+        &table,
+        &set(4),
+        &goal_of,
+        &feasibility,
+        &cfg,
+    );
+    assert_eq!(without.unsound, 1.0, "{without:?}");
+    assert_eq!(with.unsound, 0.0, "{with:?}");
+}
