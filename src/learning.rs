@@ -117,7 +117,45 @@ pub fn learn_cmd(cmd: &LearnCmd) -> Result<(), Failure> {
     for a in &report.advice {
         eprintln!("warning: {a}");
     }
+    if args.json {
+        println!(
+            "{}",
+            learn_json(&files.manifest, invent_s, &stages, start, &report.advice)?
+        );
+    }
     Ok(())
+}
+
+/// `ivntr learn --json`: the model's manifest (`model.json`) with the stages' wall times
+/// (`seconds`, reported, never decided on) and the advice (`advice`) added.
+fn learn_json(
+    manifest: &str,
+    invention: f64,
+    stages: &ivntr_learner::model::Stages,
+    start: std::time::Instant,
+    advice: &[ivntr_learner::advice::Advice],
+) -> Result<String, Failure> {
+    let bad = |e: serde_json::Error| Failure::user(format!("cannot encode the report: {e}"));
+    let mut v: serde_json::Value = serde_json::from_str(manifest).map_err(bad)?;
+    if let Some(o) = v.as_object_mut() {
+        o.insert(
+            "seconds".into(),
+            serde_json::json!({
+                "invention": invention,
+                "atoms": stages.atoms,
+                "feasibility": stages.feasibility,
+                "selection": stages.selection,
+                "operators": stages.operators,
+                "samplers": stages.samplers,
+                "total": start.elapsed().as_secs_f64(),
+            }),
+        );
+        o.insert(
+            "advice".into(),
+            advice.iter().map(|a| a.to_string()).collect(),
+        );
+    }
+    serde_json::to_string_pretty(&v).map_err(bad)
 }
 
 /// Model-learning settings for the spec: its defaults, with `--threads` for selection too.

@@ -16,8 +16,8 @@ fn ok(out: Output) -> Output {
     out
 }
 
-/// A small Satellites model from `demos` into `out`, with `extra` arguments.
-fn learn(demos: &Path, out: &Path, extra: &[&str]) {
+/// A small Satellites model from `demos` into `out`, with `extra` arguments; its stdout.
+fn learn(demos: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
     let mut args = vec![
         "learn",
         "satellites",
@@ -34,7 +34,7 @@ fn learn(demos: &Path, out: &Path, extra: &[&str]) {
         "--quiet",
     ];
     args.extend_from_slice(extra);
-    ok(ivntr(&args));
+    ok(ivntr(&args)).stdout
 }
 
 fn eval_with(spec: &str, model: &Path) -> Output {
@@ -114,7 +114,20 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     // Reusing the pool skips invention and gives back the same classifiers; the samplers,
     // learned again from the same demonstrations and seed, are the same too.
     let r = dir.join("reused");
-    learn(&demos, &r, &["--reuse-pool", a.to_str().unwrap()]);
+    let printed = learn(&demos, &r, &["--reuse-pool", a.to_str().unwrap(), "--json"]);
+    // `--json` prints the manifest as written, with the stages' times and the advice.
+    let mut report: serde_json::Value = serde_json::from_slice(&printed).expect("json");
+    let written: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(r.join("model.json")).unwrap()).unwrap();
+    assert!(
+        report["seconds"]["selection"].as_f64().is_some(),
+        "{report}"
+    );
+    assert!(report["advice"].is_array(), "{report}");
+    let o = report.as_object_mut().unwrap();
+    o.remove("seconds");
+    o.remove("advice");
+    assert_eq!(report, written);
     for f in ["classifiers.safetensors", "samplers.safetensors"] {
         assert_eq!(
             std::fs::read(a.join(f)).unwrap(),
