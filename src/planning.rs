@@ -296,6 +296,7 @@ pub fn plan_cmd(cmd: &PlanCmd) -> Result<(), Failure> {
                 "detail": r.detail,
                 "goal_reached": reached,
                 "skeleton": r.skeleton,
+                "tried": r.tried,
                 "actions": r.actions.iter().map(|a| serde_json::json!({
                     "controller": domain.controllers[a.controller].name,
                     "objects": a.objects.iter().map(|&o| names[o as usize].clone()).collect::<Vec<_>>(),
@@ -339,6 +340,8 @@ pub fn plan_cmd(cmd: &PlanCmd) -> Result<(), Failure> {
                 "  goal {} after executing the plan",
                 if reached { "holds" } else { "does NOT hold" }
             );
+        } else if !r.tried.is_empty() {
+            println!("  last skeleton tried: {}", r.tried.join(", "));
         }
         let s = &r.stats;
         println!(

@@ -122,6 +122,9 @@ pub struct PlanResult {
     pub states: Vec<State>,
     /// The abstract plan that refined (`Op obj ...`), when solved.
     pub skeleton: Vec<String>,
+    /// The last skeleton refinement tried, solved or not (empty when none was found): what a
+    /// failed task's `detail` counts refinement failures of, last.
+    pub tried: Vec<String>,
     /// Counters.
     pub stats: Stats,
 }
@@ -162,6 +165,7 @@ pub fn plan(
         actions: Vec::new(),
         states: Vec::new(),
         skeleton: Vec::new(),
+        tried: Vec::new(),
         stats: Stats::default(),
     };
     let finish = |mut r: PlanResult| {
@@ -200,6 +204,10 @@ pub fn plan(
                         result: &mut PlanResult|
      -> Result<Option<Outcome>, PlanError> {
         result.stats.skeletons = k + 1;
+        result.tried = skeleton
+            .iter()
+            .map(|&o| abs_task.op_name(o, &objects.names))
+            .collect();
         let mut rng = Rng::seed_from_u64(settings.seed);
         rng.set_stream(k);
         let r = refiner.refine(&abs_task, &skeleton, &task.init, deadline, &mut rng)?;
@@ -208,10 +216,7 @@ pub fn plan(
             Refinement::Refined(actions, states) => {
                 result.actions = actions;
                 result.states = states;
-                result.skeleton = skeleton
-                    .iter()
-                    .map(|&o| abs_task.op_name(o, &objects.names))
-                    .collect();
+                result.skeleton = result.tried.clone();
                 Some(Outcome::Solved)
             }
             Refinement::Exhausted => None,

@@ -55,6 +55,10 @@ fn refinement_backtracks_into_earlier_steps() {
     let d = slider(0.9);
     let r = run(&d, 50);
     assert_eq!(r.outcome, Outcome::Solved);
+    assert_eq!(
+        r.tried, r.skeleton,
+        "the last skeleton tried is the one that refined"
+    );
     assert!(
         r.actions[0].params[0] > 0.9,
         "the kept sample of step 1 is one that lets step 2 succeed"
@@ -82,6 +86,12 @@ fn impossible_refinement_exhausts_its_budget() {
         "7 samples of Place, each followed by one failed Finish"
     );
     assert!(r.detail.unwrap().contains("guard false"));
+    assert!(r.skeleton.is_empty(), "nothing refined");
+    assert_eq!(
+        r.tried,
+        ["Place slider0", "Finish slider0"],
+        "the skeleton that failed"
+    );
 }
 
 #[test]
