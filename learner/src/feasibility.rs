@@ -279,8 +279,9 @@ pub fn refused_groundings(
             }
         }
     }
-    // The walks' states go last, so that refused groundings are tried where they were before
-    // the steps were kept (one walk's end is stored twice; it is one state per walk).
+    // The walks' states go last, so that refused groundings are tried in the same states as
+    // before the steps were kept (a walk's last state is thus stored twice: among the walks'
+    // ends above, and here).
     for (start, path) in steps.into_iter().enumerate() {
         let mut before = start;
         for (controller, objects, state) in path {
