@@ -9,6 +9,18 @@ use ivntr_learner::selection::{
     AtomTable, Choice, SelectConfig, UPPER_BOUND, given_predicates, score, select,
 };
 
+/// The spec predicates `preds`, offered to selection as if they were the pool.
+fn spec_choices(d: &ivntr_compiler::ir::Domain, preds: &[usize]) -> Vec<Choice> {
+    preds
+        .iter()
+        .map(|&p| Choice {
+            name: d.predicates[p].name.clone(),
+            types: d.predicates[p].params.iter().map(|(_, t)| *t).collect(),
+            effects: None,
+        })
+        .collect()
+}
+
 fn check(name: &str, n: u64) {
     let d = domain(name);
     let demos = demos(&d, n);
@@ -18,14 +30,7 @@ fn check(name: &str, n: u64) {
         .collect();
     // Offer the oracle predicates as if they were the pool.
     let all: Vec<usize> = given.iter().chain(&oracle).copied().collect();
-    let choices: Vec<Choice> = all
-        .iter()
-        .map(|&p| Choice {
-            name: d.predicates[p].name.clone(),
-            types: d.predicates[p].params.iter().map(|(_, t)| *t).collect(),
-            effects: None,
-        })
-        .collect();
+    let choices = spec_choices(&d, &all);
     let table = AtomTable::new(&d, &demos, &all, Vec::new()).unwrap();
     let goal_of = |pred: usize| all.iter().position(|&p| p == pred);
     let start: Vec<usize> = (0..given.len()).collect();
@@ -135,14 +140,7 @@ fn walked_steps_an_operator_mispredicts_count_as_unsound() {
         .map(|n| d.predicates.iter().position(|p| p.name == *n).unwrap())
         .collect();
     let all: Vec<usize> = given.iter().chain(&oracle).copied().collect();
-    let choices: Vec<Choice> = all
-        .iter()
-        .map(|&p| Choice {
-            name: d.predicates[p].name.clone(),
-            types: d.predicates[p].params.iter().map(|(_, t)| *t).collect(),
-            effects: None,
-        })
-        .collect();
+    let choices = spec_choices(&d, &all);
     let table = AtomTable::new(&d, &demos, &all, Vec::new()).unwrap();
     let goal_of = |pred: usize| all.iter().position(|&p| p == pred);
 
