@@ -449,10 +449,11 @@ fn unsound(
         ) else {
             continue;
         };
-        let before = truth[w.before]
-            .get_or_insert_with(|| restrict(b, &local))
-            .clone();
-        let after = truth[w.after].get_or_insert_with(|| restrict(a, &local));
+        truth[w.before].get_or_insert_with(|| restrict(b, &local));
+        truth[w.after].get_or_insert_with(|| restrict(a, &local));
+        let (Some(before), Some(after)) = (&truth[w.before], &truth[w.after]) else {
+            continue;
+        };
         let changed: Vec<&GroundAtom> = before.symmetric_difference(after).collect();
         if changed.is_empty() {
             continue;

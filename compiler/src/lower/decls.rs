@@ -1034,8 +1034,7 @@ impl Lowerer<'_> {
 
 impl Lowerer<'_> {
     /// A `learn` block: whole numbers ≥ 1 for demonstrations, budgets, steps, widths and the
-    /// level cap;
-    /// positive numbers for the thresholds.
+    /// level cap; positive numbers for the thresholds.
     fn learn_settings(&mut self, s: &ast::Settings) {
         use crate::ir::LEARN_KEYS;
         for e in self.unique_entries(s) {
