@@ -65,6 +65,16 @@ impl<'d> Checkpoint<'d> {
         })
     }
 
+    /// The checkpoint-format directory `dir` as it is, to read (an invention shard whose key
+    /// the caller has checked): nothing is removed or written.
+    pub fn existing(dir: &Path, domain: &'d Domain) -> Self {
+        Checkpoint {
+            dir: dir.to_path_buf(),
+            domain,
+            resumed: 0,
+        }
+    }
+
     fn paths(&self, index: usize) -> (PathBuf, PathBuf) {
         (
             self.dir.join(format!("group-{index:03}.json")),

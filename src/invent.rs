@@ -25,6 +25,11 @@ pub struct InventCmd {
     /// Output directory (created if missing).
     #[arg(short, long)]
     pub output: std::path::PathBuf,
+    /// Search only shard I of N (0-based): the groups whose index is I mod N. OUTPUT then
+    /// holds the shard's group results (shard.json), not a pool; `ivntr pool merge` combines
+    /// the N shards into the pool one run would write, byte for byte.
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<ivntr_learner::shard::Shard>,
     #[command(flatten)]
     pub args: crate::invent::InventArgs,
 }
@@ -239,6 +244,9 @@ pub fn invent_cmd(cmd: &InventCmd) -> Result<(), Failure> {
         cmd.output.as_path(),
         &cmd.args,
     );
+    if let Some(shard) = cmd.shard {
+        return crate::shard::invent_shard(cmd, shard);
+    }
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     crate::output::check_replaceable(output, crate::output::Kind::Pool, args.force)?;
@@ -262,8 +270,23 @@ pub fn invent_cmd(cmd: &InventCmd) -> Result<(), Failure> {
         transitions: t.all.len(),
         spec_hash: ivntr_learner::model_file::spec_hash(&src.text),
     };
-    let manifest = pool_file::manifest(&domain, &pool, &info);
-    let weights = pool_file::weights(&pool)
+    write_pool(&domain, &pool, &info, output, args, seconds)?;
+    checkpoint.remove();
+    Ok(())
+}
+
+/// Writes `pool` to `output` (pool.json + pool.safetensors) and prints its report (the
+/// manifest with timings under `--json`): `ivntr invent`'s output, and `ivntr pool merge`'s.
+pub fn write_pool(
+    domain: &ivntr_compiler::ir::Domain,
+    pool: &Pool,
+    info: &RunInfo,
+    output: &Path,
+    args: &InventArgs,
+    seconds: f64,
+) -> Result<(), Failure> {
+    let manifest = pool_file::manifest(domain, pool, info);
+    let weights = pool_file::weights(pool)
         .map_err(|e| Failure::user(format!("cannot encode the weights: {e}")))?;
     let mut text = serde_json::to_string_pretty(&manifest)
         .map_err(|e| Failure::user(format!("cannot encode the manifest: {e}")))?;
@@ -277,16 +300,15 @@ pub fn invent_cmd(cmd: &InventCmd) -> Result<(), Failure> {
         crate::output::Kind::Pool,
         args.force,
     )?;
-    checkpoint.remove();
     if args.json {
-        let timed = pool_file::with_timings(manifest, &pool, seconds);
+        let timed = pool_file::with_timings(manifest, pool, seconds);
         println!(
             "{}",
             serde_json::to_string_pretty(&timed)
                 .map_err(|e| Failure::user(format!("cannot encode the report: {e}")))?
         );
     } else {
-        print!("{}", report(&domain, &pool, &info));
+        print!("{}", report(domain, pool, info));
     }
     eprintln!(
         "{}: {} candidates from {} groups in {:.1} s → {}",

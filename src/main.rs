@@ -13,6 +13,7 @@ mod output;
 mod planning;
 mod render;
 mod run;
+mod shard;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::process::ExitCode;
@@ -52,6 +53,9 @@ enum Command {
     /// Invent neural predicates from demonstrations: write the candidate pool (pool.json +
     /// pool.safetensors) and report what each candidate matches among the oracle predicates.
     Invent(invent::InventCmd),
+    /// Work with predicate pools: `ivntr pool merge` combines the shards of
+    /// `ivntr invent --shard I/N` into one pool.
+    Pool(shard::PoolCmd),
     /// Learn a model from demonstrations: invention, selection by the planning objective,
     /// operators and samplers; writes DIR/model.json, classifiers.safetensors,
     /// samplers.safetensors and domain.pddl. Plan with it: `ivntr eval --approach ivntr --model DIR`.
@@ -166,6 +170,9 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
         Command::Eval(c) => planning::eval_cmd(&c),
         Command::Demos(c) => planning::demos_cmd(&c),
         Command::Invent(c) => invent::invent_cmd(&c),
+        Command::Pool(c) => match &c.command {
+            shard::PoolCommand::Merge(m) => shard::merge_cmd(m),
+        },
         Command::Learn(c) => learning::learn_cmd(&c),
         Command::Export(c) => learning::export_cmd(&c),
         Command::Run(c) => run::run_cmd(&c),

@@ -22,6 +22,8 @@ pub enum Kind {
     Model,
     /// `ivntr run`: `run.json` with schema `ivntr.run/…`.
     Run,
+    /// `ivntr invent --shard`: `shard.json` with schema `ivntr.shard/…`.
+    Shard,
 }
 
 impl Kind {
@@ -30,6 +32,7 @@ impl Kind {
             Kind::Pool => "pool.json",
             Kind::Model => "model.json",
             Kind::Run => "run.json",
+            Kind::Shard => "shard.json",
         }
     }
     fn schema_prefix(self) -> &'static str {
@@ -37,6 +40,7 @@ impl Kind {
             Kind::Pool => "ivntr.pool/",
             Kind::Model => "ivntr.model/",
             Kind::Run => "ivntr.run/",
+            Kind::Shard => "ivntr.shard/",
         }
     }
     fn name(self) -> &'static str {
@@ -44,6 +48,7 @@ impl Kind {
             Kind::Pool => "a predicate pool",
             Kind::Model => "a model",
             Kind::Run => "an `ivntr run` directory",
+            Kind::Shard => "an invention shard",
         }
     }
 }

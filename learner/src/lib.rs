@@ -37,6 +37,7 @@ pub mod poses;
 pub mod samplers;
 pub mod search;
 pub mod selection;
+pub mod shard;
 pub mod tensors;
 pub mod training;
 pub mod transitions;

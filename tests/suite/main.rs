@@ -20,3 +20,4 @@ mod learned_e2e;
 mod limits;
 mod no_lost_work;
 mod planning_cli;
+mod shard_cli;
