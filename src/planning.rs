@@ -93,11 +93,11 @@ pub fn eval_seed(seed: u64) -> Result<u64, Failure> {
 /// Planning options shared by the commands.
 #[derive(clap::Args, Debug, Clone)]
 pub struct PlanArgs {
-    /// The approach: `oracle` (the spec's reference abstraction) or `ivntr` (a learned model,
-    /// with --model).
+    /// The approach: `oracle` (the spec's reference abstraction), `ivntr` (a learned model,
+    /// with --model) or `random` (shooting with the model's samplers, with --model).
     #[arg(long, value_enum, default_value_t = ApproachArg::Oracle)]
     pub approach: ApproachArg,
-    /// With `--approach ivntr`: the model directory written by `ivntr learn`.
+    /// With `--approach ivntr` or `random`: the model directory written by `ivntr learn`.
     #[arg(long)]
     pub model: Option<std::path::PathBuf>,
     /// Seconds per task (default: the spec's `plan { timeout }`).
@@ -109,6 +109,10 @@ pub struct PlanArgs {
     /// Skeletons per task (default: the spec's).
     #[arg(long)]
     pub skeletons: Option<u64>,
+    /// Parameter samples per task at most (default: no limit): a budget that does not depend
+    /// on the machine's speed, unlike the timeout.
+    #[arg(long)]
+    pub max_samples: Option<u64>,
     /// Heuristic of the task planner.
     #[arg(long, value_enum, default_value_t = HeuristicArg::LmCut)]
     pub heuristic: HeuristicArg,
@@ -130,6 +134,20 @@ pub enum ApproachArg {
     Oracle,
     /// A learned model (`--model DIR`, from `ivntr learn`).
     Ivntr,
+    /// Shooting with uniformly random applicable dummy operators (the model's static
+    /// preconditions) and the model's samplers (`--model DIR`): the Table I baseline.
+    Random,
+}
+
+impl ApproachArg {
+    /// As `--approach` spells it.
+    pub fn name(self) -> &'static str {
+        match self {
+            ApproachArg::Oracle => "oracle",
+            ApproachArg::Ivntr => "ivntr",
+            ApproachArg::Random => "random",
+        }
+    }
 }
 
 /// `--heuristic`
@@ -177,12 +195,17 @@ impl PlanArgs {
                 let model = crate::learning::load_model(src, domain, dir)?;
                 Ok(Box::new(Ivntr::new(domain, model)))
             }
-            (ApproachArg::Ivntr, None) => Err(Failure::user(
-                "--approach ivntr needs --model DIR (from `ivntr learn`)",
-            )),
-            (ApproachArg::Oracle, Some(_)) => {
-                Err(Failure::user("--model is only used with --approach ivntr"))
+            (ApproachArg::Random, Some(dir)) => {
+                let model = crate::learning::load_model(src, domain, dir)?;
+                Ok(Box::new(ivntr_learner::random::Random::new(domain, model)))
             }
+            (a @ (ApproachArg::Ivntr | ApproachArg::Random), None) => Err(Failure::user(format!(
+                "--approach {} needs --model DIR (from `ivntr learn`)",
+                a.name()
+            ))),
+            (ApproachArg::Oracle, Some(_)) => Err(Failure::user(
+                "--model is only used with --approach ivntr or random",
+            )),
             (ApproachArg::Oracle, None) => Ok(Box::new(Oracle::new(domain))),
         }
     }
@@ -202,6 +225,9 @@ impl PlanArgs {
         }
         if let Some(n) = self.skeletons {
             s.skeletons = n.max(1);
+        }
+        if let Some(n) = self.max_samples {
+            s.max_samples = n;
         }
         s.task_planner = match self.task_planner {
             TaskPlannerArg::Internal => TaskPlanner::Internal {
@@ -412,8 +438,12 @@ pub fn eval_cmd(cmd: &EvalCmd) -> Result<(), Failure> {
             max
         );
         let approach = match &args.model {
-            Some(m) if args.approach == ApproachArg::Ivntr => {
-                format!(" --approach ivntr --model {}", m.display())
+            Some(m) if args.approach != ApproachArg::Oracle => {
+                format!(
+                    " --approach {} --model {}",
+                    args.approach.name(),
+                    m.display()
+                )
             }
             _ => String::new(),
         };

@@ -34,6 +34,7 @@ pub mod pipeline;
 pub mod pool;
 pub mod pool_file;
 pub mod poses;
+pub mod random;
 pub mod samplers;
 pub mod search;
 pub mod selection;

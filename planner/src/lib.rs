@@ -21,6 +21,7 @@ pub mod refine;
 pub mod sampler;
 pub mod search;
 pub mod sesame;
+pub mod shooting;
 
 pub use abstraction::{Abstraction, LiftedOperator, SpecAbstraction};
 pub use sampler::{OracleSampler, Sampler};

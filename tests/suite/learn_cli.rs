@@ -111,6 +111,44 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     assert_eq!(v["approach"], "ivntr");
     assert_eq!(v["tasks"], 2);
 
+    // The Random baseline shoots with the model's samplers; under a sample budget (which does
+    // not depend on the machine's speed) the same seed gives the same outcomes.
+    let random = || {
+        let o = ok(ivntr(&[
+            "eval",
+            "satellites",
+            "--dist",
+            "train",
+            "-n",
+            "2",
+            "--approach",
+            "random",
+            "--model",
+            a.to_str().unwrap(),
+            "--max-samples",
+            "300",
+            "--timeout",
+            "60",
+            "--json",
+        ]));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("json");
+        assert_eq!(v["approach"], "random");
+        (v["solved"].clone(), v["failures"].clone())
+    };
+    let first = random();
+    assert_eq!(first, random());
+    refused(
+        &ivntr(&[
+            "eval",
+            "satellites",
+            "--dist",
+            "train",
+            "--approach",
+            "random",
+        ]),
+        "--approach random needs --model DIR",
+    );
+
     // Reusing the pool skips invention and gives back the same classifiers; the samplers,
     // learned again from the same demonstrations and seed, are the same too.
     let r = dir.join("reused");

@@ -180,6 +180,25 @@ fn solves_train_tasks(d: ivntr_compiler::ir::Domain) {
             .unwrap()
         })
         .collect();
+    // The Random baseline's dummy operators: the learned ones with their static
+    // preconditions only, no effects.
+    let dummies = ivntr_learner::random::dummy_operators(&d, &model);
+    assert_eq!(dummies.len(), model.operators.len());
+    let mut statics = 0;
+    for (dummy, op) in dummies.iter().zip(&model.operators) {
+        assert!(dummy.add.is_empty() && dummy.del.is_empty(), "{dummy:?}");
+        assert_eq!(dummy.distinct, op.distinct);
+        for a in &dummy.pre {
+            assert!(op.pre.contains(a));
+            let ivntr_learner::model::Source::Spec(p) = model.predicates[a.pred].0 else {
+                panic!("an invented precondition on {}", dummy.name)
+            };
+            assert_eq!(d.predicates[p].role, ivntr_compiler::Role::Static);
+            statics += 1;
+        }
+    }
+    assert!(statics > 0, "CalibrationTarget and HasCamera are kept");
+
     let settings = Settings::from_domain(&d, 0);
     let (mut learned, mut oracle) = (Ivntr::new(&d, model), Oracle::new(&d));
     let mut solved = Vec::new();

@@ -5,3 +5,4 @@
 mod dynamics;
 mod heuristics;
 mod refinement;
+mod shooting;

@@ -1,0 +1,103 @@
+//! The Random baseline (reference `random_nsrt`, §4.2): shooting with uniformly random
+//! applicable dummy operators and IVNTR's learned samplers.
+//!
+//! A dummy operator per controller carries only static-predicate preconditions and no effects
+//! (the reference writes them by hand per domain): ours are a learned model's operators with
+//! every precondition that is not over a static spec predicate dropped, and the effects
+//! dropped; their distinct-argument constraints are kept (a controller never demonstrated on
+//! one object twice is not tried so). The continuous parameters come from the same model's
+//! samplers, as for every baseline of Table I, so Random measures what planning adds over
+//! sampling the right controller's parameters at random moments.
+
+use crate::approach::Approach;
+use crate::model::{LearnedAbstraction, LearnedSampler, Model, Source};
+use ivntr_compiler::Role;
+use ivntr_compiler::eval::Machine;
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::state::Task;
+use ivntr_planner::execute::{execute, execution_rng};
+use ivntr_planner::sesame::PlanError;
+use ivntr_planner::shooting::{UniformPolicy, shoot};
+use ivntr_planner::{LiftedOperator, Outcome, PlanResult, Settings};
+
+/// Random shooting over a model's dummy operators with its samplers.
+pub struct Random<'d> {
+    domain: &'d Domain,
+    model: Model,
+    dummies: Vec<LiftedOperator>,
+}
+
+/// `model`'s operators as dummy operators: static-predicate preconditions only, no effects.
+pub fn dummy_operators(domain: &Domain, model: &Model) -> Vec<LiftedOperator> {
+    let is_static = |pred: usize| match model.predicates[pred].0 {
+        Source::Spec(p) => domain.predicates[p].role == Role::Static,
+        Source::Invented(_) => false,
+    };
+    model
+        .operators
+        .iter()
+        .map(|op| LiftedOperator {
+            pre: op
+                .pre
+                .iter()
+                .filter(|a| is_static(a.pred))
+                .cloned()
+                .collect(),
+            add: Vec::new(),
+            del: Vec::new(),
+            ..op.clone()
+        })
+        .collect()
+}
+
+impl<'d> Random<'d> {
+    /// Random over the dummy operators and samplers of `model` (a model of `domain`).
+    pub fn new(domain: &'d Domain, model: Model) -> Self {
+        let dummies = dummy_operators(domain, &model);
+        Random {
+            domain,
+            model,
+            dummies,
+        }
+    }
+
+    /// The dummy operators it shoots with.
+    pub fn operators(&self) -> &[LiftedOperator] {
+        &self.dummies
+    }
+}
+
+impl Approach for Random<'_> {
+    fn name(&self) -> &'static str {
+        "random"
+    }
+
+    fn solve(
+        &mut self,
+        task: &Task,
+        settings: &Settings,
+        index: u64,
+    ) -> Result<(PlanResult, bool), PlanError> {
+        let m = &self.model;
+        let result = shoot(
+            self.domain,
+            &mut LearnedAbstraction::new(self.domain, m),
+            &self.dummies,
+            &mut LearnedSampler::new(m),
+            &mut UniformPolicy,
+            // The reference restarts a shot at the first step that makes no progress.
+            1,
+            task,
+            settings,
+        )?;
+        // The plan meets the execution noise it was not found under, as every approach's.
+        let reached = if result.outcome == Outcome::Solved {
+            let mut machine = Machine::new(self.domain);
+            let mut rng = execution_rng(settings.seed, index);
+            execute(&mut machine, task, &result.actions, &mut rng)?.1
+        } else {
+            false
+        };
+        Ok((result, reached))
+    }
+}
