@@ -40,6 +40,9 @@ pub enum Refinement {
     Timeout,
     /// The total sample budget ran out.
     SampleBudget,
+    /// This call's share of samples ran out before its tries did: the skeleton may yet refine
+    /// with a larger share ([`crate::sesame::plan`] comes back to it).
+    Share,
 }
 
 /// What refinement needs besides the skeleton.
@@ -81,15 +84,17 @@ pub fn necessary_atoms(task: &AbstractTask, skeleton: &[OpId]) -> Vec<Vec<FactId
 }
 
 impl Refiner<'_, '_> {
-    /// Refines `skeleton` from `init`.
+    /// Refines `skeleton` from `init`, drawing at most `share` samples.
     pub fn refine(
         &mut self,
         task: &AbstractTask,
         skeleton: &[OpId],
         init: &State,
         deadline: Instant,
+        share: u64,
         rng: &mut Rng,
     ) -> Result<Refinement, SimError> {
+        let first = self.samples;
         let n = skeleton.len();
         let expected = necessary_atoms(task, skeleton);
         let domain = self.machine.domain;
@@ -115,6 +120,9 @@ impl Refiner<'_, '_> {
             }
             if self.samples >= self.max_samples {
                 return Ok(Refinement::SampleBudget);
+            }
+            if self.samples - first >= share {
+                return Ok(Refinement::Share);
             }
             tries[cur] += 1;
             self.samples += 1;

@@ -90,6 +90,16 @@ pub enum Outcome {
     Unreachable,
 }
 
+/// How refining one skeleton ended, for the planning loop.
+enum Tried {
+    /// The call ends: solved, or a budget or the deadline ran out.
+    Ended(Outcome),
+    /// Every combination of samples failed.
+    Exhausted,
+    /// Its share of samples ran out first.
+    Deferred,
+}
+
 /// Counters of a call.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
 pub struct Stats {
@@ -198,30 +208,47 @@ pub fn plan(
         names: task.init.objects.names.clone(),
     };
     let objects = &task.init.objects;
+    // A skeleton's share of samples in round r: `samples_per_step` per step, times 4^r.
+    let share = |len: usize, round: u32| -> u64 {
+        settings
+            .samples_per_step
+            .max(1)
+            .saturating_mul(len.max(1) as u64)
+            .saturating_mul(4u64.saturating_pow(round))
+    };
     let try_skeleton = |refiner: &mut Refiner,
-                        skeleton: Vec<usize>,
+                        skeleton: &[usize],
                         k: u64,
+                        round: u32,
                         result: &mut PlanResult|
-     -> Result<Option<Outcome>, PlanError> {
-        result.stats.skeletons = k + 1;
+     -> Result<Tried, PlanError> {
+        result.stats.skeletons = result.stats.skeletons.max(k + 1);
         result.tried = skeleton
             .iter()
             .map(|&o| abs_task.op_name(o, &objects.names))
             .collect();
         let mut rng = Rng::seed_from_u64(settings.seed);
         rng.set_stream(k);
-        let r = refiner.refine(&abs_task, &skeleton, &task.init, deadline, &mut rng)?;
+        let r = refiner.refine(
+            &abs_task,
+            skeleton,
+            &task.init,
+            deadline,
+            share(skeleton.len(), round),
+            &mut rng,
+        )?;
         result.stats.samples = refiner.samples;
         Ok(match r {
             Refinement::Refined(actions, states) => {
                 result.actions = actions;
                 result.states = states;
                 result.skeleton = result.tried.clone();
-                Some(Outcome::Solved)
+                Tried::Ended(Outcome::Solved)
             }
-            Refinement::Exhausted => None,
-            Refinement::Timeout => Some(Outcome::Timeout),
-            Refinement::SampleBudget => Some(Outcome::SampleBudget),
+            Refinement::Exhausted => Tried::Exhausted,
+            Refinement::Share => Tried::Deferred,
+            Refinement::Timeout => Tried::Ended(Outcome::Timeout),
+            Refinement::SampleBudget => Tried::Ended(Outcome::SampleBudget),
         })
     };
     match &settings.task_planner {
@@ -237,16 +264,21 @@ pub fn plan(
                 settings.skeletons,
                 settings.horizon,
             );
+            // Round 0 refines each skeleton of the stream with its first share of samples;
+            // those that used it up without running out of tries wait for the next rounds.
+            let mut deferred: Vec<(u64, Vec<usize>)> = Vec::new();
             let mut k = 0;
-            let outcome = loop {
+            let mut outcome = loop {
                 let next = search.next_skeleton(Some(deadline));
                 result.stats.expanded = search.stats.expanded;
                 result.stats.created = search.stats.created;
                 result.stats.evaluated = search.stats.evaluated;
                 match next {
                     Ok(skeleton) => {
-                        if let Some(o) = try_skeleton(&mut refiner, skeleton, k, &mut result)? {
-                            break o;
+                        match try_skeleton(&mut refiner, &skeleton, k, 0, &mut result)? {
+                            Tried::Ended(o) => break o,
+                            Tried::Exhausted => {}
+                            Tried::Deferred => deferred.push((k, skeleton)),
                         }
                         k += 1;
                     }
@@ -258,6 +290,27 @@ pub fn plan(
                     }
                 }
             };
+            // Once the stream has ended, the deferred skeletons again, in their order, each
+            // round with four times the share, until one refines, every one has run out of
+            // tries, or the deadline.
+            let mut round = 1;
+            'rounds: while matches!(outcome, Outcome::SkeletonLimit | Outcome::SearchExhausted)
+                && !deferred.is_empty()
+            {
+                let mut still = Vec::new();
+                for (k, skeleton) in std::mem::take(&mut deferred) {
+                    match try_skeleton(&mut refiner, &skeleton, k, round, &mut result)? {
+                        Tried::Ended(o) => {
+                            outcome = o;
+                            break 'rounds;
+                        }
+                        Tried::Exhausted => {}
+                        Tried::Deferred => still.push((k, skeleton)),
+                    }
+                }
+                deferred = still;
+                round += 1;
+            }
             result.outcome = outcome;
         }
         TaskPlanner::FastDownward { command, search } => {
@@ -280,8 +333,12 @@ pub fn plan(
                     }
                 }
                 Some(skeleton) => {
-                    result.outcome = try_skeleton(&mut refiner, skeleton, 0, &mut result)?
-                        .unwrap_or(Outcome::SkeletonLimit);
+                    // One skeleton only: its share is unbounded.
+                    result.outcome =
+                        match try_skeleton(&mut refiner, &skeleton, 0, u32::MAX, &mut result)? {
+                            Tried::Ended(o) => o,
+                            Tried::Exhausted | Tried::Deferred => Outcome::SkeletonLimit,
+                        };
                 }
             }
         }
