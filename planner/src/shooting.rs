@@ -128,9 +128,10 @@ pub fn candidates(
 }
 
 /// Plans `task` by shooting with `policy` over the groundings of `operators`, trying at most
-/// `tries` candidates per step (see the module docs). `sampler` is indexed like `operators`. The result's `skeleton` names the steps of
-/// the plan found; `stats.skeletons` counts the shots, `stats.expanded` the steps taken and
-/// `stats.samples` the parameter proposals.
+/// `tries` candidates per step (see the module docs). `sampler` is indexed like `operators`.
+/// The result's `skeleton` names the steps of the plan found; `stats.skeletons` counts the
+/// shots, `stats.expanded` the steps tried, `stats.samples` the parameter proposals and
+/// `stats.ground_ops` the candidates.
 #[allow(clippy::too_many_arguments)]
 pub fn shoot(
     domain: &Domain,

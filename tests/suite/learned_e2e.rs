@@ -1,8 +1,8 @@
-//! The whole learned pipeline through the CLI on a reduced budget — demonstrations, invention,
-//! selection, operators and samplers, then planning held-out tasks, every plan executed and its
-//! goal checked — with a success floor, for the bundled Satellites and for the same domain with
+//! The whole learned pipeline through the CLI — demonstrations, invention, selection, operators
+//! and samplers, then planning held-out tasks, every plan executed and its goal checked — with
+//! a success floor: on a reduced budget for the bundled Satellites and for the same domain with
 //! its declarations in other orders (oracle predicates first, given ones interleaved, goal
-//! predicates last, types reversed).
+//! predicates last, types reversed); with the default settings for Measure-Mul.
 //!
 //! Heavy (a few minutes on two cores): `#[ignore]`d in the default tier, run by `.ci/run` with
 //! `cargo test --workspace --release -- --ignored heavy_`.
@@ -14,33 +14,45 @@ use crate::support::run_ok as ivntr;
 /// Learns `spec` from 60 demonstrations of seed 1 with 400 steps per binary candidate (the
 /// other budgets are the defaults) and returns the tasks solved of 10 train and 10 test tasks.
 fn learned_success(spec: &str, dir: &Path) -> (u64, u64) {
+    learned_success_with(spec, dir, 60, 1, &["--binary-steps", "400"])
+}
+
+/// [`learned_success`] from `n_demos` demonstrations of `seed`, with `settings` for `learn`.
+fn learned_success_with(
+    spec: &str,
+    dir: &Path,
+    n_demos: u64,
+    seed: u64,
+    settings: &[&str],
+) -> (u64, u64) {
     std::fs::create_dir_all(dir).unwrap();
     let (demos, model) = (dir.join("demos.json"), dir.join("model"));
     let s = |p: &Path| p.to_str().unwrap().to_string();
+    let (n, seed) = (n_demos.to_string(), seed.to_string());
     ivntr(&[
         "demos",
         spec,
         "-n",
-        "60",
+        &n,
         "--seed",
-        "1",
+        &seed,
         "--quiet",
         "-o",
         &s(&demos),
     ]);
-    ivntr(&[
-        "learn",
-        spec,
-        "--demos",
-        &s(&demos),
-        "-o",
-        &s(&model),
-        "--seed",
-        "1",
-        "--binary-steps",
-        "400",
-        "--quiet",
-    ]);
+    let mut learn = vec![
+        "learn".to_string(),
+        spec.into(),
+        "--demos".into(),
+        s(&demos),
+        "-o".into(),
+        s(&model),
+        "--seed".into(),
+        seed.clone(),
+        "--quiet".into(),
+    ];
+    learn.extend(settings.iter().map(|a| a.to_string()));
+    ivntr(&learn.iter().map(String::as_str).collect::<Vec<_>>());
     let solved = |dist: &str| {
         let out = ivntr(&[
             "eval",
@@ -54,7 +66,7 @@ fn learned_success(spec: &str, dir: &Path) -> (u64, u64) {
             "-n",
             "10",
             "--seed",
-            "1",
+            &seed,
             "--json",
         ]);
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
@@ -80,4 +92,17 @@ fn heavy_learned_satellites_plans_held_out_tasks_whatever_the_declaration_order(
         assert!(test >= 7, "{dir}: {test}/10 test tasks");
     }
     std::fs::remove_dir_all(&root).ok();
+}
+
+#[test]
+#[ignore = "heavy: learns a Measure-Mul model with the default settings"]
+fn heavy_measure_mul_learns_with_the_default_settings() {
+    let dir = std::env::temp_dir().join(format!("ivntr-e2e-mm-{}", std::process::id()));
+    // The default data and budgets: fewer demonstrations miss "the hand sees the target" (100
+    // demonstrations of seed 1 solved 0/10), and that is the whole domain. Development seed 2
+    // solved 50/50 train and test tasks; a broken invention or selection solves none.
+    let (train, test) = learned_success_with("measure-mul", &dir, 500, 2, &[]);
+    assert!(train >= 8, "{train}/10 train tasks");
+    assert!(test >= 8, "{test}/10 test tasks");
+    std::fs::remove_dir_all(&dir).ok();
 }
