@@ -12,13 +12,12 @@
 use crate::approach::Approach;
 use crate::model::{LearnedAbstraction, LearnedSampler, Model, Source};
 use ivntr_compiler::Role;
-use ivntr_compiler::eval::Machine;
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::Task;
-use ivntr_planner::execute::{execute, execution_rng};
+use ivntr_planner::execute::execute_found;
 use ivntr_planner::sesame::PlanError;
 use ivntr_planner::shooting::{UniformPolicy, shoot};
-use ivntr_planner::{LiftedOperator, Outcome, PlanResult, Settings};
+use ivntr_planner::{LiftedOperator, PlanResult, Settings};
 
 /// Random shooting over a model's dummy operators with its samplers.
 pub struct Random<'d> {
@@ -91,13 +90,7 @@ impl Approach for Random<'_> {
             settings,
         )?;
         // The plan meets the execution noise it was not found under, as every approach's.
-        let reached = if result.outcome == Outcome::Solved {
-            let mut machine = Machine::new(self.domain);
-            let mut rng = execution_rng(settings.seed, index);
-            execute(&mut machine, task, &result.actions, &mut rng)?.1
-        } else {
-            false
-        };
+        let reached = execute_found(self.domain, task, &result, settings, index)?;
         Ok((result, reached))
     }
 }

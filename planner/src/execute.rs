@@ -56,14 +56,26 @@ pub fn plan_and_execute(
     index: u64,
 ) -> Result<(PlanResult, bool), PlanError> {
     let result = plan(domain, abstraction, operators, sampler, task, settings)?;
-    let reached = if result.outcome == Outcome::Solved {
-        let mut machine = Machine::new(domain);
-        let mut rng = execution_rng(settings.seed, index);
-        execute(&mut machine, task, &result.actions, &mut rng)?.1
-    } else {
-        false
-    };
+    let reached = execute_found(domain, task, &result, settings, index)?;
     Ok((result, reached))
+}
+
+/// Whether executing `result`'s plan (when it found one) reaches the goal of `task`, the
+/// `index`-th task of a run, under the noise of [`execution_rng`]: the execution half of
+/// [`plan_and_execute`], for planners other than [`plan`] (shooting).
+pub fn execute_found(
+    domain: &Domain,
+    task: &Task,
+    result: &PlanResult,
+    settings: &Settings,
+    index: u64,
+) -> Result<bool, SimError> {
+    if result.outcome != Outcome::Solved {
+        return Ok(false);
+    }
+    let mut machine = Machine::new(domain);
+    let mut rng = execution_rng(settings.seed, index);
+    Ok(execute(&mut machine, task, &result.actions, &mut rng)?.1)
 }
 
 /// [`plan_and_execute`] with the spec's own oracle: every predicate it declares, its oracle

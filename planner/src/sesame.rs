@@ -139,6 +139,21 @@ pub struct PlanResult {
     pub stats: Stats,
 }
 
+impl PlanResult {
+    /// A result with `outcome` and nothing found yet (no plan, no skeleton, zero counters).
+    pub fn unsolved(outcome: Outcome) -> Self {
+        PlanResult {
+            outcome,
+            detail: None,
+            actions: Vec::new(),
+            states: Vec::new(),
+            skeleton: Vec::new(),
+            tried: Vec::new(),
+            stats: Stats::default(),
+        }
+    }
+}
+
 /// What can go wrong besides not finding a plan: the spec failing at runtime, or an external
 /// planner failing.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
@@ -169,15 +184,7 @@ pub fn plan(
 ) -> Result<PlanResult, PlanError> {
     let start = Instant::now();
     let deadline = start + Duration::from_secs_f64(settings.timeout.clamp(0.0, 1e9));
-    let mut result = PlanResult {
-        outcome: Outcome::Timeout,
-        detail: None,
-        actions: Vec::new(),
-        states: Vec::new(),
-        skeleton: Vec::new(),
-        tried: Vec::new(),
-        stats: Stats::default(),
-    };
+    let mut result = PlanResult::unsolved(Outcome::Timeout);
     let finish = |mut r: PlanResult| {
         r.stats.seconds = start.elapsed().as_secs_f64();
         Ok(r)

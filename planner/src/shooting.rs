@@ -145,15 +145,7 @@ pub fn shoot(
 ) -> Result<PlanResult, PlanError> {
     let start = Instant::now();
     let deadline = start + Duration::from_secs_f64(settings.timeout.clamp(0.0, 1e9));
-    let mut result = PlanResult {
-        outcome: Outcome::Timeout,
-        detail: None,
-        actions: Vec::new(),
-        states: Vec::new(),
-        skeleton: Vec::new(),
-        tried: Vec::new(),
-        stats: Stats::default(),
-    };
+    let mut result = PlanResult::unsolved(Outcome::Timeout);
     let mut machine = Machine::new(domain);
     let names = &task.init.objects.names;
     let name = |c: &Candidate| {
