@@ -27,7 +27,7 @@ use crate::projection::project;
 use crate::refine::Action;
 use crate::sampler::Sampler;
 use crate::sesame::{Outcome, PlanError, PlanResult, Settings, Stats};
-use ivntr_compiler::abstraction::goal_holds;
+use ivntr_compiler::abstraction::{goal_holds, tuples};
 use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::simulator::step;
@@ -90,24 +90,10 @@ pub fn candidates(
     operators: &[LiftedOperator],
     state: &State,
 ) -> Result<Vec<Candidate>, PlanError> {
-    let by_type = &state.objects.by_type;
     let mut out = Vec::new();
     for (op, lifted) in operators.iter().enumerate() {
-        let mut tuples: Vec<Vec<ObjId>> = vec![Vec::new()];
-        for (_, ty) in &lifted.vars {
-            let of = by_type.get(*ty).map(Vec::as_slice).unwrap_or(&[]);
-            tuples = tuples
-                .into_iter()
-                .flat_map(|t| {
-                    of.iter().map(move |&o| {
-                        let mut t = t.clone();
-                        t.push(o);
-                        t
-                    })
-                })
-                .collect();
-        }
-        'tuple: for objects in tuples {
+        let types: Vec<_> = lifted.vars.iter().map(|(_, t)| *t).collect();
+        'tuple: for objects in tuples(&types, state) {
             if lifted
                 .distinct
                 .iter()
