@@ -1,5 +1,6 @@
 //! `ivntr`: check, compile and generate tasks for `.ivn` domain specs.
 
+mod baseline;
 mod bench;
 mod bench_training;
 mod chart;
@@ -60,6 +61,10 @@ enum Command {
     /// operators and samplers; writes DIR/model.json, classifiers.safetensors,
     /// samplers.safetensors and domain.pddl. Plan with it: `ivntr eval --approach ivntr --model DIR`.
     Learn(learning::LearnCmd),
+    /// Train a Table I baseline policy from demonstrations (`--approach gnn`: a graph network
+    /// cloned from the demonstrated steps); writes DIR/policy.json and policy.safetensors. Plan
+    /// with it: `ivntr eval --approach gnn --policy DIR --model MODEL` (the model's samplers).
+    Baseline(baseline::BaselineCmd),
     /// Export a learned model as PDDL: its domain and one problem per task, the init atoms
     /// given by the learned classifiers, for any PDDL planner.
     Export(learning::ExportCmd),
@@ -174,6 +179,7 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
             shard::PoolCommand::Merge(m) => shard::merge_cmd(m),
         },
         Command::Learn(c) => learning::learn_cmd(&c),
+        Command::Baseline(c) => baseline::baseline_cmd(&c),
         Command::Export(c) => learning::export_cmd(&c),
         Command::Run(c) => run::run_cmd(&c),
         Command::Bench(c) if c.training => bench_training::bench_training(c.steps, c.repeats),

@@ -24,6 +24,8 @@ pub enum Kind {
     Run,
     /// `ivntr invent --shard`: `shard.json` with schema `ivntr.shard/…`.
     Shard,
+    /// `ivntr baseline`: `policy.json` with schema `ivntr.policy/…`.
+    Policy,
 }
 
 impl Kind {
@@ -33,6 +35,7 @@ impl Kind {
             Kind::Model => "model.json",
             Kind::Run => "run.json",
             Kind::Shard => "shard.json",
+            Kind::Policy => "policy.json",
         }
     }
     fn schema_prefix(self) -> &'static str {
@@ -41,6 +44,7 @@ impl Kind {
             Kind::Model => "ivntr.model/",
             Kind::Run => "ivntr.run/",
             Kind::Shard => "ivntr.shard/",
+            Kind::Policy => "ivntr.policy/",
         }
     }
     fn name(self) -> &'static str {
@@ -49,6 +53,7 @@ impl Kind {
             Kind::Model => "a model",
             Kind::Run => "an `ivntr run` directory",
             Kind::Shard => "an invention shard",
+            Kind::Policy => "a baseline policy",
         }
     }
 }

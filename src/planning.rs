@@ -94,12 +94,16 @@ pub fn eval_seed(seed: u64) -> Result<u64, Failure> {
 #[derive(clap::Args, Debug, Clone)]
 pub struct PlanArgs {
     /// The approach: `oracle` (the spec's reference abstraction), `ivntr` (a learned model,
-    /// with --model) or `random` (shooting with the model's samplers, with --model).
+    /// with --model), `random` (shooting with the model's samplers, with --model) or `gnn`
+    /// (shooting with a trained policy, --policy, and the model's samplers, --model).
     #[arg(long, value_enum, default_value_t = ApproachArg::Oracle)]
     pub approach: ApproachArg,
-    /// With `--approach ivntr` or `random`: the model directory written by `ivntr learn`.
+    /// With `--approach ivntr`, `random` or `gnn`: the model directory written by `ivntr learn`.
     #[arg(long)]
     pub model: Option<std::path::PathBuf>,
+    /// With `--approach gnn`: the policy directory written by `ivntr baseline`.
+    #[arg(long)]
+    pub policy: Option<std::path::PathBuf>,
     /// Seconds per task (default: the spec's `plan { timeout }`).
     #[arg(long)]
     pub timeout: Option<f64>,
@@ -137,6 +141,10 @@ pub enum ApproachArg {
     /// Shooting with uniformly random applicable dummy operators (the model's static
     /// preconditions) and the model's samplers (`--model DIR`): the Table I baseline.
     Random,
+    /// Shooting with a graph network cloned from demonstrations (`--policy DIR`, from `ivntr
+    /// baseline --approach gnn`) over the model's dummy operators, with its samplers
+    /// (`--model DIR`): the Table I GNN baseline.
+    Gnn,
 }
 
 impl ApproachArg {
@@ -146,6 +154,7 @@ impl ApproachArg {
             ApproachArg::Oracle => "oracle",
             ApproachArg::Ivntr => "ivntr",
             ApproachArg::Random => "random",
+            ApproachArg::Gnn => "gnn",
         }
     }
 }
@@ -190,6 +199,9 @@ impl PlanArgs {
         src: &load::Source,
         domain: &'d Domain,
     ) -> Result<Box<dyn Approach + 'd>, Failure> {
+        if self.policy.is_some() && self.approach != ApproachArg::Gnn {
+            return Err(Failure::user("--policy is only used with --approach gnn"));
+        }
         match (self.approach, &self.model) {
             (ApproachArg::Ivntr, Some(dir)) => {
                 let model = crate::learning::load_model(src, domain, dir)?;
@@ -199,12 +211,26 @@ impl PlanArgs {
                 let model = crate::learning::load_model(src, domain, dir)?;
                 Ok(Box::new(ivntr_learner::random::Random::new(domain, model)))
             }
-            (a @ (ApproachArg::Ivntr | ApproachArg::Random), None) => Err(Failure::user(format!(
-                "--approach {} needs --model DIR (from `ivntr learn`)",
-                a.name()
-            ))),
+            (ApproachArg::Gnn, Some(dir)) => {
+                let Some(policy) = &self.policy else {
+                    return Err(Failure::user(
+                        "--approach gnn needs --policy DIR (from `ivntr baseline --approach gnn`)",
+                    ));
+                };
+                let cloned = crate::baseline::load_policy(src, domain, policy)?;
+                let model = crate::learning::load_model(src, domain, dir)?;
+                Ok(Box::new(ivntr_learner::gnn::Gnn::new(
+                    domain, model, cloned,
+                )))
+            }
+            (a @ (ApproachArg::Ivntr | ApproachArg::Random | ApproachArg::Gnn), None) => {
+                Err(Failure::user(format!(
+                    "--approach {} needs --model DIR (from `ivntr learn`)",
+                    a.name()
+                )))
+            }
             (ApproachArg::Oracle, Some(_)) => Err(Failure::user(
-                "--model is only used with --approach ivntr or random",
+                "--model is only used with --approach ivntr, random or gnn",
             )),
             (ApproachArg::Oracle, None) => Ok(Box::new(Oracle::new(domain))),
         }

@@ -13,6 +13,8 @@ pub enum Artifact {
     Model,
     /// An invention checkpoint's group file.
     Checkpoint,
+    /// A baseline policy's `policy.json`.
+    Policy,
 }
 
 impl Artifact {
@@ -21,6 +23,7 @@ impl Artifact {
             Artifact::Pool => "pool",
             Artifact::Model => "model",
             Artifact::Checkpoint => "checkpoint",
+            Artifact::Policy => "policy",
         }
     }
 
@@ -30,6 +33,7 @@ impl Artifact {
             Artifact::Pool => "invent it again with `ivntr invent`",
             Artifact::Model => "learn it again with `ivntr learn`",
             Artifact::Checkpoint => "the run starts the group over",
+            Artifact::Policy => "train it again with `ivntr baseline`",
         }
     }
 }

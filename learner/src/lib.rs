@@ -10,7 +10,8 @@
 //! a manifest and safetensors ([`pool_file`]). From the pool to a planner: selection by the
 //! planning objective ([`selection`]), operators ([`operators`]), samplers ([`samplers`] with
 //! their acceptance classifiers, [`acceptance`]), the model as the planner's abstraction and
-//! sampler ([`model`]) and its directory on disk ([`model_file`]).
+//! sampler ([`model`]) and its directory on disk ([`model_file`]). Baselines: Random
+//! ([`random`]) and a behaviour-cloned GNN ([`gnn`]).
 //!
 //! This is the only crate that links candle.
 
@@ -22,6 +23,7 @@ pub mod classifier;
 pub mod dense;
 pub mod feasibility;
 pub mod format_error;
+pub mod gnn;
 pub mod group;
 pub mod ids;
 pub mod labels;

@@ -206,6 +206,11 @@ impl<'f> Loaded<'f> {
         Ok(Loaded { tensors, file })
     }
 
+    /// The file's name, as errors print it.
+    pub fn file(&self) -> &str {
+        self.file
+    }
+
     fn candle(&self, name: &str) -> impl Fn(Error) -> WeightsError {
         let (file, name) = (self.file.to_string(), name.to_string());
         move |source| WeightsError::Candle {

@@ -7,6 +7,7 @@
 mod support;
 
 mod advice_cli;
+mod baseline_cli;
 mod cli;
 mod diagnostics;
 mod dynamics_cli;

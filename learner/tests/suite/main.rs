@@ -7,6 +7,7 @@ mod common;
 mod advice;
 mod classifiers;
 mod formats;
+mod gnn;
 mod learned_planner;
 mod moves;
 mod operators;

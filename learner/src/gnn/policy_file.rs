@@ -1,0 +1,171 @@
+//! The directory `ivntr baseline --approach gnn` writes: `policy.json` (schema
+//! `ivntr.policy/1`, [`PolicyManifest`]: the spec's hash, the network's sizes, how training went)
+//! and `policy.safetensors` (the network as `gnn.{part}.…` and the node-row normaliser as
+//! `gnn.shift`, `gnn.scale`).
+//!
+//! Loading checks the spec's hash and that the graph layout the spec gives today has the sizes
+//! the network was trained on, then every tensor's shape; a refusal is a [`FormatError`]
+//! naming the field, never a panic.
+
+use super::cloning::{CloneReport, Cloned};
+use super::graph::GraphLayout;
+use super::net::{Net, NetSizes};
+use crate::classifier::Error;
+use crate::format_error::{Artifact, Entry, FormatError, parse};
+use crate::model_file::spec_hash;
+use crate::pairs::Normaliser;
+use crate::tensors::{Loaded, Named};
+use ivntr_compiler::ir::Domain;
+
+/// Schema tag of `policy.json`.
+pub const SCHEMA: &str = "ivntr.policy/1";
+
+/// Widest latent the loader accepts (the reference's largest is 512).
+pub const MAX_HIDDEN: usize = 4096;
+
+/// Most message passes the loader accepts.
+pub const MAX_PASSES: usize = 64;
+
+/// `policy.json`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PolicyManifest {
+    /// Always [`SCHEMA`].
+    pub schema: String,
+    /// The baseline (`gnn`).
+    pub approach: String,
+    /// The spec's domain name.
+    pub domain: String,
+    /// [`spec_hash`] of the spec's text.
+    pub spec_hash: String,
+    /// The training seed.
+    pub seed: u64,
+    /// Node, edge and global row widths.
+    pub node_dim: usize,
+    /// Edge row width.
+    pub edge_dim: usize,
+    /// Global row width.
+    pub global_dim: usize,
+    /// Argument slots.
+    pub slots: usize,
+    /// Controllers.
+    pub controllers: usize,
+    /// Latent width L.
+    pub hidden: usize,
+    /// Message passes.
+    pub passes: usize,
+    /// How training went.
+    pub training: CloneReport,
+}
+
+/// The files of a policy directory, as bytes.
+pub struct PolicyFiles {
+    /// `policy.json`.
+    pub manifest: String,
+    /// `policy.safetensors`.
+    pub weights: Vec<u8>,
+}
+
+/// A trained GNN as its two files.
+pub fn encode(
+    domain: &Domain,
+    cloned: &Cloned,
+    spec_text: &str,
+    seed: u64,
+) -> Result<PolicyFiles, Error> {
+    let s = cloned.net.sizes();
+    let manifest = PolicyManifest {
+        schema: SCHEMA.into(),
+        approach: "gnn".into(),
+        domain: domain.name.clone(),
+        spec_hash: spec_hash(spec_text),
+        seed,
+        node_dim: s.node_dim,
+        edge_dim: s.edge_dim,
+        global_dim: s.global_dim,
+        slots: s.slots,
+        controllers: s.controllers,
+        hidden: s.hidden,
+        passes: s.passes,
+        training: cloned.report.clone(),
+    };
+    let mut named = Named::default();
+    cloned.net.push(&mut named)?;
+    named.push_vec("gnn.shift".into(), &cloned.normaliser.shift);
+    named.push_vec("gnn.scale".into(), &cloned.normaliser.scale);
+    Ok(PolicyFiles {
+        manifest: serde_json::to_string_pretty(&manifest)
+            .map_err(|e| Error::Msg(format!("cannot encode policy.json: {e}")))?,
+        weights: named.serialize()?,
+    })
+}
+
+/// Reads a policy directory's files for `domain` (whose spec text is `spec_text`).
+pub fn decode(
+    domain: &Domain,
+    spec_text: &str,
+    manifest: &str,
+    weights: &[u8],
+) -> Result<Cloned, FormatError> {
+    const FILE: &str = "policy.json";
+    let m: PolicyManifest = parse(
+        manifest,
+        FILE,
+        Artifact::Policy,
+        SCHEMA,
+        Some(&spec_hash(spec_text)),
+    )?;
+    if m.approach != "gnn" {
+        return Err(Entry::new(FILE, "approach").err(format!(
+            "`{}` is not a baseline this ivntr trains (gnn)",
+            m.approach
+        )));
+    }
+    let layout = GraphLayout::new(domain);
+    let expected = [
+        ("node_dim", m.node_dim, layout.node_dim),
+        ("edge_dim", m.edge_dim, layout.edge_dim),
+        ("global_dim", m.global_dim, layout.global_dim),
+        ("slots", m.slots, layout.slots),
+        ("controllers", m.controllers, layout.controllers),
+    ];
+    for (field, found, want) in expected {
+        if found != want {
+            return Err(Entry::new(FILE, field).err(format!(
+                "{found}, but the spec's graphs have {want}: the policy was trained on another version of the domain"
+            )));
+        }
+    }
+    if !(1..=MAX_HIDDEN).contains(&m.hidden) {
+        return Err(Entry::new(FILE, "hidden").err(format!("{} (1 to {MAX_HIDDEN})", m.hidden)));
+    }
+    if m.passes > MAX_PASSES {
+        return Err(Entry::new(FILE, "passes").err(format!("{} (at most {MAX_PASSES})", m.passes)));
+    }
+    let file = Loaded::parse(weights, "policy.safetensors")?;
+    let sizes = NetSizes {
+        node_dim: m.node_dim,
+        edge_dim: m.edge_dim,
+        global_dim: m.global_dim,
+        slots: m.slots,
+        controllers: m.controllers,
+        hidden: m.hidden,
+        passes: m.passes,
+    };
+    let net = Net::load(&file, sizes)?;
+    let shift = file.vector("gnn.shift", m.node_dim)?;
+    let scale = file.vector("gnn.scale", m.node_dim)?;
+    if scale.contains(&0.0) {
+        return Err(crate::tensors::WeightsError::ZeroScale {
+            file: "policy.safetensors".into(),
+            name: "gnn.scale".into(),
+        }
+        .into());
+    }
+    Ok(Cloned {
+        layout,
+        normaliser: Normaliser { shift, scale },
+        net,
+        report: m.training,
+    })
+}

@@ -1,0 +1,80 @@
+//! The GNN baseline's behaviour cloning: deterministic, better than chance at naming the
+//! demonstrated controller on held-out steps, and its file round-trips to the same scores.
+
+use crate::common::{demos, domain};
+use ivntr_compiler::eval::Rng;
+use ivntr_learner::gnn::cloning::{CloneConfig, clone_behaviour};
+use ivntr_learner::gnn::{GnnPolicy, policy_file};
+use ivntr_planner::abstraction::SpecAbstraction;
+use ivntr_planner::shooting::{Policy, candidates};
+use rand::SeedableRng;
+
+fn small(seed: u64) -> CloneConfig {
+    CloneConfig {
+        hidden: Some(64),
+        steps: 800,
+        batch: 128,
+        ..CloneConfig::new(seed)
+    }
+}
+
+#[test]
+fn cloning_is_deterministic_and_names_held_out_controllers_better_than_the_majority() {
+    let d = domain("satellites");
+    let demos = demos(&d, 80);
+    let tiny = CloneConfig {
+        hidden: Some(16),
+        steps: 20,
+        ..small(3)
+    };
+    let text = "same spec text";
+    let files = || {
+        let c = clone_behaviour(&d, &demos, &tiny).expect("trains");
+        policy_file::encode(&d, &c, text, 3).expect("encodes")
+    };
+    let (fa, fb) = (files(), files());
+    assert_eq!(fa.manifest, fb.manifest);
+    assert_eq!(fa.weights, fb.weights, "same seed, same weights");
+    let a = clone_behaviour(&d, &demos, &small(3)).expect("trains");
+    let fa = policy_file::encode(&d, &a, text, 3).expect("encodes");
+
+    // The held-out steps are the first tenth; the most frequent controller among them is what
+    // a policy that ignores the state would get right at best.
+    let steps: Vec<usize> = demos
+        .iter()
+        .flat_map(|x| x.actions.iter().map(|s| s.controller))
+        .collect();
+    let held = &steps[..a.report.validation];
+    let majority = (0..d.controllers.len())
+        .map(|c| held.iter().filter(|&&h| h == c).count())
+        .max()
+        .unwrap() as f64
+        / held.len() as f64;
+    eprintln!(
+        "held-out controller accuracy {:.2}, majority {majority:.2}",
+        a.report.controller_accuracy
+    );
+    assert!(
+        a.report.controller_accuracy > majority + 0.2,
+        "held-out controller accuracy {:.2}, majority {majority:.2}",
+        a.report.controller_accuracy
+    );
+
+    // Read back, it ranks the candidates of a demonstration state exactly as before.
+    let back = policy_file::decode(&d, text, &fa.manifest, &fa.weights).expect("decodes");
+    let ops = SpecAbstraction::oracle_operators(&d);
+    let demo = &demos[0];
+    let state = &demo.states[0];
+    let cands = candidates(&mut SpecAbstraction::new(&d), &ops, state).expect("candidates");
+    let mut rng = Rng::seed_from_u64(0);
+    let rank = |c: &ivntr_learner::gnn::cloning::Cloned, rng: &mut Rng| {
+        GnnPolicy::new(&d, c, &ops, &demo.task.goal)
+            .rank(state, &cands, cands.len(), rng)
+            .expect("ranks")
+    };
+    assert_eq!(rank(&a, &mut rng), rank(&back, &mut rng));
+    assert!(
+        policy_file::decode(&d, "another spec", &fa.manifest, &fa.weights).is_err(),
+        "a policy of another spec is refused"
+    );
+}

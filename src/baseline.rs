@@ -1,0 +1,126 @@
+//! `ivntr baseline`: trains a Table I baseline policy from demonstrations and writes its
+//! directory; and loading one back for `--approach gnn --policy DIR`.
+
+use crate::fail::Failure;
+use crate::load;
+use ivntr_compiler::ir::Domain;
+use ivntr_learner::gnn::cloning::{CloneConfig, Cloned, clone_behaviour};
+use ivntr_learner::gnn::policy_file;
+use std::path::{Path, PathBuf};
+
+/// The files of a policy directory.
+const FILES: [&str; 2] = ["policy.json", "policy.safetensors"];
+
+/// Which baseline `ivntr baseline` trains.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BaselineArg {
+    /// A graph network cloned from the demonstrations (reference `gnn_nsrt_policy`).
+    Gnn,
+}
+
+/// The options of `ivntr baseline`.
+#[derive(clap::Args, Debug)]
+pub struct BaselineCmd {
+    /// Spec file or bundled domain name.
+    pub spec: String,
+    /// The baseline to train.
+    #[arg(long, value_enum)]
+    pub approach: BaselineArg,
+    /// A demonstrations file (from `ivntr demos`).
+    #[arg(long)]
+    pub demos: PathBuf,
+    /// Output directory (replaced atomically).
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Seed of the initial weights and the mini-batches.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Use only the first N demonstrations of the file.
+    #[arg(long)]
+    pub max_demos: Option<usize>,
+    /// Gradient steps (default 2000).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Graphs per mini-batch (default 128; the reference's is 512).
+    #[arg(long)]
+    pub batch: Option<usize>,
+    /// Latent width (default: read off the domain's graphs, 128 to 512).
+    #[arg(long)]
+    pub hidden: Option<usize>,
+    /// Print the policy's manifest, with the training time, as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// Replace the output directory even if it holds something other than an earlier policy.
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// `ivntr baseline`
+pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
+    let src = load::source(&cmd.spec)?;
+    let domain = load::domain_quiet_warnings(&src)?;
+    crate::output::check_replaceable(&cmd.output, crate::output::Kind::Policy, cmd.force)?;
+    let (demos, _) = crate::invent::read_demos(&domain, &cmd.demos, cmd.max_demos)?;
+    let mut cfg = CloneConfig::new(cmd.seed);
+    if let Some(s) = cmd.steps {
+        cfg.steps = s;
+    }
+    if let Some(b) = cmd.batch {
+        cfg.batch = b.max(1);
+    }
+    if let Some(h) = cmd.hidden {
+        if !(1..=policy_file::MAX_HIDDEN).contains(&h) {
+            return Err(Failure::user(format!(
+                "--hidden must be 1 to {}",
+                policy_file::MAX_HIDDEN
+            )));
+        }
+        cfg.hidden = Some(h);
+    }
+    let start = std::time::Instant::now();
+    let cloned = clone_behaviour(&domain, &demos, &cfg)
+        .map_err(|e| Failure::user(format!("training the GNN failed: {e}")))?;
+    let seconds = start.elapsed().as_secs_f64();
+    let files = policy_file::encode(&domain, &cloned, &src.text, cmd.seed)
+        .map_err(|e| Failure::user(format!("cannot encode the policy: {e}")))?;
+    crate::output::replace_dir(
+        &cmd.output,
+        &[
+            (FILES[0], files.manifest.as_bytes()),
+            (FILES[1], &files.weights),
+        ],
+        crate::output::Kind::Policy,
+        cmd.force,
+    )?;
+    let r = &cloned.report;
+    eprintln!(
+        "{}: gnn (L = {}) on {} examples ({} held out), {} steps; kept step {}, held-out loss {:.4}, controller accuracy {:.1}%; {seconds:.1} s → {}",
+        domain.name,
+        cloned.net.sizes().hidden,
+        r.examples,
+        r.validation,
+        r.steps,
+        r.best_step,
+        r.loss,
+        100.0 * r.controller_accuracy,
+        cmd.output.display()
+    );
+    if cmd.json {
+        let bad = |e: serde_json::Error| Failure::user(format!("cannot encode the report: {e}"));
+        let mut v: serde_json::Value = serde_json::from_str(&files.manifest).map_err(bad)?;
+        if let Some(o) = v.as_object_mut() {
+            o.insert("seconds".into(), serde_json::json!(seconds));
+        }
+        println!("{}", serde_json::to_string_pretty(&v).map_err(bad)?);
+    }
+    Ok(())
+}
+
+/// Loads a policy directory for `domain`, checking it was trained from this spec.
+pub fn load_policy(src: &load::Source, domain: &Domain, dir: &Path) -> Result<Cloned, Failure> {
+    let read = |f: &str| load::read_bounded(&dir.join(f), load::MAX_DATA_BYTES);
+    let manifest = String::from_utf8(read(FILES[0])?)
+        .map_err(|_| Failure::user(format!("`{}` is not UTF-8", dir.join(FILES[0]).display())))?;
+    policy_file::decode(domain, &src.text, &manifest, &read(FILES[1])?)
+        .map_err(|e| Failure::user(format!("`{}`: {e}", dir.display())))
+}

@@ -1,0 +1,203 @@
+//! `ivntr baseline --approach gnn` and `--approach gnn` end to end on a small policy: the
+//! policy directory is deterministic, shooting with it is reproducible under a sample budget,
+//! and a missing flag, a policy of another spec, a tampered manifest or truncated weights are
+//! refused with a message.
+
+use crate::support::{SMALL, run as ivntr, run_ok};
+use std::path::Path;
+use std::process::Output;
+
+fn refused(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(err.contains(needle), "wanted `{needle}` in: {err}");
+}
+
+fn train(spec: &str, demos: &Path, out: &Path) -> Output {
+    run_ok(&[
+        "baseline",
+        spec,
+        "--approach",
+        "gnn",
+        "--demos",
+        demos.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--steps",
+        "30",
+        "--hidden",
+        "16",
+        "--json",
+    ])
+}
+
+fn eval(policy: &Path, model: &Path) -> Output {
+    ivntr(&[
+        "eval",
+        "satellites",
+        "--dist",
+        "train",
+        "-n",
+        "2",
+        "--approach",
+        "gnn",
+        "--policy",
+        policy.to_str().unwrap(),
+        "--model",
+        model.to_str().unwrap(),
+        "--max-samples",
+        "300",
+        "--timeout",
+        "60",
+        "--json",
+    ])
+}
+
+#[test]
+fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_files() {
+    let dir = std::env::temp_dir().join(format!("ivntr-baseline-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let demos = dir.join("demos.json");
+    let d = demos.to_str().unwrap();
+    run_ok(&["demos", "satellites", "-n", "20", "--quiet", "-o", d]);
+    let model = dir.join("model");
+    let mut learn = vec![
+        "learn",
+        "satellites",
+        "--demos",
+        d,
+        "-o",
+        model.to_str().unwrap(),
+        "--quiet",
+    ];
+    learn.extend_from_slice(&SMALL);
+    run_ok(&learn);
+
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    let printed = train("satellites", &demos, &a);
+    train("satellites", &demos, &b);
+    for f in ["policy.json", "policy.safetensors"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between two runs with the same seed"
+        );
+    }
+    let v: serde_json::Value = serde_json::from_slice(&printed.stdout).expect("json");
+    assert_eq!(v["schema"], "ivntr.policy/1");
+    assert_eq!(
+        (v["hidden"].as_u64(), v["passes"].as_u64()),
+        (Some(16), Some(3))
+    );
+    assert!(v["seconds"].as_f64().is_some(), "{v}");
+    let t = &v["training"];
+    assert!(t["examples"].as_u64().unwrap() > 0 && t["validation"].as_u64().unwrap() > 0);
+
+    let shoot = || {
+        let v: serde_json::Value =
+            serde_json::from_slice(&run_ok_out(eval(&a, &model)).stdout).expect("json");
+        assert_eq!(v["approach"], "gnn");
+        assert_eq!(v["tasks"], 2);
+        (v["solved"].clone(), v["failures"].clone())
+    };
+    let first = shoot();
+    assert_eq!(first, shoot());
+
+    // Flags.
+    let base = ["eval", "satellites", "--dist", "train", "--approach"];
+    let m = model.to_str().unwrap();
+    let p = a.to_str().unwrap();
+    refused(
+        &ivntr(&[&base[..], &["gnn", "--model", m]].concat()),
+        "--approach gnn needs --policy DIR",
+    );
+    refused(
+        &ivntr(&[&base[..], &["gnn", "--policy", p]].concat()),
+        "--approach gnn needs --model DIR",
+    );
+    refused(
+        &ivntr(&[&base[..], &["ivntr", "--model", m, "--policy", p]].concat()),
+        "--policy is only used with --approach gnn",
+    );
+
+    // A policy of another spec.
+    let blocks_demos = dir.join("blocks.json");
+    run_ok(&[
+        "demos",
+        "blocks",
+        "-n",
+        "5",
+        "--quiet",
+        "-o",
+        blocks_demos.to_str().unwrap(),
+    ]);
+    let other = dir.join("other");
+    train("blocks", &blocks_demos, &other);
+    refused(&eval(&other, &model), "made from a different spec");
+
+    // A tampered manifest: the graphs' width no longer matches the spec's.
+    let tampered = dir.join("tampered");
+    std::fs::create_dir_all(&tampered).unwrap();
+    let manifest = std::fs::read_to_string(a.join("policy.json")).unwrap();
+    let node_dim = v["node_dim"].as_u64().unwrap();
+    std::fs::write(
+        tampered.join("policy.json"),
+        manifest.replace(
+            &format!("\"node_dim\": {node_dim}"),
+            &format!("\"node_dim\": {}", node_dim + 1),
+        ),
+    )
+    .unwrap();
+    std::fs::copy(
+        a.join("policy.safetensors"),
+        tampered.join("policy.safetensors"),
+    )
+    .unwrap();
+    refused(&eval(&tampered, &model), "node_dim");
+
+    // Truncated weights.
+    let weights = std::fs::read(a.join("policy.safetensors")).unwrap();
+    std::fs::write(
+        tampered.join("policy.json"),
+        std::fs::read(a.join("policy.json")).unwrap(),
+    )
+    .unwrap();
+    std::fs::write(
+        tampered.join("policy.safetensors"),
+        &weights[..weights.len() / 2],
+    )
+    .unwrap();
+    refused(&eval(&tampered, &model), "policy.safetensors");
+
+    // An output directory holding something else is not replaced.
+    let foreign = dir.join("foreign");
+    std::fs::create_dir_all(&foreign).unwrap();
+    std::fs::write(foreign.join("notes.txt"), "mine").unwrap();
+    let out = ivntr(&[
+        "baseline",
+        "satellites",
+        "--approach",
+        "gnn",
+        "--demos",
+        d,
+        "-o",
+        foreign.to_str().unwrap(),
+        "--steps",
+        "1",
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(
+        std::fs::read_to_string(foreign.join("notes.txt")).unwrap(),
+        "mine"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn run_ok_out(out: Output) -> Output {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
