@@ -17,10 +17,11 @@ use ivntr_compiler::ir::Domain;
 use ivntr_compiler::taskgen;
 use ivntr_learner::agreement::Match;
 use ivntr_learner::approach::{Evaluation, Ivntr};
+use ivntr_learner::gnn::cloning::CloneConfig;
 use ivntr_learner::model::Model;
 use ivntr_learner::model_file;
 use ivntr_learner::pipeline::{
-    Phase, Recoveries, SeedError, SeedIo, SeedSettings, run_seed as run_seed_lib,
+    Baseline, Phase, Recoveries, SeedError, SeedIo, SeedSettings, run_seed as run_seed_lib,
 };
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -57,6 +58,14 @@ pub struct RunArgs {
     pub output: Option<PathBuf>,
     #[command(flatten)]
     pub budgets: Budgets,
+    /// Table I baselines to evaluate beside the learned model on the same tasks, with its
+    /// samplers: `random`, `gnn` (cloned from the seed's demonstrations; its policy is kept in
+    /// `gnn-seedS/`), comma-separated.
+    #[arg(long, value_enum, value_delimiter = ',')]
+    pub baselines: Vec<BaselineArg>,
+    /// Training steps of the GNN baseline [default: 2000].
+    #[arg(long, value_name = "N")]
+    pub gnn_steps: Option<usize>,
     /// Continue the run in the output directory: keep the seeds that finished, compute the
     /// others (an interrupted seed resumes its invention from its checkpoint).
     #[arg(long)]
@@ -70,6 +79,24 @@ pub struct RunArgs {
     /// No progress bars.
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// A baseline `ivntr run --baselines` evaluates.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum BaselineArg {
+    /// Uniformly random shooting with the model's dummy operators and samplers.
+    Random,
+    /// A GNN cloned from the seed's demonstrations, shooting with the model's samplers.
+    Gnn,
+}
+
+impl BaselineArg {
+    fn name(self) -> &'static str {
+        match self {
+            BaselineArg::Random => "random",
+            BaselineArg::Gnn => "gnn",
+        }
+    }
 }
 
 /// Table I's IVNTR row (train %, test %) for the domain, if the paper has one.
@@ -105,6 +132,12 @@ struct RunSettings {
     unary_budget: Option<usize>,
     binary_budget: Option<usize>,
     binary_steps: Option<usize>,
+    /// Baselines evaluated beside the learned model (absent in runs from before they existed).
+    #[serde(default)]
+    baselines: Vec<String>,
+    /// `--gnn-steps`, where given.
+    #[serde(default)]
+    gnn_steps: Option<usize>,
 }
 
 /// `run.json`: the run's settings and its finished seeds.
@@ -194,10 +227,25 @@ struct SeedRow {
     /// The oracle's solved count on the same train tasks.
     oracle_train_solved: u64,
     recovery: Vec<RecoveryRow>,
+    /// The baselines, in the order asked for.
+    #[serde(default)]
+    baselines: Vec<BaselineRow>,
     /// What an author can act on (`ivntr_learner::advice`, and train success far below the
     /// oracle's).
     advice: Vec<String>,
     seconds: StageSeconds,
+}
+
+/// A baseline's success on one seed.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct BaselineRow {
+    approach: String,
+    train: DistRow,
+    test: DistRow,
+    /// Training wall time (0 for Random).
+    learn_seconds: f64,
+    /// Both distributions' evaluation wall time.
+    eval_seconds: f64,
 }
 
 /// A distribution's row of the report from its evaluation.
@@ -293,6 +341,17 @@ fn run_seed(
         tasks: args.n,
         invent: cfg.clone(),
         learn: crate::learning::learn_config(domain, &iargs),
+        baselines: args
+            .baselines
+            .iter()
+            .map(|b| match b {
+                BaselineArg::Random => Baseline::Random,
+                BaselineArg::Gnn => Baseline::Gnn(CloneConfig {
+                    steps: args.gnn_steps.unwrap_or(CloneConfig::new(seed).steps),
+                    ..CloneConfig::new(seed)
+                }),
+            })
+            .collect(),
     };
     let bars = GroupBars::new(domain, &cfg, quiet);
     let mut phase_bar: Option<(Phase, indicatif::ProgressBar)> = None;
@@ -326,6 +385,8 @@ fn run_seed(
                             Phase::Test => "test",
                             Phase::OracleTrain => "oracle train",
                             Phase::OracleTest => "oracle test plans",
+                            Phase::BaselineTrain(b) => &format!("{b} train"),
+                            Phase::BaselineTest(b) => &format!("{b} test"),
                         };
                         let bar = progress(total, quiet, &format!("seed {seed}: {label}"));
                         &mut slot.insert((phase, bar)).1
@@ -344,6 +405,21 @@ fn run_seed(
         other => Failure::user(other.to_string()),
     })?;
     checkpoint.remove();
+    for b in &outcome.baselines {
+        if let Some(policy) = &b.policy {
+            let files = ivntr_learner::gnn::policy_file::encode(domain, policy, &src.text, seed)
+                .map_err(|e| Failure::user(format!("cannot encode the GNN policy: {e}")))?;
+            crate::output::replace_dir(
+                &out.join(format!("{}-seed{seed}", b.name)),
+                &[
+                    ("policy.json", files.manifest.as_bytes()),
+                    ("policy.safetensors", &files.weights),
+                ],
+                crate::output::Kind::Policy,
+                true,
+            )?;
+        }
+    }
     let s = outcome.seconds;
     Ok(SeedRow {
         seed,
@@ -356,6 +432,17 @@ fn run_seed(
         test: dist_row(&outcome.test),
         oracle_train_solved: outcome.oracle_train.solved,
         recovery: recovery_rows(domain, &outcome.model, &outcome.recovery),
+        baselines: outcome
+            .baselines
+            .iter()
+            .map(|b| BaselineRow {
+                approach: b.name.into(),
+                train: dist_row(&b.train),
+                test: dist_row(&b.test),
+                learn_seconds: b.learn_seconds,
+                eval_seconds: b.eval_seconds,
+            })
+            .collect(),
         advice: outcome.advice.clone(),
         seconds: StageSeconds {
             demos: s.demos,
@@ -462,6 +549,8 @@ pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
             unary_budget: args.budgets.unary_budget,
             binary_budget: args.budgets.binary_budget,
             binary_steps: args.budgets.binary_steps,
+            baselines: args.baselines.iter().map(|b| b.name().into()).collect(),
+            gnn_steps: args.gnn_steps,
         },
         seeds: Vec::new(),
     };
@@ -520,10 +609,20 @@ pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
                 "mean_train_success": mean_train / 100.0,
                 "mean_test_success": mean_test / 100.0,
                 "paper": paper(&domain.name).map(|(a, b)| serde_json::json!({"train": a / 100.0, "test": b / 100.0})),
+                "baselines": baseline_means(&rows).iter().map(|(m, a, b)| serde_json::json!({
+                    "approach": m,
+                    "mean_train_success": a / 100.0,
+                    "mean_test_success": b / 100.0,
+                    "paper": ivntr_domains::table_i_baseline(&domain.name, m)
+                        .map(|p| serde_json::json!({"train": p.train / 100.0, "test": p.test / 100.0})),
+                })).collect::<Vec<_>>(),
             })
         );
     } else {
-        print!("{}", table_row(&domain.name, mean_train, mean_test));
+        print!(
+            "{}",
+            table_row(&domain.name, mean_train, mean_test, &baseline_means(&rows))
+        );
         eprintln!("report: {}", out.join("report.md").display());
     }
     if failed.is_empty() {
@@ -567,7 +666,35 @@ fn write_outputs(
     write_atomic(&out.join("success.svg"), chart(name, &rows)?.as_bytes())
 }
 
-fn table_row(name: &str, train: f64, test: f64) -> String {
+/// Mean train and test success (percent) of each baseline over `rows`, in the order of the
+/// first row that has them.
+fn baseline_means(rows: &[&SeedRow]) -> Vec<(String, f64, f64)> {
+    let mut names: Vec<String> = Vec::new();
+    for r in rows {
+        for b in &r.baselines {
+            if !names.contains(&b.approach) {
+                names.push(b.approach.clone());
+            }
+        }
+    }
+    names
+        .into_iter()
+        .map(|n| {
+            let of: Vec<&BaselineRow> = rows
+                .iter()
+                .filter_map(|r| r.baselines.iter().find(|b| b.approach == n))
+                .collect();
+            let mean = |f: &dyn Fn(&BaselineRow) -> f64| {
+                of.iter().map(|b| f(b)).sum::<f64>() / of.len().max(1) as f64
+            };
+            let (tr, te) = (mean(&|b| b.train.percent()), mean(&|b| b.test.percent()));
+            (n, tr, te)
+        })
+        .collect()
+}
+
+/// The Table I rows: ours (IVNTR and each baseline run), each beside the paper's.
+fn table_row(name: &str, train: f64, test: f64, baselines: &[(String, f64, f64)]) -> String {
     let drop = |a: f64, b: f64| if a > 0.0 { 1.0 - b / a } else { 0.0 };
     let mut s = String::new();
     let _ = writeln!(s, "| {name} | train % | test % | drop |");
@@ -587,6 +714,27 @@ fn table_row(name: &str, train: f64, test: f64) -> String {
             "| IVNTR (paper, Table I) | {a:.1} | {b:.1} | {:.2} |",
             drop(a, b)
         );
+    }
+    for (method, tr, te) in baselines {
+        let _ = writeln!(
+            s,
+            "| {method} (ours) | {tr:.1} | {te:.1} | {:.2} |",
+            drop(*tr, *te)
+        );
+        if let Some(p) = ivntr_domains::table_i_baseline(name, method) {
+            let paper_name = match method.as_str() {
+                "gnn" => "GNN",
+                "random" => "Random",
+                other => other,
+            };
+            let _ = writeln!(
+                s,
+                "| {paper_name} (paper, Table I) | {:.1} | {:.1} | {:.2} |",
+                p.train,
+                p.test,
+                drop(p.train, p.test)
+            );
+        }
     }
     s
 }
@@ -618,7 +766,7 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
         "{} demonstrations per seed; {} train and {} test tasks per seed, drawn with seed S + 10000 (never a demonstration task), planned with the learned model, executed in the simulator and goal-checked.\n",
         st.demos, st.n, st.n
     );
-    s.push_str(&table_row(name, train, test));
+    s.push_str(&table_row(name, train, test, &baseline_means(&rows)));
     s.push_str("\n| seed | train % | test % | median plan s (train / test) | learn s | candidates | invented predicates selected |\n|---|---|---|---|---|---|---|\n");
     for r in &rows {
         let _ = writeln!(
@@ -640,6 +788,23 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
             "| {seed} | failed: {} | | | | | |",
             msg.replace('|', "/")
         );
+    }
+    if rows.iter().any(|r| !r.baselines.is_empty()) {
+        s.push_str("\n## Baselines\n\nOn the same tasks as the learned model, shooting with its dummy operators (static preconditions only, no effects) and samplers.\n\n| seed | baseline | train % | test % | learn s | eval s |\n|---|---|---|---|---|---|\n");
+        for r in &rows {
+            for b in &r.baselines {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.1} | {:.1} | {:.0} | {:.0} |",
+                    r.seed,
+                    b.approach,
+                    b.train.percent(),
+                    b.test.percent(),
+                    b.learn_seconds,
+                    b.eval_seconds
+                );
+            }
+        }
     }
     let unsolved: Vec<String> = rows
         .iter()

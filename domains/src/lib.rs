@@ -111,6 +111,79 @@ pub const TABLE_I: &[PaperRow] = &[
     },
 ];
 
+/// One baseline's row of the paper's Table I for one domain.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PaperBaseline {
+    /// The domain's name.
+    pub domain: &'static str,
+    /// The method, as `--approach` spells it (`gnn`, `transformer`, `fosae`, `grammar`,
+    /// `random`).
+    pub method: &'static str,
+    /// Train-distribution success, percent.
+    pub train: f64,
+    /// Test-distribution success, percent.
+    pub test: f64,
+}
+
+/// Table I's baseline rows (the paper's figures, printed beside ours; nothing is computed from
+/// them). Grammar has no Engrave figure.
+pub const TABLE_I_BASELINES: &[PaperBaseline] = &{
+    const D: [&str; 6] = [
+        "satellites",
+        "blocks",
+        "measure-mul",
+        "climb-measure",
+        "climb-transport",
+        "engrave",
+    ];
+    const fn row(d: usize, method: &'static str, train: f64, test: f64) -> PaperBaseline {
+        PaperBaseline {
+            domain: D[d],
+            method,
+            train,
+            test,
+        }
+    }
+    [
+        row(0, "gnn", 74.0, 6.0),
+        row(1, "gnn", 82.4, 24.0),
+        row(2, "gnn", 2.4, 1.2),
+        row(3, "gnn", 20.8, 0.7),
+        row(4, "gnn", 48.0, 2.0),
+        row(5, "gnn", 0.0, 0.0),
+        row(0, "transformer", 46.8, 1.2),
+        row(1, "transformer", 24.4, 7.6),
+        row(2, "transformer", 10.0, 2.4),
+        row(3, "transformer", 29.2, 0.0),
+        row(4, "transformer", 10.4, 0.8),
+        row(5, "transformer", 0.0, 0.0),
+        row(0, "fosae", 100.0, 34.8),
+        row(1, "fosae", 2.4, 0.4),
+        row(2, "fosae", 3.6, 1.2),
+        row(3, "fosae", 21.2, 0.0),
+        row(4, "fosae", 45.6, 0.8),
+        row(5, "fosae", 0.0, 0.0),
+        row(0, "grammar", 0.0, 0.0),
+        row(1, "grammar", 0.0, 0.0),
+        row(2, "grammar", 0.0, 0.0),
+        row(3, "grammar", 0.0, 0.0),
+        row(4, "grammar", 0.0, 0.0),
+        row(0, "random", 0.0, 0.0),
+        row(1, "random", 10.6, 1.2),
+        row(2, "random", 0.0, 0.0),
+        row(3, "random", 0.0, 0.0),
+        row(4, "random", 0.0, 0.0),
+        row(5, "random", 0.0, 0.0),
+    ]
+};
+
+/// Table I's row of baseline `method` for the domain named `domain`, if the paper has one.
+pub fn table_i_baseline(domain: &str, method: &str) -> Option<&'static PaperBaseline> {
+    TABLE_I_BASELINES
+        .iter()
+        .find(|r| r.domain == domain && r.method == method)
+}
+
 /// Table I's IVNTR row for the domain named `domain`, if the paper has one.
 pub fn table_i(domain: &str) -> Option<&'static PaperRow> {
     TABLE_I.iter().find(|r| r.domain == domain)

@@ -6,13 +6,19 @@
 //! This is `ivntr run`'s work for one seed, with the side effects left to the caller through
 //! [`SeedIo`]: where finished invention groups are kept (a checkpoint), progress, and what to do
 //! with the model once it is learned (write it before the long evaluation starts).
+//!
+//! Baselines ([`Baseline`]) asked for are evaluated on the same tasks after the learned model,
+//! each with the seed's model's dummy operators and samplers, as Table I's are.
 
 use crate::agreement::{Recovery, recovery};
-use crate::approach::{Evaluation, Ivntr, Oracle, evaluate};
+use crate::approach::{Approach, Evaluation, Ivntr, Oracle, evaluate};
 use crate::classifier::Error;
+use crate::gnn::Gnn;
+use crate::gnn::cloning::{CloneConfig, Cloned, clone_behaviour};
 use crate::group::Group;
 use crate::model::{LearnConfig, Model, Source};
 use crate::pool::{GroupStore, InventConfig, groups_of, invent_with};
+use crate::random::Random;
 use crate::search::SearchProgress;
 use crate::transitions::Transitions;
 use ivntr_compiler::ir::{Dist, Domain};
@@ -45,6 +51,44 @@ pub struct SeedSettings {
     pub invent: InventConfig,
     /// Model-learning settings.
     pub learn: LearnConfig,
+    /// Baselines to evaluate beside the learned model, in this order.
+    pub baselines: Vec<Baseline>,
+}
+
+/// A Table I baseline that a seed evaluates on the learned model's tasks, with that model's
+/// dummy operators and samplers.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Baseline {
+    /// Uniformly random shooting ([`crate::random`]).
+    Random,
+    /// A GNN cloned from the seed's demonstrations with these settings ([`crate::gnn`]).
+    Gnn(CloneConfig),
+}
+
+impl Baseline {
+    /// As `--approach` spells it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Baseline::Random => "random",
+            Baseline::Gnn(_) => "gnn",
+        }
+    }
+}
+
+/// What a baseline did on a seed.
+pub struct BaselineOutcome {
+    /// Its name ([`Baseline::name`]).
+    pub name: &'static str,
+    /// On the train tasks.
+    pub train: Evaluation,
+    /// On the test tasks.
+    pub test: Evaluation,
+    /// Training wall time, seconds (0 for one that learns nothing of its own).
+    pub learn_seconds: f64,
+    /// Evaluation wall time (both distributions), seconds.
+    pub eval_seconds: f64,
+    /// The GNN's trained policy, to keep.
+    pub policy: Option<Cloned>,
 }
 
 /// Which stage a task of [`SeedIo::task_done`] belongs to.
@@ -60,6 +104,10 @@ pub enum Phase {
     OracleTrain,
     /// The oracle on the test tasks (its states measure recovery).
     OracleTest,
+    /// A baseline (by name) on the train tasks.
+    BaselineTrain(&'static str),
+    /// A baseline on the test tasks.
+    BaselineTest(&'static str),
 }
 
 /// The caller's side of [`run_seed`]: storage and progress.
@@ -139,6 +187,8 @@ pub struct SeedOutcome {
     pub oracle_train: Evaluation,
     /// Recovery of the oracle predicates.
     pub recovery: Recoveries,
+    /// The baselines asked for, in order.
+    pub baselines: Vec<BaselineOutcome>,
     /// Warnings an author can act on ([`crate::advice`]), as text.
     pub advice: Vec<String>,
     /// Wall time per stage.
@@ -273,6 +323,41 @@ pub fn run_seed(
     let t = Instant::now();
     let test = run_phase(&mut learned, &test_tasks, Phase::Test, None)?;
     sec.eval_test = t.elapsed().as_secs_f64();
+    let mut baselines = Vec::new();
+    for b in &settings.baselines {
+        let t = Instant::now();
+        let model = learned.model().clone();
+        let (mut approach, policy): (Box<dyn Approach + '_>, Option<Cloned>) = match b {
+            Baseline::Random => (Box::new(Random::new(domain, model)), None),
+            Baseline::Gnn(cfg) => {
+                let c = clone_behaviour(domain, &demos, cfg).map_err(SeedError::Training)?;
+                (Box::new(Gnn::new(domain, model, c.clone())), Some(c))
+            }
+        };
+        let learn_seconds = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let name = b.name();
+        let train = run_phase(
+            approach.as_mut(),
+            &train_tasks,
+            Phase::BaselineTrain(name),
+            None,
+        )?;
+        let test = run_phase(
+            approach.as_mut(),
+            &test_tasks,
+            Phase::BaselineTest(name),
+            None,
+        )?;
+        baselines.push(BaselineOutcome {
+            name,
+            train,
+            test,
+            learn_seconds,
+            eval_seconds: t.elapsed().as_secs_f64(),
+            policy,
+        });
+    }
     // The oracle on the same train tasks: far below it, the learned abstraction is what fails
     // (train tasks are the demonstrations' distribution), not the generalisation to test.
     let oracle_train = run_phase(
@@ -319,6 +404,7 @@ pub fn run_seed(
         test,
         oracle_train,
         recovery,
+        baselines,
         advice,
         seconds: sec,
     })

@@ -319,12 +319,22 @@ fn run_reports_the_table_row_and_writes_the_report() {
         "2",
         "--binary-steps",
         "100",
+        "--baselines",
+        "random,gnn",
+        "--gnn-steps",
+        "20",
         "-o",
         dir.to_str().unwrap(),
         "--json",
     ]));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["domain"], "satellites");
+    // The baselines ran on the same tasks, each with the paper's row beside it.
+    let means: Vec<&str> = (v["baselines"].as_array().unwrap().iter())
+        .map(|b| b["approach"].as_str().unwrap())
+        .collect();
+    assert_eq!(means, ["random", "gnn"]);
+    assert_eq!(v["baselines"][1]["paper"]["test"], 0.06);
     let seeds = v["seeds"].as_array().unwrap();
     assert_eq!(seeds.len(), 1);
     let row = &seeds[0];
@@ -359,6 +369,23 @@ fn run_reports_the_table_row_and_writes_the_report() {
             assert!((0.0..=1.0).contains(&a), "{r}");
         }
     }
+    for (b, name) in row["baselines"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(["random", "gnn"])
+    {
+        assert_eq!(b["approach"], name, "{b}");
+        for d in ["train", "test"] {
+            let failed: u64 = (b[d]["failures"].as_object().unwrap().values())
+                .map(|x| x.as_u64().unwrap())
+                .sum();
+            assert_eq!(b[d]["solved"].as_u64().unwrap() + failed, 2, "{b}");
+        }
+    }
+    let policy: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("gnn-seed3/policy.json")).unwrap()).unwrap();
+    assert_eq!(policy["training"]["steps"], 20);
     assert!(row["seconds"]["invention"].as_f64().unwrap() > 0.0);
     assert!(
         row["seconds"]["learning"].as_f64().unwrap()
@@ -393,6 +420,10 @@ fn run_reports_the_table_row_and_writes_the_report() {
     }
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(report.contains("IVNTR (paper, Table I)"), "{report}");
+    assert!(
+        report.contains("| GNN (paper, Table I) | 74.0 | 6.0 |") && report.contains("## Baselines"),
+        "{report}"
+    );
     assert!(
         report.contains("## Recovered predicates") && report.contains("| 3 | Sees |"),
         "{report}"
