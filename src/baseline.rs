@@ -4,8 +4,9 @@
 use crate::fail::Failure;
 use crate::load;
 use ivntr_compiler::ir::Domain;
-use ivntr_learner::gnn::cloning::{CloneConfig, Cloned, clone_behaviour};
-use ivntr_learner::gnn::policy_file;
+use ivntr_learner::policy::Architecture;
+use ivntr_learner::policy::policy_file;
+use ivntr_learner::policy::training::{CloneConfig, Cloned, clone_behaviour};
 use std::path::{Path, PathBuf};
 
 /// The files of a policy directory.
@@ -16,6 +17,9 @@ const FILES: [&str; 2] = ["policy.json", "policy.safetensors"];
 pub enum BaselineArg {
     /// A graph network cloned from the demonstrations (reference `gnn_nsrt_policy`).
     Gnn,
+    /// A transformer encoder over the graph's tokens, cloned from the demonstrations
+    /// (reference `transformer_nsrt_policy`).
+    Transformer,
 }
 
 /// The options of `ivntr baseline`.
@@ -61,7 +65,11 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
     let domain = load::domain_quiet_warnings(&src)?;
     crate::output::check_replaceable(&cmd.output, crate::output::Kind::Policy, cmd.force)?;
     let (demos, _) = crate::invent::read_demos(&domain, &cmd.demos, cmd.max_demos)?;
-    let mut cfg = CloneConfig::new(cmd.seed);
+    let arch = match cmd.approach {
+        BaselineArg::Gnn => Architecture::Gnn,
+        BaselineArg::Transformer => Architecture::Transformer,
+    };
+    let mut cfg = CloneConfig::new(arch, cmd.seed);
     if let Some(s) = cmd.steps {
         cfg.steps = s;
     }
@@ -79,7 +87,7 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
     }
     let start = std::time::Instant::now();
     let cloned = clone_behaviour(&domain, &demos, &cfg)
-        .map_err(|e| Failure::user(format!("training the GNN failed: {e}")))?;
+        .map_err(|e| Failure::user(format!("training the {} failed: {e}", arch.name())))?;
     let seconds = start.elapsed().as_secs_f64();
     let files = policy_file::encode(&domain, &cloned, &src.text, cmd.seed)
         .map_err(|e| Failure::user(format!("cannot encode the policy: {e}")))?;
@@ -94,8 +102,9 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
     )?;
     let r = &cloned.report;
     eprintln!(
-        "{}: gnn (L = {}) on {} examples ({} held out), {} steps; kept step {}, held-out loss {:.4}, controller accuracy {:.1}%; {seconds:.1} s → {}",
+        "{}: {} (L = {}) on {} examples ({} held out), {} steps; kept step {}, held-out loss {:.4}, controller accuracy {:.1}%; {seconds:.1} s → {}",
         domain.name,
+        arch.name(),
         cloned.net.sizes().hidden,
         r.examples,
         r.validation,
@@ -116,11 +125,27 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Loads a policy directory for `domain`, checking it was trained from this spec.
-pub fn load_policy(src: &load::Source, domain: &Domain, dir: &Path) -> Result<Cloned, Failure> {
+/// Loads a policy directory for `domain`, checking it was trained from this spec and is of
+/// architecture `arch`.
+pub fn load_policy(
+    src: &load::Source,
+    domain: &Domain,
+    dir: &Path,
+    arch: Architecture,
+) -> Result<Cloned, Failure> {
     let read = |f: &str| load::read_bounded(&dir.join(f), load::MAX_DATA_BYTES);
     let manifest = String::from_utf8(read(FILES[0])?)
         .map_err(|_| Failure::user(format!("`{}` is not UTF-8", dir.join(FILES[0]).display())))?;
-    policy_file::decode(domain, &src.text, &manifest, &read(FILES[1])?)
-        .map_err(|e| Failure::user(format!("`{}`: {e}", dir.display())))
+    let cloned = policy_file::decode(domain, &src.text, &manifest, &read(FILES[1])?)
+        .map_err(|e| Failure::user(format!("`{}`: {e}", dir.display())))?;
+    let found = cloned.net.architecture();
+    if found != arch {
+        return Err(Failure::user(format!(
+            "`{}` holds a {} policy, not a {} one",
+            dir.display(),
+            found.name(),
+            arch.name()
+        )));
+    }
+    Ok(cloned)
 }

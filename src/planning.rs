@@ -6,6 +6,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::{taskgen, tasks_json};
 use ivntr_learner::approach::{Approach, Ivntr, Oracle, evaluate};
+use ivntr_learner::policy::{Architecture, ClonedPolicy};
 use ivntr_planner::demos;
 use ivntr_planner::heuristic::HeuristicKind;
 use ivntr_planner::search::Algorithm;
@@ -94,14 +95,16 @@ pub fn eval_seed(seed: u64) -> Result<u64, Failure> {
 #[derive(clap::Args, Debug, Clone)]
 pub struct PlanArgs {
     /// The approach: `oracle` (the spec's reference abstraction), `ivntr` (a learned model,
-    /// with --model), `random` (shooting with the model's samplers, with --model) or `gnn`
-    /// (shooting with a trained policy, --policy, and the model's samplers, --model).
+    /// with --model), `random` (shooting with the model's samplers, with --model), `gnn`
+    /// or `transformer` (shooting with a trained policy, --policy, and the model's samplers,
+    /// --model).
     #[arg(long, value_enum, default_value_t = ApproachArg::Oracle)]
     pub approach: ApproachArg,
-    /// With `--approach ivntr`, `random` or `gnn`: the model directory written by `ivntr learn`.
+    /// With `--approach ivntr`, `random`, `gnn` or `transformer`: the model directory written
+    /// by `ivntr learn`.
     #[arg(long)]
     pub model: Option<std::path::PathBuf>,
-    /// With `--approach gnn`: the policy directory written by `ivntr baseline`.
+    /// With `--approach gnn` or `transformer`: the policy directory written by `ivntr baseline`.
     #[arg(long)]
     pub policy: Option<std::path::PathBuf>,
     /// Seconds per task (default: the spec's `plan { timeout }`).
@@ -145,6 +148,9 @@ pub enum ApproachArg {
     /// baseline --approach gnn`) over the model's dummy operators, with its samplers
     /// (`--model DIR`): the Table I GNN baseline.
     Gnn,
+    /// As `gnn`, with a transformer encoder (`ivntr baseline --approach transformer`): the
+    /// Table I Transformer baseline.
+    Transformer,
 }
 
 impl ApproachArg {
@@ -155,6 +161,7 @@ impl ApproachArg {
             ApproachArg::Ivntr => "ivntr",
             ApproachArg::Random => "random",
             ApproachArg::Gnn => "gnn",
+            ApproachArg::Transformer => "transformer",
         }
     }
 }
@@ -199,8 +206,11 @@ impl PlanArgs {
         src: &load::Source,
         domain: &'d Domain,
     ) -> Result<Box<dyn Approach + 'd>, Failure> {
-        if self.policy.is_some() && self.approach != ApproachArg::Gnn {
-            return Err(Failure::user("--policy is only used with --approach gnn"));
+        let cloned = matches!(self.approach, ApproachArg::Gnn | ApproachArg::Transformer);
+        if self.policy.is_some() && !cloned {
+            return Err(Failure::user(
+                "--policy is only used with --approach gnn or transformer",
+            ));
         }
         match (self.approach, &self.model) {
             (ApproachArg::Ivntr, Some(dir)) => {
@@ -211,26 +221,34 @@ impl PlanArgs {
                 let model = crate::learning::load_model(src, domain, dir)?;
                 Ok(Box::new(ivntr_learner::random::Random::new(domain, model)))
             }
-            (ApproachArg::Gnn, Some(dir)) => {
+            (a @ (ApproachArg::Gnn | ApproachArg::Transformer), Some(dir)) => {
                 let Some(policy) = &self.policy else {
-                    return Err(Failure::user(
-                        "--approach gnn needs --policy DIR (from `ivntr baseline --approach gnn`)",
-                    ));
+                    return Err(Failure::user(format!(
+                        "--approach {0} needs --policy DIR (from `ivntr baseline --approach {0}`)",
+                        a.name()
+                    )));
                 };
-                let cloned = crate::baseline::load_policy(src, domain, policy)?;
+                let arch = if a == ApproachArg::Gnn {
+                    Architecture::Gnn
+                } else {
+                    Architecture::Transformer
+                };
+                let cloned = crate::baseline::load_policy(src, domain, policy, arch)?;
                 let model = crate::learning::load_model(src, domain, dir)?;
-                Ok(Box::new(ivntr_learner::gnn::Gnn::new(
-                    domain, model, cloned,
-                )))
+                Ok(Box::new(ClonedPolicy::new(domain, model, cloned)))
             }
-            (a @ (ApproachArg::Ivntr | ApproachArg::Random | ApproachArg::Gnn), None) => {
-                Err(Failure::user(format!(
-                    "--approach {} needs --model DIR (from `ivntr learn`)",
-                    a.name()
-                )))
-            }
+            (
+                a @ (ApproachArg::Ivntr
+                | ApproachArg::Random
+                | ApproachArg::Gnn
+                | ApproachArg::Transformer),
+                None,
+            ) => Err(Failure::user(format!(
+                "--approach {} needs --model DIR (from `ivntr learn`)",
+                a.name()
+            ))),
             (ApproachArg::Oracle, Some(_)) => Err(Failure::user(
-                "--model is only used with --approach ivntr, random or gnn",
+                "--model is only used with --approach ivntr, random, gnn or transformer",
             )),
             (ApproachArg::Oracle, None) => Ok(Box::new(Oracle::new(domain))),
         }

@@ -17,12 +17,13 @@ use ivntr_compiler::ir::Domain;
 use ivntr_compiler::taskgen;
 use ivntr_learner::agreement::Match;
 use ivntr_learner::approach::{Evaluation, Ivntr};
-use ivntr_learner::gnn::cloning::CloneConfig;
 use ivntr_learner::model::Model;
 use ivntr_learner::model_file;
 use ivntr_learner::pipeline::{
     Baseline, Phase, Recoveries, SeedError, SeedIo, SeedSettings, run_seed as run_seed_lib,
 };
+use ivntr_learner::policy::Architecture;
+use ivntr_learner::policy::training::CloneConfig;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 use std::fmt::Write as _;
@@ -59,11 +60,12 @@ pub struct RunArgs {
     #[command(flatten)]
     pub budgets: Budgets,
     /// Table I baselines to evaluate beside the learned model on the same tasks, with its
-    /// samplers: `random`, `gnn` (cloned from the seed's demonstrations; its policy is kept in
-    /// `gnn-seedS/`), comma-separated.
+    /// samplers: `random`, `gnn`, `transformer` (the last two cloned from the seed's
+    /// demonstrations; their policies are kept in `gnn-seedS/`, `transformer-seedS/`),
+    /// comma-separated.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub baselines: Vec<BaselineArg>,
-    /// Training steps of the GNN baseline [default: 2000].
+    /// Training steps of the GNN and Transformer baselines [default: 2000].
     #[arg(long, value_name = "N")]
     pub gnn_steps: Option<usize>,
     /// Continue the run in the output directory: keep the seeds that finished, compute the
@@ -88,6 +90,8 @@ pub enum BaselineArg {
     Random,
     /// A GNN cloned from the seed's demonstrations, shooting with the model's samplers.
     Gnn,
+    /// A Transformer cloned from the seed's demonstrations, shooting with the model's samplers.
+    Transformer,
 }
 
 impl BaselineArg {
@@ -95,6 +99,7 @@ impl BaselineArg {
         match self {
             BaselineArg::Random => "random",
             BaselineArg::Gnn => "gnn",
+            BaselineArg::Transformer => "transformer",
         }
     }
 }
@@ -346,10 +351,18 @@ fn run_seed(
             .iter()
             .map(|b| match b {
                 BaselineArg::Random => Baseline::Random,
-                BaselineArg::Gnn => Baseline::Gnn(CloneConfig {
-                    steps: args.gnn_steps.unwrap_or(CloneConfig::new(seed).steps),
-                    ..CloneConfig::new(seed)
-                }),
+                BaselineArg::Gnn | BaselineArg::Transformer => {
+                    let arch = if *b == BaselineArg::Gnn {
+                        Architecture::Gnn
+                    } else {
+                        Architecture::Transformer
+                    };
+                    let base = CloneConfig::new(arch, seed);
+                    Baseline::Cloned(CloneConfig {
+                        steps: args.gnn_steps.unwrap_or(base.steps),
+                        ..base
+                    })
+                }
             })
             .collect(),
     };
@@ -407,8 +420,8 @@ fn run_seed(
     checkpoint.remove();
     for b in &outcome.baselines {
         if let Some(policy) = &b.policy {
-            let files = ivntr_learner::gnn::policy_file::encode(domain, policy, &src.text, seed)
-                .map_err(|e| Failure::user(format!("cannot encode the GNN policy: {e}")))?;
+            let files = ivntr_learner::policy::policy_file::encode(domain, policy, &src.text, seed)
+                .map_err(|e| Failure::user(format!("cannot encode the policy: {e}")))?;
             crate::output::replace_dir(
                 &out.join(format!("{}-seed{seed}", b.name)),
                 &[
@@ -725,6 +738,7 @@ fn table_row(name: &str, train: f64, test: f64, baselines: &[(String, f64, f64)]
             let paper_name = match method.as_str() {
                 "gnn" => "GNN",
                 "random" => "Random",
+                "transformer" => "Transformer",
                 other => other,
             };
             let _ = writeln!(

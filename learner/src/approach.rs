@@ -3,11 +3,11 @@
 //! An [`Approach`] solves a task within the planner's budget ([`Settings`]): it plans, executes
 //! the plan in the simulator with the task's own noise, and checks the goal
 //! ([`ivntr_planner::execute::plan_and_execute`]). [`evaluate`] runs one over tasks and counts
-//! the goals reached: success is executed, never predicted. Four approaches exist today,
+//! the goals reached: success is executed, never predicted. Five approaches exist today,
 //! [`Oracle`] (the spec's reference abstraction, operators and samplers), [`Ivntr`] (a model
-//! learned from demonstrations), and the Random and GNN baselines ([`crate::random::Random`],
-//! [`crate::gnn::Gnn`]); a baseline is one more implementation, and every command that plans
-//! takes any of them.
+//! learned from demonstrations), and the baselines Random ([`crate::random::Random`]) and GNN
+//! and Transformer ([`crate::policy::ClonedPolicy`]); a baseline is one more implementation,
+//! and every command that plans takes any of them.
 
 use crate::classifier::Error;
 use crate::model::{LearnConfig, LearnReport, LearnedAbstraction, LearnedSampler, Model};

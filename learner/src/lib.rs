@@ -11,7 +11,7 @@
 //! planning objective ([`selection`]), operators ([`operators`]), samplers ([`samplers`] with
 //! their acceptance classifiers, [`acceptance`]), the model as the planner's abstraction and
 //! sampler ([`model`]) and its directory on disk ([`model_file`]). Baselines: Random
-//! ([`random`]) and a behaviour-cloned GNN ([`gnn`]).
+//! ([`random`]) and behaviour-cloned GNN and Transformer policies ([`policy`]).
 //!
 //! This is the only crate that links candle.
 
@@ -23,7 +23,6 @@ pub mod classifier;
 pub mod dense;
 pub mod feasibility;
 pub mod format_error;
-pub mod gnn;
 pub mod group;
 pub mod ids;
 pub mod labels;
@@ -33,6 +32,7 @@ pub mod model_file;
 pub mod operators;
 pub mod pairs;
 pub mod pipeline;
+pub mod policy;
 pub mod pool;
 pub mod pool_file;
 pub mod poses;

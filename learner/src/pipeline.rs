@@ -13,10 +13,10 @@
 use crate::agreement::{Recovery, recovery};
 use crate::approach::{Approach, Evaluation, Ivntr, Oracle, evaluate};
 use crate::classifier::Error;
-use crate::gnn::Gnn;
-use crate::gnn::cloning::{CloneConfig, Cloned, clone_behaviour};
 use crate::group::Group;
 use crate::model::{LearnConfig, Model, Source};
+use crate::policy::ClonedPolicy;
+use crate::policy::training::{CloneConfig, Cloned, clone_behaviour};
 use crate::pool::{GroupStore, InventConfig, groups_of, invent_with};
 use crate::random::Random;
 use crate::search::SearchProgress;
@@ -61,8 +61,9 @@ pub struct SeedSettings {
 pub enum Baseline {
     /// Uniformly random shooting ([`crate::random`]).
     Random,
-    /// A GNN cloned from the seed's demonstrations with these settings ([`crate::gnn`]).
-    Gnn(CloneConfig),
+    /// A GNN or Transformer cloned from the seed's demonstrations with these settings
+    /// ([`crate::policy`]).
+    Cloned(CloneConfig),
 }
 
 impl Baseline {
@@ -70,7 +71,7 @@ impl Baseline {
     pub fn name(&self) -> &'static str {
         match self {
             Baseline::Random => "random",
-            Baseline::Gnn(_) => "gnn",
+            Baseline::Cloned(c) => c.architecture.name(),
         }
     }
 }
@@ -87,7 +88,7 @@ pub struct BaselineOutcome {
     pub learn_seconds: f64,
     /// Evaluation wall time (both distributions), seconds.
     pub eval_seconds: f64,
-    /// The GNN's trained policy, to keep.
+    /// The trained policy network, to keep.
     pub policy: Option<Cloned>,
 }
 
@@ -329,9 +330,12 @@ pub fn run_seed(
         let model = learned.model().clone();
         let (mut approach, policy): (Box<dyn Approach + '_>, Option<Cloned>) = match b {
             Baseline::Random => (Box::new(Random::new(domain, model)), None),
-            Baseline::Gnn(cfg) => {
+            Baseline::Cloned(cfg) => {
                 let c = clone_behaviour(domain, &demos, cfg).map_err(SeedError::Training)?;
-                (Box::new(Gnn::new(domain, model, c.clone())), Some(c))
+                (
+                    Box::new(ClonedPolicy::new(domain, model, c.clone())),
+                    Some(c),
+                )
             }
         };
         let learn_seconds = t.elapsed().as_secs_f64();

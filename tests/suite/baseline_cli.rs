@@ -14,11 +14,15 @@ fn refused(out: &Output, needle: &str) {
 }
 
 fn train(spec: &str, demos: &Path, out: &Path) -> Output {
+    train_as("gnn", spec, demos, out)
+}
+
+fn train_as(approach: &str, spec: &str, demos: &Path, out: &Path) -> Output {
     run_ok(&[
         "baseline",
         spec,
         "--approach",
-        "gnn",
+        approach,
         "--demos",
         demos.to_str().unwrap(),
         "-o",
@@ -32,6 +36,10 @@ fn train(spec: &str, demos: &Path, out: &Path) -> Output {
 }
 
 fn eval(policy: &Path, model: &Path) -> Output {
+    eval_as("gnn", policy, model)
+}
+
+fn eval_as(approach: &str, policy: &Path, model: &Path) -> Output {
     ivntr(&[
         "eval",
         "satellites",
@@ -40,7 +48,7 @@ fn eval(policy: &Path, model: &Path) -> Output {
         "-n",
         "2",
         "--approach",
-        "gnn",
+        approach,
         "--policy",
         policy.to_str().unwrap(),
         "--model",
@@ -86,7 +94,7 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
     let v: serde_json::Value = serde_json::from_slice(&printed.stdout).expect("json");
     assert_eq!(v["schema"], "ivntr.policy/1");
     assert_eq!(
-        (v["hidden"].as_u64(), v["passes"].as_u64()),
+        (v["hidden"].as_u64(), v["depth"].as_u64()),
         (Some(16), Some(3))
     );
     assert!(v["seconds"].as_f64().is_some(), "{v}");
@@ -103,6 +111,26 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
     let first = shoot();
     assert_eq!(first, shoot());
 
+    // The Transformer trains, shoots and reports under its own name; a GNN policy is not one.
+    let tf = dir.join("tf");
+    let printed = train_as("transformer", "satellites", &demos, &tf);
+    let t: serde_json::Value = serde_json::from_slice(&printed.stdout).expect("json");
+    assert_eq!(
+        (t["approach"].as_str(), t["depth"].as_u64()),
+        (Some("transformer"), Some(2))
+    );
+    let e: serde_json::Value =
+        serde_json::from_slice(&run_ok_out(eval_as("transformer", &tf, &model)).stdout)
+            .expect("json");
+    assert_eq!(
+        (e["approach"].as_str(), e["tasks"].as_u64()),
+        (Some("transformer"), Some(2))
+    );
+    refused(
+        &eval_as("transformer", &a, &model),
+        "holds a gnn policy, not a transformer one",
+    );
+
     // Flags.
     let base = ["eval", "satellites", "--dist", "train", "--approach"];
     let m = model.to_str().unwrap();
@@ -117,7 +145,7 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
     );
     refused(
         &ivntr(&[&base[..], &["ivntr", "--model", m, "--policy", p]].concat()),
-        "--policy is only used with --approach gnn",
+        "--policy is only used with --approach gnn or transformer",
     );
 
     // A policy of another spec.

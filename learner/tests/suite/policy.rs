@@ -1,20 +1,21 @@
-//! The GNN baseline's behaviour cloning: deterministic, better than chance at naming the
-//! demonstrated controller on held-out steps, and its file round-trips to the same scores.
+//! The GNN and Transformer baselines' behaviour cloning: deterministic, better than chance at
+//! naming the demonstrated controller on held-out steps (GNN), and their files round-trip to
+//! the same rankings.
 
 use crate::common::{demos, domain};
 use ivntr_compiler::eval::Rng;
-use ivntr_learner::gnn::cloning::{CloneConfig, clone_behaviour};
-use ivntr_learner::gnn::{GnnPolicy, policy_file};
+use ivntr_learner::policy::training::{CloneConfig, Cloned, clone_behaviour};
+use ivntr_learner::policy::{Architecture, NetworkPolicy, policy_file};
 use ivntr_planner::abstraction::SpecAbstraction;
 use ivntr_planner::shooting::{Policy, candidates};
 use rand::SeedableRng;
 
-fn small(seed: u64) -> CloneConfig {
+fn small(arch: Architecture, seed: u64) -> CloneConfig {
     CloneConfig {
         hidden: Some(64),
         steps: 800,
         batch: 128,
-        ..CloneConfig::new(seed)
+        ..CloneConfig::new(arch, seed)
     }
 }
 
@@ -25,7 +26,7 @@ fn cloning_is_deterministic_and_names_held_out_controllers_better_than_the_major
     let tiny = CloneConfig {
         hidden: Some(16),
         steps: 20,
-        ..small(3)
+        ..small(Architecture::Gnn, 3)
     };
     let text = "same spec text";
     let files = || {
@@ -35,7 +36,7 @@ fn cloning_is_deterministic_and_names_held_out_controllers_better_than_the_major
     let (fa, fb) = (files(), files());
     assert_eq!(fa.manifest, fb.manifest);
     assert_eq!(fa.weights, fb.weights, "same seed, same weights");
-    let a = clone_behaviour(&d, &demos, &small(3)).expect("trains");
+    let a = clone_behaviour(&d, &demos, &small(Architecture::Gnn, 3)).expect("trains");
     let fa = policy_file::encode(&d, &a, text, 3).expect("encodes");
 
     // The held-out steps are the first tenth; the most frequent controller among them is what
@@ -67,8 +68,8 @@ fn cloning_is_deterministic_and_names_held_out_controllers_better_than_the_major
     let state = &demo.states[0];
     let cands = candidates(&mut SpecAbstraction::new(&d), &ops, state).expect("candidates");
     let mut rng = Rng::seed_from_u64(0);
-    let rank = |c: &ivntr_learner::gnn::cloning::Cloned, rng: &mut Rng| {
-        GnnPolicy::new(&d, c, &ops, &demo.task.goal)
+    let rank = |c: &Cloned, rng: &mut Rng| {
+        NetworkPolicy::new(&d, c, &ops, &demo.task.goal)
             .rank(state, &cands, cands.len(), rng)
             .expect("ranks")
     };
@@ -77,4 +78,44 @@ fn cloning_is_deterministic_and_names_held_out_controllers_better_than_the_major
         policy_file::decode(&d, "another spec", &fa.manifest, &fa.weights).is_err(),
         "a policy of another spec is refused"
     );
+}
+
+#[test]
+fn a_transformer_policy_is_deterministic_and_round_trips() {
+    let d = domain("satellites");
+    let demos = demos(&d, 10);
+    let cfg = CloneConfig {
+        hidden: Some(16),
+        steps: 10,
+        batch: 16,
+        ..CloneConfig::new(Architecture::Transformer, 1)
+    };
+    let text = "spec";
+    let files = |c: &Cloned| policy_file::encode(&d, c, text, 1).expect("encodes");
+    let a = clone_behaviour(&d, &demos, &cfg).expect("trains");
+    let b = clone_behaviour(&d, &demos, &cfg).expect("trains");
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.weights, fb.weights, "same seed, same weights");
+    assert!(
+        fa.manifest.contains("\"approach\": \"transformer\""),
+        "{}",
+        fa.manifest
+    );
+    let back = policy_file::decode(&d, text, &fa.manifest, &fa.weights).expect("decodes");
+    let ops = SpecAbstraction::oracle_operators(&d);
+    let demo = &demos[1];
+    let state = &demo.states[1];
+    let cands = candidates(&mut SpecAbstraction::new(&d), &ops, state).expect("candidates");
+    let scores = |c: &Cloned| {
+        NetworkPolicy::new(&d, c, &ops, &demo.task.goal)
+            .scores(state, &cands)
+            .expect("scores")
+    };
+    assert_eq!(scores(&a), scores(&back));
+    // A width the heads do not divide is refused.
+    let bad = CloneConfig {
+        hidden: Some(18),
+        ..cfg
+    };
+    assert!(clone_behaviour(&d, &demos, &bad).is_err());
 }

@@ -9,52 +9,30 @@
 //! new node and edge latents (4L). The decoders are single linear layers: per node one logit
 //! per argument slot ("this object fills argument i"), per graph one logit per controller.
 //! Only the last step is decoded (the reference decodes every step and reads the last).
+//! Weights on disk: `gnn.{mlp}.l0|l1.weight|bias`, `gnn.{mlp}.gain|shift`,
+//! `gnn.node_dec|global_dec.weight|bias`.
 
-use super::graph::Graph;
+use super::batch::{Batch, NetSizes};
+use super::layers::{LayerNorm, Linear};
 use crate::classifier::Error;
 use crate::tensors::{Loaded, Named, WeightsError};
-use crate::training::xavier;
 use candle_core::{DType, Device, Tensor, Var};
 use ivntr_compiler::eval::Rng;
-
-/// A linear layer's weight (`[in, out]`) and bias (`[out]`).
-#[derive(Clone)]
-struct Linear {
-    w: Var,
-    b: Var,
-}
-
-impl Linear {
-    fn new(rng: &mut Rng, fi: usize, fo: usize) -> Result<Self, Error> {
-        let dev = Device::Cpu;
-        Ok(Linear {
-            w: Var::from_tensor(&Tensor::from_vec(xavier(rng, fi, fo), (fi, fo), &dev)?)?,
-            b: Var::from_tensor(&Tensor::zeros(fo, DType::F32, &dev)?)?,
-        })
-    }
-    fn forward(&self, x: &Tensor) -> Result<Tensor, Error> {
-        x.matmul(self.w.as_tensor())?
-            .broadcast_add(self.b.as_tensor())
-    }
-}
 
 /// `Linear → ReLU → Linear → LayerNorm`.
 #[derive(Clone)]
 struct Mlp {
     l1: Linear,
     l2: Linear,
-    gain: Var,
-    shift: Var,
+    norm: LayerNorm,
 }
 
 impl Mlp {
     fn new(rng: &mut Rng, fi: usize, l: usize) -> Result<Self, Error> {
-        let dev = Device::Cpu;
         Ok(Mlp {
             l1: Linear::new(rng, fi, l)?,
             l2: Linear::new(rng, l, l)?,
-            gain: Var::from_tensor(&Tensor::ones(l, DType::F32, &dev)?)?,
-            shift: Var::from_tensor(&Tensor::zeros(l, DType::F32, &dev)?)?,
+            norm: LayerNorm::new(l)?,
         })
     }
     fn forward(&self, x: &Tensor) -> Result<Tensor, Error> {
@@ -91,44 +69,33 @@ impl Mlp {
 
     /// ReLU, the second layer and the layer norm, after the first layer's output `z`.
     fn finish(&self, z: &Tensor) -> Result<Tensor, Error> {
-        let h = self.l2.forward(&z.relu()?)?;
-        // Layer normalisation over the features, written out so that candle differentiates it.
-        let mean = h.mean_keepdim(1)?;
-        let c = h.broadcast_sub(&mean)?;
-        let var = c.sqr()?.mean_keepdim(1)?;
-        c.broadcast_div(&(var + 1e-5)?.sqrt()?)?
-            .broadcast_mul(self.gain.as_tensor())?
-            .broadcast_add(self.shift.as_tensor())
+        self.norm.forward(&self.l2.forward(&z.relu()?)?)
     }
-    fn vars(&self) -> [&Var; 6] {
-        [
-            &self.l1.w,
-            &self.l1.b,
-            &self.l2.w,
-            &self.l2.b,
-            &self.gain,
-            &self.shift,
-        ]
+    fn vars(&self) -> Vec<&Var> {
+        let mut v = self.l1.vars().to_vec();
+        v.extend(self.l2.vars());
+        v.extend(self.norm.vars());
+        v
     }
-}
-
-/// The sizes a network is built with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct NetSizes {
-    /// Node row width.
-    pub node_dim: usize,
-    /// Edge row width.
-    pub edge_dim: usize,
-    /// Global row width.
-    pub global_dim: usize,
-    /// Argument slots (node outputs).
-    pub slots: usize,
-    /// Controllers (global outputs).
-    pub controllers: usize,
-    /// Latent width L.
-    pub hidden: usize,
-    /// Message passes.
-    pub passes: usize,
+    fn copy(&self) -> Result<Self, Error> {
+        Ok(Mlp {
+            l1: self.l1.copy()?,
+            l2: self.l2.copy()?,
+            norm: self.norm.copy()?,
+        })
+    }
+    fn push(&self, name: &str, out: &mut Named) -> Result<(), Error> {
+        self.l1.push(&format!("{name}.l0"), out)?;
+        self.l2.push(&format!("{name}.l1"), out)?;
+        self.norm.push(name, out)
+    }
+    fn load(file: &Loaded<'_>, name: &str, fi: usize, l: usize) -> Result<Self, WeightsError> {
+        Ok(Mlp {
+            l1: Linear::load(file, &format!("{name}.l0"), fi, l)?,
+            l2: Linear::load(file, &format!("{name}.l1"), l, l)?,
+            norm: LayerNorm::load(file, name, l)?,
+        })
+    }
 }
 
 /// The network's weights.
@@ -143,68 +110,6 @@ pub struct Net {
     global_core: Mlp,
     node_dec: Linear,
     global_dec: Linear,
-}
-
-/// Graphs stacked into one disjoint graph, as tensors.
-pub struct Batch {
-    /// Graphs.
-    pub graphs: usize,
-    nodes: Tensor,
-    edges: Option<EdgeIndex>,
-    globals: Tensor,
-    node_graph: Tensor,
-    /// Nodes in all.
-    pub node_count: usize,
-}
-
-struct EdgeIndex {
-    rows: Tensor,
-    senders: Tensor,
-    receivers: Tensor,
-    graph: Tensor,
-}
-
-impl Batch {
-    /// Stacks `graphs` (rows of the widths in `sizes`; node rows already normalised).
-    pub fn new(graphs: &[&Graph], sizes: &NetSizes) -> Result<Self, Error> {
-        let dev = Device::Cpu;
-        let (mut nodes, mut edges, mut globals) = (Vec::new(), Vec::new(), Vec::new());
-        let (mut senders, mut receivers, mut edge_graph, mut node_graph) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        let mut base = 0u32;
-        for (g, graph) in graphs.iter().enumerate() {
-            nodes.extend_from_slice(&graph.node_rows);
-            edges.extend_from_slice(&graph.edge_rows);
-            globals.extend_from_slice(&graph.global_row);
-            for &(s, r) in &graph.edges {
-                senders.push(base + s);
-                receivers.push(base + r);
-                edge_graph.push(g as u32);
-            }
-            node_graph.extend(std::iter::repeat_n(g as u32, graph.nodes));
-            base += graph.nodes as u32;
-        }
-        let n = base as usize;
-        let e = senders.len();
-        let edges = if e == 0 {
-            None
-        } else {
-            Some(EdgeIndex {
-                rows: Tensor::from_vec(edges, (e, sizes.edge_dim), &dev)?,
-                senders: Tensor::from_vec(senders, e, &dev)?,
-                receivers: Tensor::from_vec(receivers, e, &dev)?,
-                graph: Tensor::from_vec(edge_graph, e, &dev)?,
-            })
-        };
-        Ok(Batch {
-            graphs: graphs.len(),
-            nodes: Tensor::from_vec(nodes, (n, sizes.node_dim), &dev)?,
-            edges,
-            globals: Tensor::from_vec(globals, (graphs.len(), sizes.global_dim), &dev)?,
-            node_graph: Tensor::from_vec(node_graph, n, &dev)?,
-            node_count: n,
-        })
-    }
 }
 
 impl Net {
@@ -241,7 +146,7 @@ impl Net {
             None => None,
         };
         let (mut n, mut e, mut g) = (n0.clone(), e0.clone(), g0.clone());
-        for _ in 0..self.sizes.passes {
+        for _ in 0..self.sizes.depth {
             let nc = Tensor::cat(&[&n0, &n], 1)?;
             let gc = Tensor::cat(&[&g0, &g], 1)?;
             let (into_nodes, per_graph) = match (&b.edges, &e0, &e) {
@@ -301,103 +206,42 @@ impl Net {
         let mut out: Vec<Var> = self
             .mlps()
             .iter()
-            .flat_map(|(_, m)| m.vars().map(Var::clone))
+            .flat_map(|(_, m)| m.vars().into_iter().cloned())
             .collect();
         for d in [&self.node_dec, &self.global_dec] {
-            out.push(d.w.clone());
-            out.push(d.b.clone());
+            out.extend(d.vars().into_iter().cloned());
         }
         out
     }
 
     /// A deep copy (the kept best weights of a training run).
     pub fn snapshot(&self) -> Result<Self, Error> {
-        let copy = |v: &Var| Var::from_tensor(&v.as_tensor().copy()?);
-        let lin = |d: &Linear| -> Result<Linear, Error> {
-            Ok(Linear {
-                w: copy(&d.w)?,
-                b: copy(&d.b)?,
-            })
-        };
-        let mlp = |m: &Mlp| -> Result<Mlp, Error> {
-            Ok(Mlp {
-                l1: lin(&m.l1)?,
-                l2: lin(&m.l2)?,
-                gain: copy(&m.gain)?,
-                shift: copy(&m.shift)?,
-            })
-        };
         Ok(Net {
             sizes: self.sizes,
-            node_enc: mlp(&self.node_enc)?,
-            edge_enc: mlp(&self.edge_enc)?,
-            global_enc: mlp(&self.global_enc)?,
-            edge_core: mlp(&self.edge_core)?,
-            node_core: mlp(&self.node_core)?,
-            global_core: mlp(&self.global_core)?,
-            node_dec: lin(&self.node_dec)?,
-            global_dec: lin(&self.global_dec)?,
+            node_enc: self.node_enc.copy()?,
+            edge_enc: self.edge_enc.copy()?,
+            global_enc: self.global_enc.copy()?,
+            edge_core: self.edge_core.copy()?,
+            node_core: self.node_core.copy()?,
+            global_core: self.global_core.copy()?,
+            node_dec: self.node_dec.copy()?,
+            global_dec: self.global_dec.copy()?,
         })
     }
 
     /// Its weights under `gnn.*` names.
     pub fn push(&self, out: &mut Named) -> Result<(), Error> {
         for (name, m) in self.mlps() {
-            for (part, v) in [
-                "l0.weight",
-                "l0.bias",
-                "l1.weight",
-                "l1.bias",
-                "gain",
-                "shift",
-            ]
-            .iter()
-            .zip(m.vars())
-            {
-                out.push_tensor(format!("gnn.{name}.{part}"), v.as_tensor())?;
-            }
+            m.push(&format!("gnn.{name}"), out)?;
         }
-        for (name, d) in [
-            ("node_dec", &self.node_dec),
-            ("global_dec", &self.global_dec),
-        ] {
-            out.push_tensor(format!("gnn.{name}.weight"), d.w.as_tensor())?;
-            out.push_tensor(format!("gnn.{name}.bias"), d.b.as_tensor())?;
-        }
-        Ok(())
+        self.node_dec.push("gnn.node_dec", out)?;
+        self.global_dec.push("gnn.global_dec", out)
     }
 
     /// The network of `sizes` from a weights file written by [`Net::push`].
     pub fn load(file: &Loaded<'_>, sizes: NetSizes) -> Result<Self, WeightsError> {
         let l = sizes.hidden;
-        let var = |name: String, shape: &[usize]| -> Result<Var, WeightsError> {
-            let t = file.take(&name, shape)?;
-            Var::from_tensor(&t).map_err(|e| WeightsError::Candle {
-                file: file.file().to_string(),
-                name,
-                source: Box::new(e),
-            })
-        };
-        let lin = |name: &str, fi: usize, fo: usize| -> Result<Linear, WeightsError> {
-            Ok(Linear {
-                w: var(format!("gnn.{name}.weight"), &[fi, fo])?,
-                b: var(format!("gnn.{name}.bias"), &[fo])?,
-            })
-        };
-        let mlp = |name: &str, fi: usize| -> Result<Mlp, WeightsError> {
-            Ok(Mlp {
-                l1: Linear {
-                    w: var(format!("gnn.{name}.l0.weight"), &[fi, l])?,
-                    b: var(format!("gnn.{name}.l0.bias"), &[l])?,
-                },
-                l2: Linear {
-                    w: var(format!("gnn.{name}.l1.weight"), &[l, l])?,
-                    b: var(format!("gnn.{name}.l1.bias"), &[l])?,
-                },
-                gain: var(format!("gnn.{name}.gain"), &[l])?,
-                shift: var(format!("gnn.{name}.shift"), &[l])?,
-            })
-        };
+        let mlp = |name: &str, fi: usize| Mlp::load(file, &format!("gnn.{name}"), fi, l);
         Ok(Net {
             sizes,
             node_enc: mlp("node_enc", sizes.node_dim)?,
@@ -406,8 +250,8 @@ impl Net {
             edge_core: mlp("edge_core", 8 * l)?,
             node_core: mlp("node_core", 5 * l)?,
             global_core: mlp("global_core", 4 * l)?,
-            node_dec: lin("node_dec", l, sizes.slots.max(1))?,
-            global_dec: lin("global_dec", l, sizes.controllers.max(1))?,
+            node_dec: Linear::load(file, "gnn.node_dec", l, sizes.slots.max(1))?,
+            global_dec: Linear::load(file, "gnn.global_dec", l, sizes.controllers.max(1))?,
         })
     }
 }

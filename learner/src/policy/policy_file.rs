@@ -1,15 +1,17 @@
-//! The directory `ivntr baseline --approach gnn` writes: `policy.json` (schema
-//! `ivntr.policy/1`, [`PolicyManifest`]: the spec's hash, the network's sizes, how training went)
-//! and `policy.safetensors` (the network as `gnn.{part}.…` and the node-row normaliser as
-//! `gnn.shift`, `gnn.scale`).
+//! The directory `ivntr baseline --approach gnn|transformer` writes: `policy.json` (schema
+//! `ivntr.policy/1`, [`PolicyManifest`]: the architecture, the spec's hash, the network's sizes,
+//! how training went) and `policy.safetensors` (the network as `gnn.…` or `tf.…`, see
+//! [`super::gnn`] and [`super::transformer`], and the node-row normaliser as `norm.shift`,
+//! `norm.scale`).
 //!
 //! Loading checks the spec's hash and that the graph layout the spec gives today has the sizes
 //! the network was trained on, then every tensor's shape; a refusal is a [`FormatError`]
 //! naming the field, never a panic.
 
-use super::cloning::{CloneReport, Cloned};
+use super::batch::NetSizes;
 use super::graph::GraphLayout;
-use super::net::{Net, NetSizes};
+use super::training::{CloneReport, Cloned};
+use super::{Architecture, Network};
 use crate::classifier::Error;
 use crate::format_error::{Artifact, Entry, FormatError, parse};
 use crate::model_file::spec_hash;
@@ -23,8 +25,8 @@ pub const SCHEMA: &str = "ivntr.policy/1";
 /// Widest latent the loader accepts (the reference's largest is 512).
 pub const MAX_HIDDEN: usize = 4096;
 
-/// Most message passes the loader accepts.
-pub const MAX_PASSES: usize = 64;
+/// Most message passes or encoder layers the loader accepts.
+pub const MAX_DEPTH: usize = 64;
 
 /// `policy.json`.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -32,7 +34,7 @@ pub const MAX_PASSES: usize = 64;
 pub struct PolicyManifest {
     /// Always [`SCHEMA`].
     pub schema: String,
-    /// The baseline (`gnn`).
+    /// The architecture (`gnn` or `transformer`).
     pub approach: String,
     /// The spec's domain name.
     pub domain: String,
@@ -52,8 +54,8 @@ pub struct PolicyManifest {
     pub controllers: usize,
     /// Latent width L.
     pub hidden: usize,
-    /// Message passes.
-    pub passes: usize,
+    /// Message passes (GNN) or encoder layers (Transformer).
+    pub depth: usize,
     /// How training went.
     pub training: CloneReport,
 }
@@ -66,7 +68,7 @@ pub struct PolicyFiles {
     pub weights: Vec<u8>,
 }
 
-/// A trained GNN as its two files.
+/// A trained policy as its two files.
 pub fn encode(
     domain: &Domain,
     cloned: &Cloned,
@@ -76,7 +78,7 @@ pub fn encode(
     let s = cloned.net.sizes();
     let manifest = PolicyManifest {
         schema: SCHEMA.into(),
-        approach: "gnn".into(),
+        approach: cloned.net.architecture().name().into(),
         domain: domain.name.clone(),
         spec_hash: spec_hash(spec_text),
         seed,
@@ -86,13 +88,13 @@ pub fn encode(
         slots: s.slots,
         controllers: s.controllers,
         hidden: s.hidden,
-        passes: s.passes,
+        depth: s.depth,
         training: cloned.report.clone(),
     };
     let mut named = Named::default();
     cloned.net.push(&mut named)?;
-    named.push_vec("gnn.shift".into(), &cloned.normaliser.shift);
-    named.push_vec("gnn.scale".into(), &cloned.normaliser.scale);
+    named.push_vec("norm.shift".into(), &cloned.normaliser.shift);
+    named.push_vec("norm.scale".into(), &cloned.normaliser.scale);
     Ok(PolicyFiles {
         manifest: serde_json::to_string_pretty(&manifest)
             .map_err(|e| Error::Msg(format!("cannot encode policy.json: {e}")))?,
@@ -115,12 +117,12 @@ pub fn decode(
         SCHEMA,
         Some(&spec_hash(spec_text)),
     )?;
-    if m.approach != "gnn" {
+    let Some(arch) = Architecture::from_name(&m.approach) else {
         return Err(Entry::new(FILE, "approach").err(format!(
-            "`{}` is not a baseline this ivntr trains (gnn)",
+            "`{}` is not a policy this ivntr trains (gnn, transformer)",
             m.approach
         )));
-    }
+    };
     let layout = GraphLayout::new(domain);
     let expected = [
         ("node_dim", m.node_dim, layout.node_dim),
@@ -139,8 +141,15 @@ pub fn decode(
     if !(1..=MAX_HIDDEN).contains(&m.hidden) {
         return Err(Entry::new(FILE, "hidden").err(format!("{} (1 to {MAX_HIDDEN})", m.hidden)));
     }
-    if m.passes > MAX_PASSES {
-        return Err(Entry::new(FILE, "passes").err(format!("{} (at most {MAX_PASSES})", m.passes)));
+    if m.depth > MAX_DEPTH {
+        return Err(Entry::new(FILE, "depth").err(format!("{} (at most {MAX_DEPTH})", m.depth)));
+    }
+    if arch == Architecture::Transformer && !m.hidden.is_multiple_of(super::transformer::HEADS) {
+        return Err(Entry::new(FILE, "hidden").err(format!(
+            "{} is not a multiple of the Transformer's {} heads",
+            m.hidden,
+            super::transformer::HEADS
+        )));
     }
     let file = Loaded::parse(weights, "policy.safetensors")?;
     let sizes = NetSizes {
@@ -150,15 +159,15 @@ pub fn decode(
         slots: m.slots,
         controllers: m.controllers,
         hidden: m.hidden,
-        passes: m.passes,
+        depth: m.depth,
     };
-    let net = Net::load(&file, sizes)?;
-    let shift = file.vector("gnn.shift", m.node_dim)?;
-    let scale = file.vector("gnn.scale", m.node_dim)?;
+    let net = Network::load(arch, &file, sizes)?;
+    let shift = file.vector("norm.shift", m.node_dim)?;
+    let scale = file.vector("norm.scale", m.node_dim)?;
     if scale.contains(&0.0) {
         return Err(crate::tensors::WeightsError::ZeroScale {
             file: "policy.safetensors".into(),
-            name: "gnn.scale".into(),
+            name: "norm.scale".into(),
         }
         .into());
     }

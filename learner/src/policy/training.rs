@@ -1,5 +1,6 @@
-//! Behaviour cloning of the GNN baseline from demonstrations (reference: predicators'
-//! `gnn_utils.train_model` as the IVNTR fork configures it, §4.2 of `ivntr-reference.md`).
+//! Behaviour cloning of the GNN and Transformer baselines from demonstrations (reference:
+//! predicators' `gnn_utils.train_model` as the IVNTR fork configures it, §4.2 of
+//! `ivntr-reference.md`).
 //!
 //! Every demonstrated step is one example: the graph of the state before it with the task's
 //! goal, the controller taken (cross-entropy on the global logits) and the object in each
@@ -13,8 +14,9 @@
 //! of 512 graphs and took longer than a whole IVNTR run on two cores. The latent width L is
 //! read off the data rather than named per domain ([`hidden_for`]).
 
+use super::batch::{Batch, NetSizes};
 use super::graph::{Graph, GraphLayout};
-use super::net::{Batch, Net, NetSizes};
+use super::{Architecture, Network};
 use crate::classifier::Error;
 use crate::pairs::Normaliser;
 use candle_core::{Device, Tensor};
@@ -28,10 +30,12 @@ use rand::{RngExt, SeedableRng};
 /// How the GNN is trained.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CloneConfig {
+    /// The network.
+    pub architecture: Architecture,
     /// Latent width L; `None` reads it off the data ([`hidden_for`]).
     pub hidden: Option<usize>,
-    /// Message passes (reference: 3).
-    pub passes: usize,
+    /// Message passes (GNN; reference 3) or encoder layers (Transformer; reference 2).
+    pub depth: usize,
     /// Gradient steps.
     pub steps: usize,
     /// Graphs per mini-batch (reference: 512; 128 here, for the step budget below).
@@ -45,11 +49,12 @@ pub struct CloneConfig {
 }
 
 impl CloneConfig {
-    /// The defaults, with `seed`.
-    pub fn new(seed: u64) -> Self {
+    /// The defaults of `architecture`, with `seed`.
+    pub fn new(architecture: Architecture, seed: u64) -> Self {
         CloneConfig {
+            architecture,
             hidden: None,
-            passes: 3,
+            depth: architecture.default_depth(),
             steps: 2000,
             batch: 128,
             lr: 1e-3,
@@ -109,7 +114,7 @@ pub struct Cloned {
     /// Min-max statistics of node rows (over the training examples).
     pub normaliser: Normaliser,
     /// The network.
-    pub net: Net,
+    pub net: Network,
     /// How training went.
     pub report: CloneReport,
 }
@@ -165,7 +170,7 @@ fn targets(examples: &[&Example], sizes: &NetSizes) -> Result<(Tensor, Tensor), 
 
 /// The loss of the network on `examples` (already normalised), and how many controllers it
 /// gets right.
-fn loss(net: &Net, examples: &[&Example]) -> Result<(Tensor, usize), Error> {
+fn loss(net: &Network, examples: &[&Example]) -> Result<(Tensor, usize), Error> {
     let sizes = *net.sizes();
     let graphs: Vec<&Graph> = examples.iter().map(|e| &e.graph).collect();
     let batch = Batch::new(&graphs, &sizes)?;
@@ -215,10 +220,10 @@ pub fn clone_behaviour(
         slots: layout.slots,
         controllers: layout.controllers,
         hidden: cfg.hidden.unwrap_or_else(|| hidden_for(&layout)).max(1),
-        passes: cfg.passes,
+        depth: cfg.depth,
     };
     let mut rng = Rng::seed_from_u64(cfg.seed);
-    let net = Net::new(&mut rng, sizes)?;
+    let net = Network::new(cfg.architecture, &mut rng, sizes)?;
     let mut opt = AdamW::new(
         net.vars(),
         ParamsAdamW {
@@ -229,7 +234,7 @@ pub fn clone_behaviour(
     )?;
     let batch = cfg.batch.max(1).min(train.len());
     let val_refs: Vec<&Example> = val.iter().collect();
-    let mut best: Option<(f64, usize, usize, Net)> = None;
+    let mut best: Option<(f64, usize, usize, Network)> = None;
     let mut last = f64::INFINITY;
     let mut order: Vec<usize> = Vec::new();
     for step in 0..=cfg.steps {
