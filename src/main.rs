@@ -15,6 +15,7 @@ mod planning;
 mod render;
 mod run;
 mod shard;
+mod table;
 
 use clap::{Parser, Subcommand, ValueEnum};
 use std::process::ExitCode;
@@ -72,6 +73,9 @@ enum Command {
     /// samplers, then evaluation on both distributions; prints the Table I row beside the
     /// paper's and writes report.md and success.svg.
     Run(run::RunCmd),
+    /// Table I from `ivntr run` directories (one per domain): each approach's mean train /
+    /// test success beside the paper's row.
+    Table(table::TableCmd),
     /// Benchmark task planning: our A* + LM-cut against Fast Downward on Blocks of growing size.
     Bench(bench::BenchCmd),
     /// List the bundled domains.
@@ -180,6 +184,7 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
         },
         Command::Learn(c) => learning::learn_cmd(&c),
         Command::Baseline(c) => baseline::baseline_cmd(&c),
+        Command::Table(c) => table::table_cmd(&c),
         Command::Export(c) => learning::export_cmd(&c),
         Command::Run(c) => run::run_cmd(&c),
         Command::Bench(c) if c.training => bench_training::bench_training(c.steps, c.repeats),

@@ -147,13 +147,13 @@ struct RunSettings {
 
 /// `run.json`: the run's settings and its finished seeds.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-struct RunFile {
-    schema: String,
-    domain: String,
+pub(crate) struct RunFile {
+    pub(crate) schema: String,
+    pub(crate) domain: String,
     spec_hash: String,
     settings: RunSettings,
     /// Finished seeds, ascending (failed seeds are not kept: a resumed run retries them).
-    seeds: Vec<SeedRow>,
+    pub(crate) seeds: Vec<SeedRow>,
 }
 
 /// Success on one distribution.
@@ -220,8 +220,8 @@ struct StageSeconds {
 
 /// One finished seed.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-struct SeedRow {
-    seed: u64,
+pub(crate) struct SeedRow {
+    pub(crate) seed: u64,
     demos: usize,
     transitions: usize,
     heldout_demos: usize,
@@ -655,7 +655,7 @@ pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
 }
 
 /// Mean train and test success over the rows (NaN without rows).
-fn means(rows: &[&SeedRow]) -> (f64, f64) {
+pub(crate) fn means(rows: &[&SeedRow]) -> (f64, f64) {
     let k = rows.len() as f64;
     let mean = |f: &dyn Fn(&SeedRow) -> f64| rows.iter().map(|r| f(r)).fold(0.0, |a, b| a + b) / k;
     (mean(&|r| r.train.percent()), mean(&|r| r.test.percent()))
@@ -681,7 +681,7 @@ fn write_outputs(
 
 /// Mean train and test success (percent) of each baseline over `rows`, in the order of the
 /// first row that has them.
-fn baseline_means(rows: &[&SeedRow]) -> Vec<(String, f64, f64)> {
+pub(crate) fn baseline_means(rows: &[&SeedRow]) -> Vec<(String, f64, f64)> {
     let mut names: Vec<String> = Vec::new();
     for r in rows {
         for b in &r.baselines {

@@ -434,6 +434,24 @@ fn run_reports_the_table_row_and_writes_the_report() {
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("run.json")).unwrap()).unwrap();
     assert_eq!(manifest["schema"], "ivntr.run/1");
+    // `ivntr table` reads the run back: a row per approach it ran, each beside the paper's.
+    let table = String::from_utf8(ok(ivntr(&["table", dir.to_str().unwrap()])).stdout).unwrap();
+    for line in [
+        "| approach | satellites |",
+        "| IVNTR (paper, Table I) | 99.2 / 93.2 |",
+        "| GNN (paper, Table I) | 74.0 / 6.0 |",
+        "| Random (paper, Table I) | 0.0 / 0.0 |",
+    ] {
+        assert!(table.contains(line), "wanted `{line}` in:\n{table}");
+    }
+    assert!(
+        table.contains("| gnn (ours) |") && table.contains("(satellites: 3)"),
+        "{table}"
+    );
+    refused(
+        &ivntr(&["table", dir.join("model-seed3").to_str().unwrap()]),
+        "cannot read",
+    );
     refused(&ivntr(&["run", "satellites", "--seeds", "5..2"]), "--seeds");
     std::fs::remove_dir_all(&dir).ok();
 }
