@@ -119,3 +119,49 @@ fn a_transformer_policy_is_deterministic_and_round_trips() {
     };
     assert!(clone_behaviour(&d, &demos, &bad).is_err());
 }
+
+/// Mutated policy files (bytes flipped, truncated, fields swapped) are refused or read, never
+/// a panic: the loader checks everything before candle sees it.
+#[test]
+fn mutated_policy_files_never_panic() {
+    use rand::RngExt;
+    let d = domain("satellites");
+    let demos = demos(&d, 5);
+    let text = "spec";
+    for arch in [Architecture::Gnn, Architecture::Transformer] {
+        let cfg = CloneConfig {
+            hidden: Some(8),
+            steps: 2,
+            batch: 8,
+            ..CloneConfig::new(arch, 0)
+        };
+        let c = clone_behaviour(&d, &demos, &cfg).expect("trains");
+        let f = policy_file::encode(&d, &c, text, 0).expect("encodes");
+        let mut rng = Rng::seed_from_u64(7);
+        for case in 0..400 {
+            let mut manifest = f.manifest.clone().into_bytes();
+            let mut weights = f.weights.clone();
+            let target = if case % 2 == 0 {
+                &mut manifest
+            } else {
+                &mut weights
+            };
+            match rng.random_range(0..3) {
+                0 => {
+                    let i = rng.random_range(0..target.len());
+                    target[i] = rng.random();
+                }
+                1 => {
+                    let n = rng.random_range(0..target.len());
+                    target.truncate(n);
+                }
+                _ => {
+                    let i = rng.random_range(0..target.len());
+                    target[i] = b"0123456789-\"{}[],:e"[rng.random_range(0..19)];
+                }
+            }
+            let manifest = String::from_utf8_lossy(&manifest);
+            let _ = policy_file::decode(&d, text, &manifest, &weights);
+        }
+    }
+}
