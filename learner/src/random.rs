@@ -16,7 +16,7 @@ use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::Task;
 use ivntr_planner::execute::execute_found;
 use ivntr_planner::sesame::PlanError;
-use ivntr_planner::shooting::{UniformPolicy, shoot};
+use ivntr_planner::shooting::{Policy, UniformPolicy, shoot};
 use ivntr_planner::{LiftedOperator, PlanResult, Settings};
 
 /// Random shooting over a model's dummy operators with its samplers.
@@ -49,6 +49,33 @@ pub fn dummy_operators(domain: &Domain, model: &Model) -> Vec<LiftedOperator> {
         .collect()
 }
 
+/// Plans `task` by shooting with `policy` over `dummies` with `model`'s samplers, one
+/// candidate per step (the reference restarts a shot at the first step that makes no
+/// progress), and executes the plan found under the execution noise of task `index`, as every
+/// approach's plan is: what a shooting baseline's [`Approach::solve`] does.
+pub(crate) fn shoot_and_execute(
+    domain: &Domain,
+    model: &Model,
+    dummies: &[LiftedOperator],
+    policy: &mut dyn Policy,
+    task: &Task,
+    settings: &Settings,
+    index: u64,
+) -> Result<(PlanResult, bool), PlanError> {
+    let result = shoot(
+        domain,
+        &mut LearnedAbstraction::new(domain, model),
+        dummies,
+        &mut LearnedSampler::new(model),
+        policy,
+        1,
+        task,
+        settings,
+    )?;
+    let reached = execute_found(domain, task, &result, settings, index)?;
+    Ok((result, reached))
+}
+
 impl<'d> Random<'d> {
     /// Random over the dummy operators and samplers of `model` (a model of `domain`).
     pub fn new(domain: &'d Domain, model: Model) -> Self {
@@ -77,20 +104,14 @@ impl Approach for Random<'_> {
         settings: &Settings,
         index: u64,
     ) -> Result<(PlanResult, bool), PlanError> {
-        let m = &self.model;
-        let result = shoot(
+        shoot_and_execute(
             self.domain,
-            &mut LearnedAbstraction::new(self.domain, m),
+            &self.model,
             &self.dummies,
-            &mut LearnedSampler::new(m),
             &mut UniformPolicy,
-            // The reference restarts a shot at the first step that makes no progress.
-            1,
             task,
             settings,
-        )?;
-        // The plan meets the execution noise it was not found under, as every approach's.
-        let reached = execute_found(self.domain, task, &result, settings, index)?;
-        Ok((result, reached))
+            index,
+        )
     }
 }

@@ -22,8 +22,8 @@ pub mod transformer;
 
 use crate::approach::Approach;
 use crate::classifier::Error;
-use crate::model::{LearnedAbstraction, LearnedSampler, Model};
-use crate::random::dummy_operators;
+use crate::model::Model;
+use crate::random::{dummy_operators, shoot_and_execute};
 use crate::tensors::{Loaded, Named, WeightsError};
 use batch::{Batch, NetSizes};
 use candle_core::{Tensor, Var};
@@ -31,9 +31,8 @@ use ivntr_compiler::eval::{Machine, Rng, RuntimeError};
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::{GroundAtom, State, Task};
 use ivntr_planner::LiftedOperator;
-use ivntr_planner::execute::execute_found;
 use ivntr_planner::sesame::PlanError;
-use ivntr_planner::shooting::{Candidate, Policy, shoot};
+use ivntr_planner::shooting::{Candidate, Policy};
 use ivntr_planner::{PlanResult, Settings};
 use training::Cloned;
 
@@ -262,21 +261,15 @@ impl Approach for ClonedPolicy<'_> {
         settings: &Settings,
         index: u64,
     ) -> Result<(PlanResult, bool), PlanError> {
-        let m = &self.model;
         let mut policy = NetworkPolicy::new(self.domain, &self.cloned, &self.dummies, &task.goal);
-        let result = shoot(
+        shoot_and_execute(
             self.domain,
-            &mut LearnedAbstraction::new(self.domain, m),
+            &self.model,
             &self.dummies,
-            &mut LearnedSampler::new(m),
             &mut policy,
-            // As the reference: the best-ranked candidate, and a new shot when it makes no
-            // progress.
-            1,
             task,
             settings,
-        )?;
-        let reached = execute_found(self.domain, task, &result, settings, index)?;
-        Ok((result, reached))
+            index,
+        )
     }
 }
