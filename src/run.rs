@@ -735,12 +735,7 @@ fn table_row(name: &str, train: f64, test: f64, baselines: &[(String, f64, f64)]
             drop(*tr, *te)
         );
         if let Some(p) = ivntr_domains::table_i_baseline(name, method) {
-            let paper_name = match method.as_str() {
-                "gnn" => "GNN",
-                "random" => "Random",
-                "transformer" => "Transformer",
-                other => other,
-            };
+            let paper_name = ivntr_domains::paper_method_name(method).unwrap_or(method);
             let _ = writeln!(
                 s,
                 "| {paper_name} (paper, Table I) | {:.1} | {:.1} | {:.2} |",

@@ -53,26 +53,12 @@ fn column(dir: &std::path::Path) -> Result<Column, Failure> {
 
 /// The paper's name of an approach, and its Table I figures for `domain`.
 fn paper(domain: &str, approach: &str) -> (&'static str, Option<(f64, f64)>) {
-    match approach {
-        "ivntr" => (
-            "IVNTR",
-            ivntr_domains::table_i(domain).map(|r| (r.train, r.test)),
-        ),
-        other => {
-            let name = match other {
-                "gnn" => "GNN",
-                "transformer" => "Transformer",
-                "random" => "Random",
-                "fosae" => "FOSAE",
-                "grammar" => "Grammar",
-                _ => "?",
-            };
-            (
-                name,
-                ivntr_domains::table_i_baseline(domain, other).map(|r| (r.train, r.test)),
-            )
-        }
-    }
+    let name = ivntr_domains::paper_method_name(approach).unwrap_or("?");
+    let figures = match approach {
+        "ivntr" => ivntr_domains::table_i(domain).map(|r| (r.train, r.test)),
+        other => ivntr_domains::table_i_baseline(domain, other).map(|r| (r.train, r.test)),
+    };
+    (name, figures)
 }
 
 /// The table as markdown.

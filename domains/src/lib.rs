@@ -177,6 +177,19 @@ pub const TABLE_I_BASELINES: &[PaperBaseline] = &{
     ]
 };
 
+/// How Table I names a method that `--approach` spells `method` (`gnn` → `GNN`), if it has it.
+pub fn paper_method_name(method: &str) -> Option<&'static str> {
+    Some(match method {
+        "ivntr" => "IVNTR",
+        "gnn" => "GNN",
+        "transformer" => "Transformer",
+        "fosae" => "FOSAE",
+        "grammar" => "Grammar",
+        "random" => "Random",
+        _ => return None,
+    })
+}
+
 /// Table I's row of baseline `method` for the domain named `domain`, if the paper has one.
 pub fn table_i_baseline(domain: &str, method: &str) -> Option<&'static PaperBaseline> {
     TABLE_I_BASELINES
