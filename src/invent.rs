@@ -59,6 +59,8 @@ pub struct InventArgs {
     pub max_demos: Option<usize>,
     #[command(flatten)]
     pub budgets: Budgets,
+    #[command(flatten)]
+    pub ablate: crate::ablate::AblateArgs,
     /// Worker threads (default: the machine's cores). The result does not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
@@ -121,7 +123,7 @@ pub fn invent_config(
     if let Some(s) = args.budgets.binary_steps {
         cfg.binary.train.steps = s;
     }
-    Ok(cfg)
+    Ok(cfg.ablate(&args.ablate.ablations()))
 }
 
 /// What an invention checkpoint is of: the spec, the demonstrations, and every setting that

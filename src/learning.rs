@@ -158,9 +158,10 @@ fn learn_json(
     serde_json::to_string_pretty(&v).map_err(bad)
 }
 
-/// Model-learning settings for the spec: its defaults, with `--threads` for selection too.
+/// Model-learning settings for the spec: its defaults, with `--threads` for selection too and
+/// `--ablate`.
 pub(crate) fn learn_config(domain: &Domain, args: &InventArgs) -> LearnConfig {
-    let mut cfg = LearnConfig::for_domain(domain, args.seed);
+    let mut cfg = LearnConfig::for_domain(domain, args.seed).ablate(&args.ablate.ablations());
     if let Some(t) = args.threads {
         cfg.select.threads = t.max(1);
     }

@@ -1,5 +1,6 @@
 //! `ivntr`: check, compile and generate tasks for `.ivn` domain specs.
 
+mod ablate;
 mod baseline;
 mod bench;
 mod bench_training;

@@ -120,6 +120,15 @@ pub struct PlanArgs {
     /// on the machine's speed, unlike the timeout.
     #[arg(long)]
     pub max_samples: Option<u64>,
+    /// Plan with a budget of search nodes and samples per task instead of the timeout,
+    /// `nodes:N,samples:M`: success that does not depend on the machine's speed (a --timeout
+    /// given as well still applies).
+    #[arg(long, value_name = "nodes:N,samples:M")]
+    pub budget: Option<String>,
+    /// Skeleton search without duplicate detection, as the reference (an ablation: every path
+    /// to a state is expanded).
+    #[arg(long)]
+    pub no_duplicate_detection: bool,
     /// Heuristic of the task planner.
     #[arg(long, value_enum, default_value_t = HeuristicArg::LmCut)]
     pub heuristic: HeuristicArg,
@@ -256,6 +265,10 @@ impl PlanArgs {
 
     fn settings(&self, domain: &Domain, seed: u64) -> Result<Settings, Failure> {
         let mut s = Settings::from_domain(domain, seed);
+        if let Some(b) = crate::ablate::budget(self.budget.as_deref())? {
+            b.apply(&mut s);
+        }
+        s.duplicate_detection = !self.no_duplicate_detection;
         if let Some(t) = self.timeout {
             if !(t > 0.0 && t.is_finite()) {
                 return Err(Failure::user(

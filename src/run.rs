@@ -59,6 +59,13 @@ pub struct RunArgs {
     pub output: Option<PathBuf>,
     #[command(flatten)]
     pub budgets: Budgets,
+    #[command(flatten)]
+    pub ablate: crate::ablate::AblateArgs,
+    /// Evaluate with a budget of search nodes and samples per task instead of the spec's
+    /// timeout, `nodes:N,samples:M`: success that does not depend on the machine's speed
+    /// (every approach, the oracle's demonstrations excepted).
+    #[arg(long, value_name = "nodes:N,samples:M")]
+    pub budget: Option<String>,
     /// Table I baselines to evaluate beside the learned model on the same tasks, with its
     /// samplers: `random`, `gnn`, `transformer` (the last two cloned from the seed's
     /// demonstrations; their policies are kept in `gnn-seedS/`, `transformer-seedS/`),
@@ -143,6 +150,12 @@ struct RunSettings {
     /// `--gnn-steps`, where given.
     #[serde(default)]
     gnn_steps: Option<usize>,
+    /// `--ablate`, sorted (absent: none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    ablations: Vec<String>,
+    /// `--budget`, where given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    budget: Option<String>,
 }
 
 /// `run.json`: the run's settings and its finished seeds.
@@ -326,6 +339,7 @@ fn run_seed(
         seed,
         max_demos: None,
         budgets: args.budgets.clone(),
+        ablate: args.ablate.clone(),
         threads: None,
         json: false,
         quiet,
@@ -365,6 +379,7 @@ fn run_seed(
                 }
             })
             .collect(),
+        budget: crate::ablate::budget(args.budget.as_deref())?,
     };
     let bars = GroupBars::new(domain, &cfg, quiet);
     let mut phase_bar: Option<(Phase, indicatif::ProgressBar)> = None;
@@ -494,7 +509,7 @@ fn prepare(out: &Path, file: &RunFile, args: &RunArgs) -> Result<Vec<SeedRow>, F
         }
         if old.settings != file.settings {
             return Err(Failure::user(format!(
-                "--resume: `{}` was run with other settings ({:?}); resume with the same --demos, -n and budgets, or start over with --force",
+                "--resume: `{}` was run with other settings ({:?}); resume with the same --demos, -n, budgets, --ablate and --budget, or start over with --force",
                 out.display(),
                 old.settings
             )));
@@ -564,6 +579,14 @@ pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
             binary_steps: args.budgets.binary_steps,
             baselines: args.baselines.iter().map(|b| b.name().into()).collect(),
             gnn_steps: args.gnn_steps,
+            ablations: args
+                .ablate
+                .ablations()
+                .list()
+                .iter()
+                .map(|a| a.name().into())
+                .collect(),
+            budget: crate::ablate::budget(args.budget.as_deref())?.map(|b| b.to_string()),
         },
         seeds: Vec::new(),
     };
@@ -775,6 +798,19 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
         "{} demonstrations per seed; {} train and {} test tasks per seed, drawn with seed S + 10000 (never a demonstration task), planned with the learned model, executed in the simulator and goal-checked.\n",
         st.demos, st.n, st.n
     );
+    if !st.ablations.is_empty() {
+        let _ = writeln!(
+            s,
+            "Ablated (deviations from the reference switched off, docs/deviations.md): {}.\n",
+            st.ablations.join(", ")
+        );
+    }
+    if let Some(b) = &st.budget {
+        let _ = writeln!(
+            s,
+            "Planning budget per task: {b} (search nodes expanded, parameter samples) instead of the spec's timeout.\n"
+        );
+    }
     s.push_str(&table_row(name, train, test, &baseline_means(&rows)));
     s.push_str("\n| seed | train % | test % | median plan s (train / test) | learn s | candidates | invented predicates selected |\n|---|---|---|---|---|---|---|\n");
     for r in &rows {

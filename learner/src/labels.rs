@@ -145,11 +145,19 @@ pub struct Encoder {
     poses: crate::poses::PoseLayout,
     /// The domain's id features ([`crate::ids`]).
     ids: crate::ids::IdLayout,
+    /// Whether the differences' absolute values follow them (switched off by
+    /// [`crate::ablation::Ablation::AbsDifferences`]).
+    abs_differences: bool,
 }
 
 impl Encoder {
-    /// The encoder of a group.
+    /// The encoder of a group, with ivntr's encodings.
     pub fn new(domain: &Domain, group: &Group) -> Self {
+        Self::with_input(domain, group, crate::ablation::Input::default())
+    }
+
+    /// The encoder of a group, with the encodings `input` keeps.
+    pub fn with_input(domain: &Domain, group: &Group, input: crate::ablation::Input) -> Self {
         let widths: Vec<usize> = group.types.iter().map(|&t| domain.types[t].width).collect();
         let mut differences = Vec::new();
         if let [t1, t2] = group.types.as_slice() {
@@ -173,6 +181,7 @@ impl Encoder {
             differences,
             poses: crate::poses::PoseLayout::new(domain),
             ids: crate::ids::IdLayout::new(domain),
+            abs_differences: input.abs_differences,
         }
     }
 
@@ -183,7 +192,8 @@ impl Encoder {
             [a, b] => self.poses.pair_width(*a, *b) + self.ids.pair_width(*a, *b),
             _ => 0,
         };
-        self.widths.iter().sum::<usize>() + unary + 2 * self.differences.len() + pair
+        let per_difference = if self.abs_differences { 2 } else { 1 };
+        self.widths.iter().sum::<usize>() + unary + per_difference * self.differences.len() + pair
     }
 
     /// Appends the input of `grounding` in `state` to `out`: the objects' flat features (ids
@@ -200,11 +210,13 @@ impl Encoder {
             let (a, b) = (state.object(*x), state.object(*y));
             if !self.differences.is_empty() {
                 out.extend(self.differences.iter().map(|&(i, j)| (a[i] - b[j]) as f32));
-                out.extend(
-                    self.differences
-                        .iter()
-                        .map(|&(i, j)| (a[i] - b[j]).abs() as f32),
-                );
+                if self.abs_differences {
+                    out.extend(
+                        self.differences
+                            .iter()
+                            .map(|&(i, j)| (a[i] - b[j]).abs() as f32),
+                    );
+                }
             }
             self.poses.pair(self.types[0], a, self.types[1], b, out);
             self.ids.pair(self.types[0], a, self.types[1], b, out);

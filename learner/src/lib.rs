@@ -15,6 +15,7 @@
 //!
 //! This is the only crate that links candle.
 
+pub mod ablation;
 pub mod acceptance;
 pub mod advice;
 pub mod agreement;

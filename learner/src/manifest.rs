@@ -130,6 +130,10 @@ pub struct BaseEntry {
     pub activation: Activation,
     /// Feature pairs encoded as differences (informative).
     pub differences: Vec<(usize, usize)>,
+    /// The input encodings switched off for it (`abs-differences`, `clamp`); absent when none
+    /// is, as in every file written without `--ablate`.
+    #[serde(default, skip_serializing_if = "crate::ablation::Ablations::is_empty")]
+    pub ablations: crate::ablation::Ablations,
     /// Its tensors' names (informative).
     pub tensors: Vec<String>,
 }
@@ -216,6 +220,10 @@ pub struct ModelManifest {
     pub seed: u64,
     /// The ivntr that learned it.
     pub ivntr_version: String,
+    /// The deviations from the reference switched off while learning it (`ivntr run
+    /// --ablate`); absent when none is.
+    #[serde(default, skip_serializing_if = "crate::ablation::Ablations::is_empty")]
+    pub ablations: crate::ablation::Ablations,
     /// The spec's feature layout, checked on loading.
     pub feature_layout: Vec<TypeLayout>,
     /// The model's predicates: given ones, then chosen candidates.

@@ -2,6 +2,7 @@
 //! ones, the learned operators over them, and the learned samplers. It implements the planner's
 //! [`Abstraction`] and [`Sampler`], so SeSamE plans with it exactly as with the oracle.
 
+use crate::ablation::{Ablation, Ablations};
 use crate::acceptance::{self, AcceptanceStep, Examples};
 use crate::advice::Advice;
 use crate::classifier::Error;
@@ -46,6 +47,8 @@ pub struct Model {
     pub pool: Pool,
     /// The selection's final objective and its climb.
     pub selection: (Score, Vec<Step>),
+    /// The deviations from the reference switched off while learning it (empty: none).
+    pub ablations: Ablations,
 }
 
 /// Settings of model learning after invention.
@@ -57,6 +60,8 @@ pub struct LearnConfig {
     pub sampler: TrainConfig,
     /// Seed of the samplers' initialisation and mini-batches.
     pub seed: u64,
+    /// Deviations from the reference switched off ([`LearnConfig::ablate`]).
+    pub ablations: Ablations,
 }
 
 impl LearnConfig {
@@ -76,7 +81,18 @@ impl LearnConfig {
                 ..TrainConfig::default()
             },
             seed,
+            ablations: Ablations::default(),
         }
+    }
+
+    /// These settings with `ablations` switched off: selection's operator rules and distance,
+    /// the samplers' acceptor and input clamp. The others are invention's
+    /// ([`crate::pool::InventConfig::ablate`]) and planning's; they are recorded all the same.
+    pub fn ablate(mut self, ablations: &Ablations) -> Self {
+        self.select.operators = crate::operators::OperatorRules::ablated(ablations);
+        self.select.steps_distance = !ablations.has(Ablation::StepsDistance);
+        self.ablations = ablations.clone();
+        self
     }
 }
 
@@ -169,13 +185,14 @@ pub fn learn_reported(
                     .map(move |(i, a)| (&d.states[i], a.objects.as_slice(), a.params.as_slice()))
             })
             .collect();
-        regressors.push(GaussianSampler::train(
-            domain,
-            c,
-            &steps,
-            &cfg.sampler,
-            sampler_seed(c),
-        )?);
+        let mut regressor =
+            GaussianSampler::train(domain, c, &steps, &cfg.sampler, sampler_seed(c))?;
+        if let Some(r) = &mut regressor {
+            // The clamp is a no-op on the data a normaliser was fit on, so switching it off
+            // after training is the same as training without it.
+            r.normaliser.clamp = cfg.ablations.input().clamp;
+        }
+        regressors.push(regressor);
     }
     lap(&mut stages.samplers, &mut since);
     let mut feasibility = refused_groundings(
@@ -207,7 +224,14 @@ pub fn learn_reported(
         &cfg.select,
     );
     lap(&mut stages.selection, &mut since);
-    let (operators, atoms) = operators_for(domain, demos, &choices, &table, &chosen);
+    let (operators, atoms) = operators_for(
+        domain,
+        demos,
+        &choices,
+        &table,
+        &chosen,
+        cfg.select.operators,
+    );
     let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
     let advice = crate::advice::advise(domain, demos, &names, &operators, &atoms);
     lap(&mut stages.operators, &mut since);
@@ -236,7 +260,14 @@ pub fn learn_reported(
         };
         let seed = sampler_seed(op.controller);
         let examples = Examples::build(op, &gaussian.bounds, &gaussian.layout, &steps, seed);
-        let acceptor = acceptance::train(&examples, &cfg.sampler, seed.wrapping_add(1))?;
+        let acceptor = if cfg.ablations.has(Ablation::Acceptor) {
+            None
+        } else {
+            acceptance::train(&examples, &cfg.sampler, seed.wrapping_add(1))?.map(|mut a| {
+                a.normaliser.clamp = cfg.ablations.input().clamp;
+                a
+            })
+        };
         samplers.push(Some(OperatorSampler { gaussian, acceptor }));
     }
     let predicates = chosen
@@ -262,6 +293,7 @@ pub fn learn_reported(
             samplers,
             pool,
             selection: (best, climb),
+            ablations: cfg.ablations.clone(),
         },
         LearnReport { stages, advice },
     ))

@@ -203,6 +203,7 @@ pub fn encode(
         spec_hash: spec_hash(spec_text),
         seed,
         ivntr_version: env!("CARGO_PKG_VERSION").into(),
+        ablations: model.ablations.clone(),
         feature_layout: layout(domain),
         predicates,
         operators,
@@ -324,17 +325,25 @@ pub fn decode(
         )));
     }
     let mut samplers = Vec::new();
+    let clamp = m.ablations.input().clamp;
     for (k, (s, op)) in m.samplers.iter().zip(&operators).enumerate() {
         samplers.push(match s {
             None => None,
-            Some(s) => Some(sampler(
-                domain,
-                op,
-                &st,
-                k,
-                s,
-                &Entry::new(file, format!("sampler {k}")),
-            )?),
+            Some(s) => {
+                let mut s = sampler(
+                    domain,
+                    op,
+                    &st,
+                    k,
+                    s,
+                    &Entry::new(file, format!("sampler {k}")),
+                )?;
+                s.gaussian.normaliser.clamp = clamp;
+                if let Some(a) = &mut s.acceptor {
+                    a.normaliser.clamp = clamp;
+                }
+                Some(s)
+            }
         });
     }
     let sel = &m.selection;
@@ -353,6 +362,7 @@ pub fn decode(
             },
             Vec::new(),
         ),
+        ablations: m.ablations.clone(),
     })
 }
 

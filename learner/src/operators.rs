@@ -47,6 +47,43 @@ pub const EFFECT_FRACTION: f64 = 0.8;
 /// tolerate 1%.
 pub const PRE_FRACTION: f64 = 0.99;
 
+/// How operators are read off the data: ivntr's rules, or the reference's where ablated.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OperatorRules {
+    /// A precondition holds before at least this fraction of the controller's steps
+    /// ([`PRE_FRACTION`]; 1 is the reference's strict intersection,
+    /// [`crate::ablation::Ablation::Tolerant`]).
+    pub pre_fraction: f64,
+    /// Two arguments of a type that the controller was only ever applied to distinct objects
+    /// of are declared distinct (`x != y`; switched off by
+    /// [`crate::ablation::Ablation::NotEqual`]).
+    pub distinct: bool,
+}
+
+impl Default for OperatorRules {
+    fn default() -> Self {
+        OperatorRules {
+            pre_fraction: PRE_FRACTION,
+            distinct: true,
+        }
+    }
+}
+
+impl OperatorRules {
+    /// The rules with `ablations` switched off.
+    pub fn ablated(ablations: &crate::ablation::Ablations) -> Self {
+        use crate::ablation::Ablation;
+        OperatorRules {
+            pre_fraction: if ablations.has(Ablation::Tolerant) {
+                1.0
+            } else {
+                PRE_FRACTION
+            },
+            distinct: !ablations.has(Ablation::NotEqual),
+        }
+    }
+}
+
 /// The variable a predicate argument of type `ty` with binding `b` names: the `b`-th controller
 /// argument of that type, or the first when there are fewer (as in the reference).
 fn bound_var(args: &[(String, TypeId)], ty: TypeId, b: usize) -> Option<usize> {
@@ -91,6 +128,16 @@ pub fn learn_operators(
     domain: &Domain,
     preds: &[OperatorPredicate],
     steps: &[AtomStep],
+) -> Vec<LiftedOperator> {
+    learn_operators_with(domain, preds, steps, OperatorRules::default())
+}
+
+/// [`learn_operators`] with `rules`.
+pub fn learn_operators_with(
+    domain: &Domain,
+    preds: &[OperatorPredicate],
+    steps: &[AtomStep],
+    rules: OperatorRules,
 ) -> Vec<LiftedOperator> {
     let mut out = Vec::new();
     for (c, ctrl) in domain.controllers.iter().enumerate() {
@@ -180,13 +227,13 @@ pub fn learn_operators(
         }
         let pre: Vec<(usize, Vec<usize>)> = count
             .into_iter()
-            .filter(|(_, k)| *k as f64 >= PRE_FRACTION * n)
+            .filter(|(_, k)| *k as f64 >= rules.pre_fraction * n)
             .map(|(a, _)| a)
             .collect();
         let atom = |(pred, args): (usize, Vec<usize>)| LiftedAtom { pred, args };
         // Distinct objects: the controller was only ever applied to distinct objects of a type.
         let mut distinct = Vec::new();
-        for i in 0..vars.len() {
+        for i in (0..vars.len()).filter(|_| rules.distinct) {
             for j in i + 1..vars.len() {
                 if vars[i].1 == vars[j].1 && mine.iter().all(|s| s.objects[i] != s.objects[j]) {
                     distinct.push((i, j));

@@ -51,7 +51,18 @@ pub struct Pairs {
 impl Pairs {
     /// The pairs of `group` over the transitions `chosen` (indices into `t.all`).
     pub fn build(domain: &Domain, group: &Group, t: &Transitions, chosen: &[usize]) -> Self {
-        let encoder = Encoder::new(domain, group);
+        Self::build_with(domain, group, t, chosen, crate::ablation::Input::default())
+    }
+
+    /// [`Pairs::build`], encoded as `input` says.
+    pub fn build_with(
+        domain: &Domain,
+        group: &Group,
+        t: &Transitions,
+        chosen: &[usize],
+        input: crate::ablation::Input,
+    ) -> Self {
+        let encoder = Encoder::with_input(domain, group, input);
         let mut p = Pairs {
             width: encoder.width(),
             ..Default::default()
@@ -104,6 +115,10 @@ pub struct Normaliser {
     pub shift: Vec<f32>,
     /// Per-column range (1 where the column is constant).
     pub scale: Vec<f32>,
+    /// Whether [`Normaliser::apply`] clamps to `[0, 1]` (ours; switched off by
+    /// [`crate::ablation::Ablation::Clamp`]). Not stored with the weights: a file records the
+    /// ablation instead.
+    pub clamp: bool,
 }
 
 impl Normaliser {
@@ -137,6 +152,7 @@ impl Normaliser {
                 .zip(&hi)
                 .map(|(&l, &h)| if h - l > 1e-9 { h - l } else { 1.0 })
                 .collect(),
+            clamp: true,
         }
     }
 
@@ -151,14 +167,25 @@ impl Normaliser {
     /// at the nearest seen one is what a network trained on that range can answer for.
     pub fn apply(&self, rows: &[f32]) -> Vec<f32> {
         let d = self.shift.len().max(1);
+        let (lo, hi) = if self.clamp {
+            (0.0, 1.0)
+        } else {
+            (f32::NEG_INFINITY, f32::INFINITY)
+        };
         rows.chunks(d)
             .flat_map(|r| {
                 r.iter()
                     .zip(&self.shift)
                     .zip(&self.scale)
-                    .map(|((x, a), b)| ((x - a) / b).clamp(0.0, 1.0))
+                    .map(move |((x, a), b)| ((x - a) / b).clamp(lo, hi))
             })
             .collect()
+    }
+
+    /// This normaliser, clamping as `input` says.
+    pub fn with_input(mut self, input: crate::ablation::Input) -> Self {
+        self.clamp = input.clamp;
+        self
     }
 }
 

@@ -53,6 +53,9 @@ pub struct SeedSettings {
     pub learn: LearnConfig,
     /// Baselines to evaluate beside the learned model, in this order.
     pub baselines: Vec<Baseline>,
+    /// Evaluation bounded by nodes and samples instead of the spec's timeout (`None`: the
+    /// timeout, as the reference).
+    pub budget: Option<ivntr_planner::budget::Budget>,
 }
 
 /// A Table I baseline that a seed evaluates on the learned model's tasks, with that model's
@@ -301,7 +304,15 @@ pub fn run_seed(
     let tasks_of = |dist| taskgen::generate(domain, dist, settings.tasks, eseed);
     let train_tasks = tasks_of(Dist::Train).map_err(SeedError::Tasks)?;
     let test_tasks = tasks_of(Dist::Test).map_err(SeedError::Tasks)?;
-    let plan_settings = Settings::from_domain(domain, seed);
+    let mut plan_settings = Settings::from_domain(domain, seed);
+    if let Some(b) = &settings.budget {
+        b.apply(&mut plan_settings);
+    }
+    // Evaluation's one ablation; the learning ones are in `settings.learn`, with it.
+    plan_settings.duplicate_detection = !settings
+        .learn
+        .ablations
+        .has(crate::ablation::Ablation::Duplicates);
     let mut learned = ivntr;
     let mut run_phase = |approach: &mut dyn crate::approach::Approach,
                          tasks: &[ivntr_compiler::state::Task],

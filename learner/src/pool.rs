@@ -98,6 +98,14 @@ impl InventConfig {
         }
         c
     }
+
+    /// These settings with the input encodings `ablations` switch off
+    /// ([`crate::ablation::Ablations::input`]); the other ablations are not invention's.
+    pub fn ablate(mut self, ablations: &crate::ablation::Ablations) -> Self {
+        self.unary.input = ablations.input();
+        self.binary.input = ablations.input();
+        self
+    }
 }
 
 /// The best match of a candidate among the oracle predicates.
@@ -141,6 +149,15 @@ pub struct Base {
     pub vector: EffectVector,
     /// The classifier.
     pub classifier: Classifier,
+    /// How the classifier reads a grounding (ivntr's encodings unless ablated).
+    pub input: crate::ablation::Input,
+}
+
+impl Base {
+    /// The encoder of its groundings.
+    pub fn encoder(&self, domain: &Domain) -> Encoder {
+        Encoder::with_input(domain, &self.group, self.input)
+    }
 }
 
 /// The invented pool.
@@ -206,7 +223,7 @@ fn states<'a>(t: &'a Transitions, chosen: &'a [usize]) -> impl Iterator<Item = &
 
 /// The base classifier's tables over the given states.
 pub(crate) fn tables(domain: &Domain, base: &Base, states: &[&State]) -> Result<Vec<Table>, Error> {
-    let encoder = Encoder::new(domain, &base.group);
+    let encoder = base.encoder(domain);
     let mut rows = Vec::new();
     let mut all = Vec::new();
     for s in states {
@@ -419,10 +436,20 @@ pub fn assemble(
                 guidance: c.guidance,
                 agreement: None,
             });
+            let input = if group.types.len() == 2 {
+                cfg.binary.input
+            } else {
+                cfg.unary.input
+            };
+            let mut classifier = c.classifier;
+            // A classifier loaded from a checkpoint clamps by default; its key binds it to
+            // these settings.
+            classifier.normaliser.clamp = input.clamp;
             pool.bases.push(Base {
                 group: group.clone(),
                 vector: c.vector,
-                classifier: c.classifier,
+                classifier,
+                input,
             });
             if cfg.variants && group.types.len() == 2 {
                 add_variants(domain, t, &mut pool, base, cfg.variant_thresh)?;
@@ -632,7 +659,7 @@ impl Pool {
             .into_iter()
             .filter(|g| free.iter().zip(args).all(|(&k, &o)| g[k] == o))
             .collect();
-        let encoder = Encoder::new(domain, &b.group);
+        let encoder = b.encoder(domain);
         let mut rows = Vec::new();
         for g in &gs {
             encoder.encode(state, g, &mut rows);

@@ -95,7 +95,8 @@ pub fn body(domain: &Domain, pool: &Pool) -> PoolBody {
                 input_width: b.classifier.width(),
                 hidden: b.classifier.hidden(),
                 activation: b.classifier.activation,
-                differences: Encoder::new(domain, &b.group).differences,
+                differences: b.encoder(domain).differences,
+                ablations: b.input.ablations(),
                 tensors: (0..n)
                     .flat_map(|l| [format!("{name}.l{l}.weight"), format!("{name}.l{l}.bias")])
                     .chain([format!("{name}.shift"), format!("{name}.scale")])
@@ -284,7 +285,19 @@ pub fn decode(
         let entry = Entry::new(file, format!("base B{}", k + 1));
         let group = group_of(domain, &b.types, &b.binding, &entry)?;
         let vector = effect_vector(domain, &b.effects, &entry, "effects")?;
-        let width = Encoder::new(domain, &group).width();
+        let input = b.ablations.input();
+        if b.ablations.list().iter().any(|a| {
+            !matches!(
+                a,
+                crate::ablation::Ablation::AbsDifferences | crate::ablation::Ablation::Clamp
+            )
+        }) {
+            return Err(entry.err(format!(
+                "ablations `{}`: a base records only abs-differences and clamp",
+                b.ablations.names()
+            )));
+        }
+        let width = Encoder::with_input(domain, &group, input).width();
         if b.input_width != width {
             return Err(entry.err(format!(
                 "input_width {} does not match the spec's feature layout ({width})",
@@ -294,10 +307,12 @@ pub fn decode(
         let mut classifier =
             weights.classifier(&format!("B{}", k + 1), width, b.hidden, b.val_loss as f32)?;
         classifier.activation = b.activation;
+        classifier.normaliser.clamp = input.clamp;
         pool.bases.push(Base {
             group,
             vector,
             classifier,
+            input,
         });
     }
     for (i, c) in body.candidates.iter().enumerate() {
@@ -472,14 +487,26 @@ pub fn decode_group(domain: &Domain, text: &str, bytes: &[u8]) -> Result<GroupRe
         })
         .collect::<Result<Vec<_>, FormatError>>()?;
     let w = Loaded::parse(bytes, "group checkpoint weights")?;
-    let width = Encoder::new(domain, &group).width();
+    // The checkpoint's key binds it to the invention settings, the input encoding among them;
+    // here the width need only be one an encoding of the group has.
+    let widths: Vec<usize> = [true, false]
+        .into_iter()
+        .map(|abs_differences| {
+            let input = crate::ablation::Input {
+                abs_differences,
+                clamp: true,
+            };
+            Encoder::with_input(domain, &group, input).width()
+        })
+        .collect();
     let accepted = g
         .candidates
         .iter()
         .enumerate()
         .map(|(k, c)| {
             let ce = Entry::new(file, format!("candidate {}", k + 1));
-            if c.input_width != width {
+            let width = c.input_width;
+            if !widths.contains(&width) {
                 return Err(ce.err("input_width does not match the spec's feature layout"));
             }
             Ok(Accepted {

@@ -57,6 +57,8 @@ pub struct SearchConfig {
     pub seed: u64,
     /// Worker threads training the candidates of an iteration (results do not depend on it).
     pub threads: usize,
+    /// How the classifiers read their inputs (ivntr's encodings unless ablated).
+    pub input: crate::ablation::Input,
 }
 
 impl Default for SearchConfig {
@@ -75,6 +77,7 @@ impl Default for SearchConfig {
             refine_guidance: 0.5,
             seed: 0,
             threads: 1,
+            input: crate::ablation::Input::default(),
         }
     }
 }
@@ -114,8 +117,8 @@ pub struct GroupData {
 impl GroupData {
     /// Builds the pairs of `group` over the split transitions.
     pub fn new(domain: &Domain, t: &Transitions, group: &Group, cfg: &SearchConfig) -> Self {
-        let train = Pairs::build(domain, group, t, &t.train);
-        let full = Pairs::build(domain, group, t, &t.val);
+        let train = Pairs::build_with(domain, group, t, &t.train, cfg.input);
+        let full = Pairs::build_with(domain, group, t, &t.val, cfg.input);
         let mut keep: Vec<usize> = Vec::new();
         let mut rest: Vec<usize> = Vec::new();
         for (i, k) in full.kind.iter().enumerate() {
@@ -138,7 +141,7 @@ impl GroupData {
         let val = full.subset(&keep);
         GroupData {
             group: group.clone(),
-            normaliser: Normaliser::fit(&train),
+            normaliser: Normaliser::fit(&train).with_input(cfg.input),
             allowed: allowed_rows(domain, t, group),
             twins: (0..domain.controllers.len())
                 .map(|c| group.twin_positions(domain, c).is_some())

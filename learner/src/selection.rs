@@ -14,7 +14,9 @@
 
 use crate::feasibility::Feasibility;
 use crate::labels::EffectVector;
-use crate::operators::{AtomStep, GroundAtom, OperatorPredicate, learn_operators};
+use crate::operators::{
+    AtomStep, GroundAtom, OperatorPredicate, OperatorRules, learn_operators_with,
+};
 use ivntr_compiler::Role;
 use ivntr_compiler::eval::{Machine, RuntimeError};
 use ivntr_compiler::ir::{Domain, LiftedAtom};
@@ -77,6 +79,11 @@ pub struct SelectConfig {
     pub min_gain: f64,
     /// Worker threads scoring the candidates of a round (the result does not depend on it).
     pub threads: usize,
+    /// How the candidate sets' operators are learned.
+    pub operators: OperatorRules,
+    /// Whether the planning cost uses the steps distance (ours) or, ablated
+    /// ([`crate::ablation::Ablation::StepsDistance`]), the reference's length distance.
+    pub steps_distance: bool,
 }
 
 impl Default for SelectConfig {
@@ -89,6 +96,8 @@ impl Default for SelectConfig {
             max_demos: usize::MAX,
             min_gain: 0.01,
             threads: 1,
+            operators: OperatorRules::default(),
+            steps_distance: true,
         }
     }
 }
@@ -206,6 +215,7 @@ pub fn operators_for(
     choices: &[Choice],
     table: &AtomTable,
     chosen: &[usize],
+    rules: OperatorRules,
 ) -> (Vec<LiftedOperator>, Vec<Vec<BTreeSet<GroundAtom>>>) {
     let mut local = vec![None; choices.len()];
     for (l, &c) in chosen.iter().enumerate() {
@@ -235,7 +245,7 @@ pub fn operators_for(
             })
         })
         .collect();
-    (learn_operators(domain, &preds, &steps), atoms)
+    (learn_operators_with(domain, &preds, &steps, rules), atoms)
 }
 
 /// The objective of a predicate set, three ways. `by_steps` finds a demonstration when a
@@ -519,7 +529,7 @@ fn score_within(
     cfg: &SelectConfig,
     bound: &dyn Fn(f64) -> Bound,
 ) -> Option<Score> {
-    let (ops, atoms) = operators_for(domain, demos, choices, table, chosen);
+    let (ops, atoms) = operators_for(domain, demos, choices, table, chosen, cfg.operators);
     let refused = unsound(&ops, choices.len(), chosen, feasibility);
     let (limit, max_missed) = match bound(refused) {
         Bound::Full => (f64::INFINITY, f64::INFINITY),
@@ -631,10 +641,15 @@ fn score_within(
                 k += 1;
             }
 
+            let by_length = exp_len + miss_len * UPPER_BOUND;
             (
-                exp_set + miss_set * UPPER_BOUND,
+                if cfg.steps_distance {
+                    exp_set + miss_set * UPPER_BOUND
+                } else {
+                    by_length
+                },
                 near as f64,
-                exp_len + miss_len * UPPER_BOUND,
+                by_length,
                 if k == 0 { 1.0 } else { 0.0 },
             )
         })();

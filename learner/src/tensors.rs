@@ -286,7 +286,14 @@ impl<'f> Loaded<'f> {
                 name: format!("{prefix}.scale"),
             });
         }
-        Ok((layers, Normaliser { shift, scale }))
+        Ok((
+            layers,
+            Normaliser {
+                shift,
+                scale,
+                clamp: true,
+            },
+        ))
     }
 
     /// A classifier `Linear(width, hidden) → ReLU → Linear(hidden, hidden) → ReLU →

@@ -8,6 +8,7 @@
 //! ```
 
 pub mod abstraction;
+pub mod budget;
 pub mod demos;
 pub mod dynamics;
 pub mod execute;

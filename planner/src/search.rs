@@ -81,6 +81,8 @@ pub struct SkeletonSearch<'t> {
     max_skeletons: u64,
     max_expanded: u64,
     horizon: u32,
+    /// Whether a state is expanded again only when reached by a cheaper path.
+    duplicates: bool,
     /// Counters so far.
     pub stats: SearchStats,
 }
@@ -107,6 +109,7 @@ impl<'t> SkeletonSearch<'t> {
             max_skeletons,
             max_expanded: u64::MAX,
             horizon: horizon.min(u32::MAX as u64) as u32,
+            duplicates: true,
             stats: SearchStats::default(),
         };
         let root = s.tree.add_node(Node {
@@ -164,6 +167,12 @@ impl<'t> SkeletonSearch<'t> {
         self.max_expanded = n;
     }
 
+    /// Switches duplicate detection off, as in the reference (an ablation: every path to a
+    /// state is expanded, bounded by the horizon). Call before the first skeleton.
+    pub fn without_duplicate_detection(&mut self) {
+        self.duplicates = false;
+    }
+
     /// The next skeleton, or why there is none. `deadline: None` searches without a clock
     /// (bounded by the expansion limit, the horizon and the skeleton limit only).
     pub fn next_skeleton(&mut self, deadline: Option<Instant>) -> Result<Vec<OpId>, SearchEnd> {
@@ -185,7 +194,7 @@ impl<'t> SkeletonSearch<'t> {
                 (node.state.clone(), node.g)
             };
             // A cheaper path to this state was found after this node was queued.
-            if self.best_g.get(&state).is_some_and(|&b| b < g) {
+            if self.duplicates && self.best_g.get(&state).is_some_and(|&b| b < g) {
                 continue;
             }
             if self.task.is_goal(&state) {
@@ -201,7 +210,7 @@ impl<'t> SkeletonSearch<'t> {
                     continue;
                 }
                 let next = self.task.apply(op, &state);
-                if self.best_g.get(&next).is_some_and(|&b| b <= g + 1) {
+                if self.duplicates && self.best_g.get(&next).is_some_and(|&b| b <= g + 1) {
                     continue;
                 }
                 let child = self.tree.add_node(Node {

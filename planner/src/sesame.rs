@@ -47,6 +47,12 @@ pub struct Settings {
     pub horizon: u64,
     /// Most samples in total.
     pub max_samples: u64,
+    /// Most search nodes expanded in total (over every skeleton): with `max_samples`, a
+    /// budget that does not depend on the machine's speed, unlike the timeout.
+    pub max_nodes: u64,
+    /// Whether skeleton search detects duplicate states (ours; the reference does not).
+    /// Switching it off is an ablation.
+    pub duplicate_detection: bool,
     /// Seed of the search's tie-breaking and of the samplers.
     pub seed: u64,
     /// Where skeletons come from.
@@ -63,6 +69,8 @@ impl Settings {
             skeletons: p.skeletons,
             horizon: p.horizon,
             max_samples: u64::MAX,
+            max_nodes: u64::MAX,
+            duplicate_detection: true,
             seed,
             task_planner: TaskPlanner::Internal {
                 heuristic: HeuristicKind::LmCut,
@@ -86,6 +94,8 @@ pub enum Outcome {
     SearchExhausted,
     /// The total sample budget ran out.
     SampleBudget,
+    /// The budget of expanded search nodes ran out.
+    NodeBudget,
     /// The goal is unreachable in the abstraction.
     Unreachable,
 }
@@ -271,6 +281,10 @@ pub fn plan(
                 settings.skeletons,
                 settings.horizon,
             );
+            search.limit_expansions(settings.max_nodes);
+            if !settings.duplicate_detection {
+                search.without_duplicate_detection();
+            }
             // Round 0 refines each skeleton of the stream with its first share of samples;
             // those that used it up without running out of tries wait for the next rounds.
             let mut deferred: Vec<(u64, Vec<usize>)> = Vec::new();
@@ -291,18 +305,18 @@ pub fn plan(
                     }
                     Err(SearchEnd::Limit) => break Outcome::SkeletonLimit,
                     Err(SearchEnd::Timeout) => break Outcome::Timeout,
-                    // No expansion limit is set here: planning is bounded by its deadline.
-                    Err(SearchEnd::Exhausted | SearchEnd::NodeLimit) => {
-                        break Outcome::SearchExhausted;
-                    }
+                    Err(SearchEnd::Exhausted) => break Outcome::SearchExhausted,
+                    Err(SearchEnd::NodeLimit) => break Outcome::NodeBudget,
                 }
             };
             // Once the stream has ended, the deferred skeletons again, in their order, each
             // round with four times the share, until one refines, every one has run out of
             // tries, or the deadline.
             let mut round = 1;
-            'rounds: while matches!(outcome, Outcome::SkeletonLimit | Outcome::SearchExhausted)
-                && !deferred.is_empty()
+            'rounds: while matches!(
+                outcome,
+                Outcome::SkeletonLimit | Outcome::SearchExhausted | Outcome::NodeBudget
+            ) && !deferred.is_empty()
             {
                 let mut still = Vec::new();
                 for (k, skeleton) in std::mem::take(&mut deferred) {

@@ -182,7 +182,8 @@ struct Shot {
     states: Vec<State>,
 }
 
-/// Shoots until a shot reaches the goal, the deadline passes or the sample budget runs out.
+/// Shoots until a shot reaches the goal, the deadline passes or the node or sample budget
+/// runs out.
 #[allow(clippy::too_many_arguments)]
 fn shots(
     machine: &mut Machine<'_>,
@@ -219,6 +220,10 @@ fn shots(
             let order = policy.rank(state, cands, tries, &mut rng)?;
             let mut taken = None;
             for &pick in order.iter().take(tries) {
+                // Each step tried counts as an expanded node (`budget`).
+                if stats.expanded >= settings.max_nodes {
+                    return Ok((Outcome::NodeBudget, None));
+                }
                 let c = &cands[pick];
                 let lifted = &operators[c.op];
                 let ctrl = &domain.controllers[lifted.controller];

@@ -173,6 +173,57 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
             "{f} differs after --reuse-pool"
         );
     }
+    // Ablations: the learning ones on the same pool, recorded in the model, which still plans
+    // (what each changes is tested in the learner's `ablations` suite; this small model has
+    // neither acceptors nor two arguments of one type).
+    let ablated = dir.join("ablated");
+    learn(
+        &demos,
+        &ablated,
+        &[
+            "--reuse-pool",
+            a.to_str().unwrap(),
+            "--ablate",
+            "tolerant,acceptor,not-equal",
+        ],
+    );
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(ablated.join("model.json")).unwrap()).unwrap();
+    assert_eq!(
+        m["ablations"],
+        serde_json::json!(["not-equal", "acceptor", "tolerant"])
+    );
+    assert!(written.get("ablations").is_none());
+    for s in m["samplers"].as_array().unwrap() {
+        assert!(s.is_null() || s["acceptor"].is_null(), "{s}");
+    }
+    for op in m["operators"].as_array().unwrap() {
+        assert_eq!(op["distinct"], serde_json::json!([]), "{op}");
+    }
+    ok(eval_with("satellites", &ablated));
+    // The input encodings are invention's: each base records them.
+    let inputs = dir.join("ablated-inputs");
+    learn(&demos, &inputs, &["--ablate", "abs-differences,clamp"]);
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(inputs.join("model.json")).unwrap()).unwrap();
+    let both = serde_json::json!(["abs-differences", "clamp"]);
+    assert_eq!(m["ablations"], both);
+    for b in m["pool"]["bases"].as_array().unwrap() {
+        assert_eq!(b["ablations"], both, "{b}");
+    }
+    ok(eval_with("satellites", &inputs));
+    let unknown = ivntr(&[
+        "learn",
+        "satellites",
+        "--demos",
+        "d.json",
+        "-o",
+        "x",
+        "--ablate",
+        "gravity",
+    ]);
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("steps-distance"));
     // The pool of a model of another spec is refused.
     let demos_b = dir.join("demos-blocks.json");
     ok(ivntr(&[

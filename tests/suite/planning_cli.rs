@@ -361,3 +361,46 @@ learn { demos: 7 }
     assert_eq!(count(&["-n", "3"]), 3);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_count_budget_bounds_planning_instead_of_the_clock() {
+    let eval = |extra: &[&str]| {
+        let mut args = vec![
+            "eval",
+            "satellites",
+            "--dist",
+            "test",
+            "-n",
+            "3",
+            "--seed",
+            "2",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        ivntr(&args)
+    };
+    let tight = json(&eval(&["--budget", "nodes:2,samples:100"]));
+    assert_eq!(tight["solved"], 0, "{tight}");
+    for f in tight["failures"].as_array().unwrap() {
+        assert_eq!(f["outcome"], "node-budget", "{tight}");
+    }
+    let ample = json(&eval(&["--budget", "samples:20000,nodes:200000"]));
+    assert_eq!(ample["solved"], 3, "{ample}");
+    // The reference's search (no duplicate detection) needs more nodes for the same tasks.
+    let reference = json(&eval(&[
+        "--budget",
+        "nodes:300,samples:20000",
+        "--no-duplicate-detection",
+    ]));
+    let ours = json(&eval(&["--budget", "nodes:300,samples:20000"]));
+    assert!(
+        reference["solved"].as_u64() < ours["solved"].as_u64(),
+        "{reference} against {ours}"
+    );
+    for bad in ["nodes:5", "nodes:x,samples:1", "time:3"] {
+        let out = eval(&["--budget", bad]);
+        assert!(!out.status.success());
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains("nodes:N,samples:M"), "{bad}: {err}");
+    }
+}

@@ -173,7 +173,11 @@ pub fn decode(
     }
     Ok(Cloned {
         layout,
-        normaliser: Normaliser { shift, scale },
+        normaliser: Normaliser {
+            shift,
+            scale,
+            clamp: true,
+        },
         net,
         report: m.training,
     })

@@ -111,6 +111,7 @@ fn solves_train_tasks(d: ivntr_compiler::ir::Domain) {
             group,
             vector: v,
             classifier,
+            input: Default::default(),
         });
     }
     let model = learn(&d, &demos, pool, &LearnConfig::for_domain(&d, 0)).unwrap();

@@ -4,6 +4,7 @@
 
 mod common;
 
+mod ablations;
 mod advice;
 mod classifiers;
 mod formats;

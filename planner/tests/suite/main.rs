@@ -2,6 +2,7 @@
 //!
 //! One test binary links the crate once instead of once per file; `cargo test -p ivntr-planner --test suite NAME` runs one module's tests.
 
+mod budget;
 mod dynamics;
 mod heuristics;
 mod refinement;
