@@ -20,6 +20,9 @@ pub enum BaselineArg {
     /// A transformer encoder over the graph's tokens, cloned from the demonstrations
     /// (reference `transformer_nsrt_policy`).
     Transformer,
+    /// Predicates from a feature grammar (Silver et al., AAAI'23), selected and learned from
+    /// as `ivntr learn` does: writes a model directory (`--approach grammar --model DIR`).
+    Grammar,
 }
 
 /// The options of `ivntr baseline`.
@@ -63,11 +66,14 @@ pub struct BaselineCmd {
 pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
     let src = load::source(&cmd.spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
+    if cmd.approach == BaselineArg::Grammar {
+        return grammar_cmd(cmd, &src, &domain);
+    }
     crate::output::check_replaceable(&cmd.output, crate::output::Kind::Policy, cmd.force)?;
     let (demos, _) = crate::invent::read_demos(&domain, &cmd.demos, cmd.max_demos)?;
     let arch = match cmd.approach {
         BaselineArg::Gnn => Architecture::Gnn,
-        BaselineArg::Transformer => Architecture::Transformer,
+        _ => Architecture::Transformer,
     };
     let mut cfg = CloneConfig::new(arch, cmd.seed);
     if let Some(s) = cmd.steps {
@@ -112,6 +118,55 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
         r.best_step,
         r.loss,
         100.0 * r.controller_accuracy,
+        cmd.output.display()
+    );
+    if cmd.json {
+        let bad = |e: serde_json::Error| Failure::user(format!("cannot encode the report: {e}"));
+        let mut v: serde_json::Value = serde_json::from_str(&files.manifest).map_err(bad)?;
+        if let Some(o) = v.as_object_mut() {
+            o.insert("seconds".into(), serde_json::json!(seconds));
+        }
+        println!("{}", serde_json::to_string_pretty(&v).map_err(bad)?);
+    }
+    Ok(())
+}
+
+/// `ivntr baseline --approach grammar`: the grammar's pool, then selection, operators and
+/// samplers as `ivntr learn`, into a model directory.
+fn grammar_cmd(cmd: &BaselineCmd, src: &load::Source, domain: &Domain) -> Result<(), Failure> {
+    if cmd.steps.is_some() || cmd.batch.is_some() || cmd.hidden.is_some() {
+        return Err(Failure::user(
+            "--steps, --batch and --hidden size the GNN and Transformer; the grammar trains no network",
+        ));
+    }
+    crate::output::check_replaceable(&cmd.output, crate::output::Kind::Model, cmd.force)?;
+    let (demos, _) = crate::invent::read_demos(domain, &cmd.demos, cmd.max_demos)?;
+    let start = std::time::Instant::now();
+    let transitions = ivntr_learner::transitions::Transitions::from_demos(&demos, cmd.seed);
+    let fail = |e: ivntr_learner::classifier::Error| {
+        Failure::user(format!("learning from the grammar failed: {e}"))
+    };
+    let pool = ivntr_learner::grammar::enumerate(domain, &transitions, &Default::default())
+        .map_err(fail)?;
+    let candidates = pool.predicates.len();
+    let cfg = ivntr_learner::model::LearnConfig::for_domain(domain, cmd.seed);
+    let (model, _) =
+        ivntr_learner::model::learn_reported(domain, &demos, pool, &cfg).map_err(fail)?;
+    let seconds = start.elapsed().as_secs_f64();
+    let files = ivntr_learner::model_file::encode(domain, &model, &src.text, cmd.seed)
+        .map_err(|e| Failure::user(format!("cannot encode the model: {e}")))?;
+    crate::learning::write_model(&cmd.output, &files, cmd.force)?;
+    let selected: Vec<&str> = model
+        .predicates
+        .iter()
+        .filter(|(s, _, _)| matches!(s, ivntr_learner::model::Source::Invented(_)))
+        .map(|(_, n, _)| n.as_str())
+        .collect();
+    eprintln!(
+        "{}: grammar, {candidates} candidates, selected {} [{}]; {seconds:.1} s → {}",
+        domain.name,
+        selected.len(),
+        selected.join(", "),
         cmd.output.display()
     );
     if cmd.json {

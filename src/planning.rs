@@ -160,6 +160,9 @@ pub enum ApproachArg {
     /// As `gnn`, with a transformer encoder (`ivntr baseline --approach transformer`): the
     /// Table I Transformer baseline.
     Transformer,
+    /// A model learned from grammar predicates (`--model DIR`, from `ivntr baseline --approach
+    /// grammar`), planned with exactly as `ivntr`: the Table I Grammar baseline.
+    Grammar,
 }
 
 impl ApproachArg {
@@ -171,6 +174,7 @@ impl ApproachArg {
             ApproachArg::Random => "random",
             ApproachArg::Gnn => "gnn",
             ApproachArg::Transformer => "transformer",
+            ApproachArg::Grammar => "grammar",
         }
     }
 }
@@ -222,9 +226,9 @@ impl PlanArgs {
             ));
         }
         match (self.approach, &self.model) {
-            (ApproachArg::Ivntr, Some(dir)) => {
+            (a @ (ApproachArg::Ivntr | ApproachArg::Grammar), Some(dir)) => {
                 let model = crate::learning::load_model(src, domain, dir)?;
-                Ok(Box::new(Ivntr::new(domain, model)))
+                Ok(Box::new(Ivntr::named(domain, model, a.name())))
             }
             (ApproachArg::Random, Some(dir)) => {
                 let model = crate::learning::load_model(src, domain, dir)?;
@@ -248,6 +252,7 @@ impl PlanArgs {
             }
             (
                 a @ (ApproachArg::Ivntr
+                | ApproachArg::Grammar
                 | ApproachArg::Random
                 | ApproachArg::Gnn
                 | ApproachArg::Transformer),
@@ -257,7 +262,7 @@ impl PlanArgs {
                 a.name()
             ))),
             (ApproachArg::Oracle, Some(_)) => Err(Failure::user(
-                "--model is only used with --approach ivntr, random, gnn or transformer",
+                "--model is only used with --approach ivntr, grammar, random, gnn or transformer",
             )),
             (ApproachArg::Oracle, None) => Ok(Box::new(Oracle::new(domain))),
         }

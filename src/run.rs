@@ -67,9 +67,9 @@ pub struct RunArgs {
     #[arg(long, value_name = "nodes:N,samples:M")]
     pub budget: Option<String>,
     /// Table I baselines to evaluate beside the learned model on the same tasks, with its
-    /// samplers: `random`, `gnn`, `transformer` (the last two cloned from the seed's
-    /// demonstrations; their policies are kept in `gnn-seedS/`, `transformer-seedS/`),
-    /// comma-separated.
+    /// samplers: `random`, `gnn`, `transformer` (cloned from the seed's demonstrations; their
+    /// policies are kept in `gnn-seedS/`, `transformer-seedS/`), `grammar` (its own model,
+    /// kept in `grammar-seedS/`), comma-separated.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub baselines: Vec<BaselineArg>,
     /// Training steps of the GNN and Transformer baselines [default: 2000].
@@ -99,6 +99,9 @@ pub enum BaselineArg {
     Gnn,
     /// A Transformer cloned from the seed's demonstrations, shooting with the model's samplers.
     Transformer,
+    /// Predicates from a feature grammar, selected and learned from as IVNTR's (its model is
+    /// kept in `grammar-seedS/`).
+    Grammar,
 }
 
 impl BaselineArg {
@@ -107,6 +110,7 @@ impl BaselineArg {
             BaselineArg::Random => "random",
             BaselineArg::Gnn => "gnn",
             BaselineArg::Transformer => "transformer",
+            BaselineArg::Grammar => "grammar",
         }
     }
 }
@@ -365,6 +369,7 @@ fn run_seed(
             .iter()
             .map(|b| match b {
                 BaselineArg::Random => Baseline::Random,
+                BaselineArg::Grammar => Baseline::Grammar(Default::default()),
                 BaselineArg::Gnn | BaselineArg::Transformer => {
                     let arch = if *b == BaselineArg::Gnn {
                         Architecture::Gnn
@@ -444,6 +449,15 @@ fn run_seed(
                     ("policy.safetensors", &files.weights),
                 ],
                 crate::output::Kind::Policy,
+                true,
+            )?;
+        }
+        if let Some(model) = &b.model {
+            let files = ivntr_learner::model_file::encode(domain, model, &src.text, seed)
+                .map_err(|e| Failure::user(format!("cannot encode the {} model: {e}", b.name)))?;
+            crate::learning::write_model(
+                &out.join(format!("{}-seed{seed}", b.name)),
+                &files,
                 true,
             )?;
         }

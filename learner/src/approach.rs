@@ -71,6 +71,9 @@ impl Approach for Oracle<'_> {
 pub struct Ivntr<'d> {
     domain: &'d Domain,
     model: Model,
+    /// The approach's name: `ivntr`, or `grammar` for a model learned from the grammar's
+    /// predicates, which plans the same way ([`Ivntr::named`]).
+    name: &'static str,
 }
 
 impl<'d> Ivntr<'d> {
@@ -83,12 +86,22 @@ impl<'d> Ivntr<'d> {
         cfg: &LearnConfig,
     ) -> Result<(Self, LearnReport), Error> {
         let (model, report) = crate::model::learn_reported(domain, demos, pool, cfg)?;
-        Ok((Ivntr { domain, model }, report))
+        Ok((Ivntr::new(domain, model), report))
     }
 
     /// A learned model of `domain`.
     pub fn new(domain: &'d Domain, model: Model) -> Self {
-        Ivntr { domain, model }
+        Ivntr::named(domain, model, "ivntr")
+    }
+
+    /// A learned model of `domain` under another approach's name (the Grammar baseline's
+    /// model is planned with exactly as IVNTR's).
+    pub fn named(domain: &'d Domain, model: Model, name: &'static str) -> Self {
+        Ivntr {
+            domain,
+            model,
+            name,
+        }
     }
 
     /// Loads a model from the bytes of its files (what [`Ivntr::files`] gave), checking that
@@ -101,7 +114,7 @@ impl<'d> Ivntr<'d> {
         samplers: &[u8],
     ) -> Result<Self, LoadError> {
         let model = model_file::decode(domain, spec_text, manifest, classifiers, samplers)?;
-        Ok(Ivntr { domain, model })
+        Ok(Ivntr::new(domain, model))
     }
 
     /// The model's files: manifest, classifier and sampler weights, and the learned PDDL
@@ -123,7 +136,7 @@ impl<'d> Ivntr<'d> {
 
 impl Approach for Ivntr<'_> {
     fn name(&self) -> &'static str {
-        "ivntr"
+        self.name
     }
 
     fn solve(

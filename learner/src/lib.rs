@@ -24,6 +24,7 @@ pub mod classifier;
 pub mod dense;
 pub mod feasibility;
 pub mod format_error;
+pub mod grammar;
 pub mod group;
 pub mod ids;
 pub mod labels;

@@ -13,6 +13,7 @@
 use crate::agreement::{Recovery, recovery};
 use crate::approach::{Approach, Evaluation, Ivntr, Oracle, evaluate};
 use crate::classifier::Error;
+use crate::grammar::GrammarConfig;
 use crate::group::Group;
 use crate::model::{LearnConfig, Model, Source};
 use crate::policy::ClonedPolicy;
@@ -67,6 +68,9 @@ pub enum Baseline {
     /// A GNN or Transformer cloned from the seed's demonstrations with these settings
     /// ([`crate::policy`]).
     Cloned(CloneConfig),
+    /// Predicates enumerated from a feature grammar ([`crate::grammar`]), then selected and
+    /// learned from as the learned model is, with the seed's learning settings.
+    Grammar(GrammarConfig),
 }
 
 impl Baseline {
@@ -75,6 +79,7 @@ impl Baseline {
         match self {
             Baseline::Random => "random",
             Baseline::Cloned(c) => c.architecture.name(),
+            Baseline::Grammar(_) => "grammar",
         }
     }
 }
@@ -93,6 +98,8 @@ pub struct BaselineOutcome {
     pub eval_seconds: f64,
     /// The trained policy network, to keep.
     pub policy: Option<Cloned>,
+    /// The learned model of a baseline that learns one (Grammar), to keep.
+    pub model: Option<Model>,
 }
 
 /// Which stage a task of [`SeedIo::task_done`] belongs to.
@@ -339,13 +346,26 @@ pub fn run_seed(
     for b in &settings.baselines {
         let t = Instant::now();
         let model = learned.model().clone();
-        let (mut approach, policy): (Box<dyn Approach + '_>, Option<Cloned>) = match b {
-            Baseline::Random => (Box::new(Random::new(domain, model)), None),
+        let (mut approach, policy, own): (Box<dyn Approach + '_>, _, _) = match b {
+            Baseline::Random => (Box::new(Random::new(domain, model)), None, None),
             Baseline::Cloned(cfg) => {
                 let c = clone_behaviour(domain, &demos, cfg).map_err(SeedError::Training)?;
                 (
                     Box::new(ClonedPolicy::new(domain, model, c.clone())),
                     Some(c),
+                    None,
+                )
+            }
+            Baseline::Grammar(cfg) => {
+                let pool = crate::grammar::enumerate(domain, &transitions, cfg)
+                    .map_err(SeedError::Training)?;
+                let (g, _) = Ivntr::learn(domain, &demos, pool, &settings.learn)
+                    .map_err(SeedError::Training)?;
+                let own = g.model().clone();
+                (
+                    Box::new(Ivntr::named(domain, g.into_model(), "grammar")),
+                    None,
+                    Some(own),
                 )
             }
         };
@@ -371,6 +391,7 @@ pub fn run_seed(
             learn_seconds,
             eval_seconds: t.elapsed().as_secs_f64(),
             policy,
+            model: own,
         });
     }
     // The oracle on the same train tasks: far below it, the learned abstraction is what fails

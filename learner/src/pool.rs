@@ -481,15 +481,31 @@ fn add_variants(
     base: usize,
     thresh: f64,
 ) -> Result<(), Error> {
+    add_forms(domain, t, pool, base, thresh, &Form::variants())
+}
+
+/// Adds the candidates `forms` make of base `base` whose effect vectors, distilled from the
+/// base's values on the transitions, have a summed entropy below `thresh`, change something
+/// and allow a precondition. A form with one free argument is bound, in turn, to each
+/// controller-argument index of its type.
+pub(crate) fn add_forms(
+    domain: &Domain,
+    t: &Transitions,
+    pool: &mut Pool,
+    base: usize,
+    thresh: f64,
+    forms: &[Form],
+) -> Result<(), Error> {
     let b = &pool.bases[base];
+    let arity = b.group.types.len();
     let every: Vec<usize> = (0..t.all.len()).collect();
     let befores: Vec<&State> = t.all.iter().map(|tr| &tr.before).collect();
     let afters: Vec<&State> = t.all.iter().map(|tr| &tr.after).collect();
     let (tb, ta) = (tables(domain, b, &befores)?, tables(domain, b, &afters)?);
     let m = domain.controllers.len();
     let mut found = Vec::new();
-    for form in Form::variants() {
-        let free = form.free(2);
+    for &form in forms {
+        let free = form.free(arity);
         let types: Vec<TypeId> = free.iter().map(|&k| b.group.types[k]).collect();
         // Free arguments keep the base binding when nothing is quantified; otherwise the one
         // free argument is re-bound to each controller-argument index of its type.
@@ -572,7 +588,7 @@ fn signature(
 
 /// Drops every predicate whose truth values over all groundings of the validation states equal
 /// an earlier predicate's with the same argument types (reference equivalence pruning).
-fn dedup(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error> {
+pub(crate) fn dedup(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error> {
     let states: Vec<&State> = states(t, &t.val).collect();
     let mut cache = std::collections::HashMap::new();
     let mut seen: Vec<(Vec<TypeId>, Vec<bool>)> = Vec::new();
@@ -593,7 +609,7 @@ fn dedup(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error>
 
 /// Each predicate's best agreement with an oracle predicate on the validation states (the
 /// held-out demonstrations').
-fn agreements(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error> {
+pub(crate) fn agreements(domain: &Domain, t: &Transitions, pool: &mut Pool) -> Result<(), Error> {
     let states: Vec<&State> = states(t, &t.val).collect();
     let all: Vec<usize> = (0..pool.predicates.len()).collect();
     let found = crate::agreement::best_matches(domain, pool, &all, &states)?;

@@ -328,9 +328,7 @@ pub fn decode(
         }
         let mut quantified = [None, None];
         quantified[..arity].copy_from_slice(&c.quantified);
-        if arity == 1 && quantified[0].is_some() {
-            return Err(entry.err("a unary base cannot be quantified"));
-        }
+        // A quantified unary base is nullary (the Grammar baseline's `forall x. B(x)`).
         let qs: Vec<Quantifier> = quantified.iter().flatten().copied().collect();
         if qs.len() == 2 && qs[0] != qs[1] {
             return Err(entry.err("both arguments quantified must use the same quantifier"));

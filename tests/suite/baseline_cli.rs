@@ -229,3 +229,93 @@ fn run_ok_out(out: Output) -> Output {
     );
     out
 }
+
+/// `ivntr baseline sorting --approach grammar` on few demonstrations: the model is the same
+/// bytes twice, plans as `--approach grammar`, beats Random on its own dummy operators, and
+/// refuses the networks' options.
+#[test]
+fn a_grammar_model_learns_deterministically_and_beats_random() {
+    let dir = std::env::temp_dir().join(format!("ivntr-grammar-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/sorting.ivn");
+    let demos = dir.join("demos.json");
+    let d = demos.to_str().unwrap();
+    run_ok(&["demos", spec, "-n", "40", "--seed", "1", "--quiet", "-o", d]);
+    let learn = |out: &Path| {
+        run_ok(&[
+            "baseline",
+            spec,
+            "--approach",
+            "grammar",
+            "--demos",
+            d,
+            "--seed",
+            "1",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+    };
+    let (a, b) = (dir.join("a"), dir.join("b"));
+    learn(&a);
+    learn(&b);
+    for f in [
+        "model.json",
+        "classifiers.safetensors",
+        "samplers.safetensors",
+        "domain.pddl",
+    ] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between two runs with the same seed"
+        );
+    }
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(a.join("model.json")).unwrap()).unwrap();
+    // Grammar predicates are unary inequalities, their negations and their quantifications.
+    for c in m["pool"]["candidates"].as_array().unwrap() {
+        assert!(c["types"].as_array().unwrap().len() <= 1, "{c}");
+    }
+    let solved = |approach: &str| {
+        let out = run_ok(&[
+            "eval",
+            spec,
+            "--approach",
+            approach,
+            "--model",
+            a.to_str().unwrap(),
+            "--dist",
+            "train",
+            "-n",
+            "10",
+            "--seed",
+            "1",
+            "--budget",
+            "nodes:5000,samples:500",
+            "--json",
+        ]);
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(v["approach"], approach);
+        v["solved"].as_u64().unwrap()
+    };
+    let (grammar, random) = (solved("grammar"), solved("random"));
+    assert!(
+        grammar >= 8 && grammar > random,
+        "grammar {grammar}/10, random {random}/10"
+    );
+    refused(
+        &ivntr(&[
+            "baseline",
+            spec,
+            "--approach",
+            "grammar",
+            "--demos",
+            d,
+            "-o",
+            dir.join("c").to_str().unwrap(),
+            "--steps",
+            "5",
+        ]),
+        "the grammar trains no network",
+    );
+}

@@ -371,7 +371,7 @@ fn run_reports_the_table_row_and_writes_the_report() {
         "--binary-steps",
         "100",
         "--baselines",
-        "random,gnn",
+        "random,gnn,grammar",
         "--gnn-steps",
         "20",
         "-o",
@@ -384,8 +384,9 @@ fn run_reports_the_table_row_and_writes_the_report() {
     let means: Vec<&str> = (v["baselines"].as_array().unwrap().iter())
         .map(|b| b["approach"].as_str().unwrap())
         .collect();
-    assert_eq!(means, ["random", "gnn"]);
+    assert_eq!(means, ["random", "gnn", "grammar"]);
     assert_eq!(v["baselines"][1]["paper"]["test"], 0.06);
+    assert_eq!(v["baselines"][2]["paper"]["test"], 0.0);
     let seeds = v["seeds"].as_array().unwrap();
     assert_eq!(seeds.len(), 1);
     let row = &seeds[0];
@@ -424,7 +425,7 @@ fn run_reports_the_table_row_and_writes_the_report() {
         .as_array()
         .unwrap()
         .iter()
-        .zip(["random", "gnn"])
+        .zip(["random", "gnn", "grammar"])
     {
         assert_eq!(b["approach"], name, "{b}");
         for d in ["train", "test"] {
@@ -437,6 +438,11 @@ fn run_reports_the_table_row_and_writes_the_report() {
     let policy: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("gnn-seed3/policy.json")).unwrap()).unwrap();
     assert_eq!(policy["training"]["steps"], 20);
+    // The Grammar baseline's own model, a model directory like the learned one.
+    let grammar: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("grammar-seed3/model.json")).unwrap())
+            .unwrap();
+    assert_eq!(grammar["schema"], "ivntr.model/5");
     assert!(row["seconds"]["invention"].as_f64().unwrap() > 0.0);
     assert!(
         row["seconds"]["learning"].as_f64().unwrap()

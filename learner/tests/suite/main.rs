@@ -8,6 +8,7 @@ mod ablations;
 mod advice;
 mod classifiers;
 mod formats;
+mod grammar;
 mod learned_planner;
 mod moves;
 mod operators;
