@@ -105,7 +105,7 @@ pub enum BaselineArg {
 }
 
 impl BaselineArg {
-    fn name(self) -> &'static str {
+    pub(crate) fn name(self) -> &'static str {
         match self {
             BaselineArg::Random => "random",
             BaselineArg::Gnn => "gnn",
@@ -120,7 +120,7 @@ fn paper(domain: &str) -> Option<(f64, f64)> {
     ivntr_domains::table_i(domain).map(|r| (r.train, r.test))
 }
 
-fn seeds(text: &str) -> Result<Vec<u64>, Failure> {
+pub(crate) fn seeds(text: &str) -> Result<Vec<u64>, Failure> {
     let bad = || {
         Failure::user(format!(
             "--seeds `{text}`: write `A..B` (B excluded) or `N`"
@@ -565,6 +565,12 @@ impl RunArgs {
 
 /// `ivntr run`
 pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
+    run_with(cmd, true)
+}
+
+/// `ivntr run`, printing its Table I row (or JSON) on stdout only when `print` (`ivntr table`
+/// runs its cells without).
+pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
     let (spec, args) = (cmd.spec.as_str(), &cmd.args);
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
@@ -649,7 +655,7 @@ pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
         .filter_map(|s| file.seeds.iter().find(|r| r.seed == *s))
         .collect();
     let (mean_train, mean_test) = means(&rows);
-    if args.json {
+    if print && args.json {
         println!(
             "{}",
             serde_json::json!({
@@ -668,7 +674,7 @@ pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
                 })).collect::<Vec<_>>(),
             })
         );
-    } else {
+    } else if print {
         print!(
             "{}",
             table_row(&domain.name, mean_train, mean_test, &baseline_means(&rows))

@@ -5,14 +5,29 @@
 use crate::fail::Failure;
 use crate::run::{RunFile, SCHEMA, SeedRow, baseline_means, means};
 use std::fmt::Write as _;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// The options of `ivntr table`.
 #[derive(clap::Args, Debug)]
 pub struct TableCmd {
-    /// `ivntr run` output directories, one per domain, in the order of the columns.
-    #[arg(required = true)]
+    /// `ivntr run` output directories, one per domain, in the order of the columns (without
+    /// `--domains` or `--collect`).
     pub runs: Vec<PathBuf>,
+    /// Run (or reuse) every cell of these domains, comma-separated: one `ivntr run` per
+    /// domain and seed, in `-o DIR/DOMAIN/seedS`, with the approaches of `--baselines`.
+    #[arg(long, value_delimiter = ',', value_name = "D,...")]
+    pub domains: Vec<String>,
+    /// With `--domains`: print the command of each unfinished cell, one per line (a Slurm job
+    /// array's or a Kubernetes Indexed Job's tasks), instead of running them.
+    #[arg(long)]
+    pub jobs: bool,
+    /// Assemble the table from the cells under DIR (`DIR/DOMAIN/seedS/run.json`), running
+    /// nothing.
+    #[arg(long, value_name = "DIR")]
+    pub collect: Option<PathBuf>,
+    /// The cells' settings, as `ivntr run` takes them (`-o` is the table's directory).
+    #[command(flatten)]
+    pub run: crate::run::RunArgs,
 }
 
 /// One domain's column: its name, seeds, and per approach (ours) the mean train and test %.
@@ -22,7 +37,8 @@ struct Column {
     ours: Vec<(String, f64, f64)>,
 }
 
-fn column(dir: &std::path::Path) -> Result<Column, Failure> {
+/// The `run.json` of a run directory.
+fn run_file(dir: &Path) -> Result<RunFile, Failure> {
     let path = dir.join("run.json");
     let bytes = crate::load::read_bounded(&path, crate::load::MAX_DATA_BYTES)?;
     let file: RunFile = serde_json::from_slice(&bytes)
@@ -34,21 +50,86 @@ fn column(dir: &std::path::Path) -> Result<Column, Failure> {
             file.schema
         )));
     }
-    let rows: Vec<&SeedRow> = file.seeds.iter().collect();
+    Ok(file)
+}
+
+/// One column from the finished seeds of one or more runs of a domain (the cells of
+/// `--domains` are one run per seed); `what` names them in a message.
+fn column_of(domain: String, files: &[RunFile], what: &str) -> Result<Column, Failure> {
+    let mut rows: Vec<&SeedRow> = files.iter().flat_map(|f| f.seeds.iter()).collect();
+    rows.sort_by_key(|r| r.seed);
+    rows.dedup_by_key(|r| r.seed);
     if rows.is_empty() {
-        return Err(Failure::user(format!(
-            "`{}` has no finished seed",
-            path.display()
-        )));
+        return Err(Failure::user(format!("{what} has no finished seed")));
     }
     let (train, test) = means(&rows);
     let mut ours = vec![("ivntr".to_string(), train, test)];
     ours.extend(baseline_means(&rows));
     Ok(Column {
-        domain: file.domain.clone(),
-        seeds: file.seeds.iter().map(|r| r.seed).collect(),
+        domain,
+        seeds: rows.iter().map(|r| r.seed).collect(),
         ours,
     })
+}
+
+fn column(dir: &Path) -> Result<Column, Failure> {
+    let file = run_file(dir)?;
+    let what = format!("`{}`", dir.join("run.json").display());
+    column_of(file.domain.clone(), &[file], &what)
+}
+
+/// The cell directory of a domain and seed under the table's directory.
+fn cell_dir(table: &Path, domain: &str, seed: u64) -> PathBuf {
+    table.join(domain).join(format!("seed{seed}"))
+}
+
+/// Whether the cell's run has finished its seed.
+fn finished(dir: &Path, seed: u64) -> bool {
+    dir.join("run.json").is_file()
+        && run_file(dir).is_ok_and(|f| f.seeds.iter().any(|r| r.seed == seed))
+}
+
+/// The columns of the cells under `table`: per domain directory (in `domains`' order, or
+/// sorted when empty), every `seedS` cell's finished seeds.
+fn collect(table: &Path, domains: &[String]) -> Result<Vec<Column>, Failure> {
+    let names: Vec<String> = if domains.is_empty() {
+        let entries = std::fs::read_dir(table)
+            .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", table.display())))?;
+        let mut v: Vec<String> = entries
+            .filter_map(Result::ok)
+            .filter(|e| e.path().is_dir())
+            .filter_map(|e| e.file_name().to_str().map(String::from))
+            .collect();
+        v.sort();
+        v
+    } else {
+        domains.to_vec()
+    };
+    let mut columns = Vec::new();
+    for name in names {
+        let dir = table.join(&name);
+        let mut files = Vec::new();
+        if let Ok(entries) = std::fs::read_dir(&dir) {
+            let mut cells: Vec<PathBuf> = entries
+                .filter_map(Result::ok)
+                .map(|e| e.path())
+                .filter(|p| p.join("run.json").is_file())
+                .collect();
+            cells.sort();
+            for c in cells {
+                files.push(run_file(&c)?);
+            }
+        }
+        let domain = files.first().map_or(name.clone(), |f| f.domain.clone());
+        columns.push(column_of(domain, &files, &format!("`{}`", dir.display()))?);
+    }
+    if columns.is_empty() {
+        return Err(Failure::user(format!(
+            "`{}` holds no cells (DOMAIN/seedS/run.json)",
+            table.display()
+        )));
+    }
+    Ok(columns)
 }
 
 /// The paper's name of an approach, and its Table I figures for `domain`.
@@ -78,8 +159,10 @@ fn render(columns: &[Column]) -> String {
     s.push_str("\n|---|");
     s.push_str(&"---|".repeat(columns.len()));
     s.push('\n');
+    // Table I's cells: train %, test %, and the drop 1 − test / train.
     let cell = |v: Option<(f64, f64)>| match v {
-        Some((a, b)) => format!(" {a:.1} / {b:.1} |"),
+        Some((a, b)) if a > 0.0 => format!(" {a:.1} / {b:.1} / {:.2} |", 1.0 - b / a),
+        Some((a, b)) => format!(" {a:.1} / {b:.1} / — |"),
         None => " — |".into(),
     };
     for a in &approaches {
@@ -100,7 +183,7 @@ fn render(columns: &[Column]) -> String {
         }
         s.push('\n');
     }
-    s.push_str("\nCells: mean train / test success, %, over each run's finished seeds (");
+    s.push_str("\nCells: mean train / test success, %, and the drop 1 − test / train, over each run's finished seeds (");
     let seeds: Vec<String> = columns
         .iter()
         .map(|c| {
@@ -115,11 +198,173 @@ fn render(columns: &[Column]) -> String {
 
 /// `ivntr table`
 pub fn table_cmd(cmd: &TableCmd) -> Result<(), Failure> {
-    let columns = cmd
-        .runs
-        .iter()
-        .map(|d| column(d))
-        .collect::<Result<Vec<_>, _>>()?;
-    print!("{}", render(&columns));
+    let modes = [
+        !cmd.runs.is_empty(),
+        !cmd.domains.is_empty(),
+        cmd.collect.is_some(),
+    ];
+    if modes.iter().filter(|&&m| m).count() != 1 {
+        return Err(Failure::user(
+            "give run directories, or --domains D,... -o DIR (run the cells), or --collect DIR",
+        ));
+    }
+    if cmd.jobs && cmd.domains.is_empty() {
+        return Err(Failure::user("--jobs lists the cells of --domains"));
+    }
+    let columns = if let Some(dir) = &cmd.collect {
+        collect(dir, &[])?
+    } else if !cmd.domains.is_empty() {
+        let Some(table) = cmd.run.output.clone() else {
+            return Err(Failure::user(
+                "--domains needs -o DIR, the table's directory (cells in DIR/DOMAIN/seedS)",
+            ));
+        };
+        if cmd.run.resume || cmd.run.force {
+            return Err(Failure::user(
+                "a table's cells always resume: drop --resume and --force (delete a cell's directory to recompute it)",
+            ));
+        }
+        let seeds = crate::run::seeds(&cmd.run.seeds)?;
+        if cmd.jobs {
+            for d in &cmd.domains {
+                for &s in &seeds {
+                    if !finished(&cell_dir(&table, d, s), s) {
+                        println!("{}", job_line(cmd, &table, d, s));
+                    }
+                }
+            }
+            return Ok(());
+        }
+        run_cells(cmd, &table, &seeds)?;
+        collect(&table, &cmd.domains)?
+    } else {
+        cmd.runs
+            .iter()
+            .map(|d| column(d))
+            .collect::<Result<Vec<_>, _>>()?
+    };
+    let md = render(&columns);
+    // A table of cells is kept beside them; one of run directories only printed.
+    if cmd.runs.is_empty()
+        && let Some(table) = cmd.collect.as_ref().or(cmd.run.output.as_ref())
+    {
+        crate::fail::write_atomic(&table.join("table.md"), md.as_bytes())?;
+    }
+    print!("{md}");
     Ok(())
+}
+
+/// Runs every unfinished cell: `ivntr run DOMAIN --seeds S` into `DIR/DOMAIN/seedS`, resuming
+/// an interrupted one. A failing cell is reported and the others go on.
+fn run_cells(cmd: &TableCmd, table: &Path, seeds: &[u64]) -> Result<(), Failure> {
+    let mut failed = Vec::new();
+    for d in &cmd.domains {
+        for &s in seeds {
+            let dir = cell_dir(table, d, s);
+            if finished(&dir, s) {
+                eprintln!("{d} seed {s}: finished earlier, kept");
+                continue;
+            }
+            let mut args = cmd.run.clone();
+            args.seeds = s.to_string();
+            args.output = Some(dir.clone());
+            args.resume = dir.join("run.json").is_file();
+            args.json = false;
+            let run = crate::run::RunCmd {
+                spec: d.clone(),
+                args,
+            };
+            if let Err(f) = crate::run::run_with(&run, false) {
+                eprintln!("{d} seed {s} failed: {}", f.message);
+                failed.push(format!("{d} seed {s}"));
+            }
+        }
+    }
+    if failed.is_empty() {
+        Ok(())
+    } else {
+        Err(Failure::user(format!(
+            "cells failed: {}; run the same command again to retry them",
+            failed.join(", ")
+        )))
+    }
+}
+
+/// The command of one cell, as `--jobs` prints it: this table command for one domain and seed.
+fn job_line(cmd: &TableCmd, table: &Path, domain: &str, seed: u64) -> String {
+    let r = &cmd.run;
+    let mut v: Vec<String> = vec![
+        "ivntr".into(),
+        "table".into(),
+        "--domains".into(),
+        domain.into(),
+        "--seeds".into(),
+        seed.to_string(),
+        "-n".into(),
+        r.n.to_string(),
+    ];
+    let mut opt = |flag: &str, value: Option<String>| {
+        if let Some(x) = value {
+            v.push(flag.into());
+            v.push(x);
+        }
+    };
+    opt("--demos", r.demos.map(|x| x.to_string()));
+    opt(
+        "--unary-budget",
+        r.budgets.unary_budget.map(|x| x.to_string()),
+    );
+    opt(
+        "--binary-budget",
+        r.budgets.binary_budget.map(|x| x.to_string()),
+    );
+    opt(
+        "--binary-steps",
+        r.budgets.binary_steps.map(|x| x.to_string()),
+    );
+    opt("--gnn-steps", r.gnn_steps.map(|x| x.to_string()));
+    opt("--budget", r.budget.clone());
+    let ablations = r.ablate.ablations();
+    opt(
+        "--ablate",
+        (!ablations.is_empty()).then(|| {
+            ablations
+                .list()
+                .iter()
+                .map(|a| a.name())
+                .collect::<Vec<_>>()
+                .join(",")
+        }),
+    );
+    opt(
+        "--baselines",
+        (!r.baselines.is_empty()).then(|| {
+            r.baselines
+                .iter()
+                .map(|b| b.name())
+                .collect::<Vec<_>>()
+                .join(",")
+        }),
+    );
+    if r.quiet {
+        v.push("--quiet".into());
+    }
+    v.push("-o".into());
+    v.push(table.display().to_string());
+    v.iter()
+        .map(|a| shell_quote(a))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
+/// `a` as one shell word.
+fn shell_quote(a: &str) -> String {
+    if !a.is_empty()
+        && a.chars()
+            .all(|c| c.is_ascii_alphanumeric() || "-_./:,=".contains(c))
+    {
+        a.to_string()
+    } else {
+        format!("'{}'", a.replace('\'', "'\\''"))
+    }
 }

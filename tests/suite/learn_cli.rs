@@ -495,9 +495,10 @@ fn run_reports_the_table_row_and_writes_the_report() {
     let table = String::from_utf8(ok(ivntr(&["table", dir.to_str().unwrap()])).stdout).unwrap();
     for line in [
         "| approach | satellites |",
-        "| IVNTR (paper, Table I) | 99.2 / 93.2 |",
-        "| GNN (paper, Table I) | 74.0 / 6.0 |",
-        "| Random (paper, Table I) | 0.0 / 0.0 |",
+        "| IVNTR (paper, Table I) | 99.2 / 93.2 / 0.06 |",
+        "| GNN (paper, Table I) | 74.0 / 6.0 / 0.92 |",
+        "| Random (paper, Table I) | 0.0 / 0.0 / — |",
+        "| Grammar (paper, Table I) | 0.0 / 0.0 / — |",
     ] {
         assert!(table.contains(line), "wanted `{line}` in:\n{table}");
     }
@@ -572,5 +573,76 @@ fn same_seed_same_model_bytes_busy_or_idle_at_any_thread_count() {
             "{f} differs between an idle 1-thread and a busy 2-thread run"
         );
     }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `ivntr table --domains`: one `ivntr run` per domain and seed under `-o DIR`, kept and not
+/// recomputed when asked again; `--jobs` lists the unfinished cells' commands and `--collect`
+/// assembles the same table from the cells.
+#[test]
+fn table_runs_its_cells_once_and_lists_the_rest() {
+    let dir = std::env::temp_dir().join(format!("ivntr-table-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
+    let d = dir.to_str().unwrap();
+    let args = |seeds: &'static str, extra: &[&'static str]| {
+        let mut v = vec![
+            "table",
+            "--domains",
+            "satellites",
+            "--seeds",
+            seeds,
+            "--demos",
+            "20",
+            "-n",
+            "2",
+            "--unary-budget",
+            "4",
+            "--binary-budget",
+            "2",
+            "--binary-steps",
+            "100",
+            "--baselines",
+            "random",
+            "--quiet",
+            "-o",
+            d,
+        ];
+        v.extend_from_slice(extra);
+        v
+    };
+    let first = ok(ivntr(&args("3", &[])));
+    let table = String::from_utf8(first.stdout).unwrap();
+    assert!(table.contains("| random (ours) |"), "{table}");
+    assert!(table.contains("(satellites: 3)"), "{table}");
+    let model = dir.join("satellites/seed3/model-seed3/model.json");
+    let written = std::fs::read(&model).unwrap();
+    assert_eq!(
+        std::fs::read_to_string(dir.join("table.md")).unwrap(),
+        table
+    );
+    // Asked again, the finished cell is kept: the same table, the model not rewritten.
+    let again = ok(ivntr(&args("3", &[])));
+    assert!(String::from_utf8_lossy(&again.stderr).contains("finished earlier, kept"));
+    assert_eq!(String::from_utf8(again.stdout).unwrap(), table);
+    assert_eq!(std::fs::read(&model).unwrap(), written);
+    // The cells of seeds 3 and 4 still to run: only seed 4's, as one command each.
+    let jobs = String::from_utf8(ok(ivntr(&args("3..5", &["--jobs"]))).stdout).unwrap();
+    let lines: Vec<&str> = jobs.lines().collect();
+    assert_eq!(lines.len(), 1, "{jobs}");
+    assert!(
+        lines[0].starts_with("ivntr table --domains satellites --seeds 4 -n 2 --demos 20"),
+        "{jobs}"
+    );
+    assert!(
+        lines[0].contains("--baselines random") && lines[0].ends_with(d),
+        "{jobs}"
+    );
+    let collected = String::from_utf8(ok(ivntr(&["table", "--collect", d])).stdout).unwrap();
+    assert_eq!(collected, table);
+    refused(
+        &ivntr(&["table", "--domains", "satellites"]),
+        "needs -o DIR",
+    );
+    refused(&ivntr(&["table"]), "give run directories");
     std::fs::remove_dir_all(&dir).ok();
 }
