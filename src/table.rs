@@ -78,9 +78,19 @@ fn column(dir: &Path) -> Result<Column, Failure> {
     column_of(file.domain.clone(), &[file], &what)
 }
 
-/// The cell directory of a domain and seed under the table's directory.
+/// The cell directory of a domain (a bundled name or a spec file, by its stem) and seed
+/// under the table's directory.
 fn cell_dir(table: &Path, domain: &str, seed: u64) -> PathBuf {
-    table.join(domain).join(format!("seed{seed}"))
+    table.join(cell_name(domain)).join(format!("seed{seed}"))
+}
+
+/// A `--domains` entry as a directory name: `examples/rooms.ivn` is `rooms`.
+fn cell_name(domain: &str) -> String {
+    Path::new(domain)
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or(domain)
+        .to_string()
 }
 
 /// Whether the cell's run has finished its seed.
@@ -235,8 +245,17 @@ pub fn table_cmd(cmd: &TableCmd) -> Result<(), Failure> {
             }
             return Ok(());
         }
-        run_cells(cmd, &table, &seeds)?;
-        collect(&table, &cmd.domains)?
+        let failed = run_cells(cmd, &table, &seeds);
+        let names: Vec<String> = cmd.domains.iter().map(|d| cell_name(d)).collect();
+        match (collect(&table, &names), failed.is_empty()) {
+            (Ok(columns), true) => columns,
+            (Ok(columns), false) => {
+                print!("{}", render(&columns));
+                return Err(cells_failed(&failed));
+            }
+            (Err(_), false) => return Err(cells_failed(&failed)),
+            (Err(e), true) => return Err(e),
+        }
     } else {
         cmd.runs
             .iter()
@@ -254,9 +273,18 @@ pub fn table_cmd(cmd: &TableCmd) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The error of a table whose cells `failed`.
+fn cells_failed(failed: &[String]) -> Failure {
+    Failure::user(format!(
+        "cells failed: {}; run the same command again to retry them",
+        failed.join(", ")
+    ))
+}
+
 /// Runs every unfinished cell: `ivntr run DOMAIN --seeds S` into `DIR/DOMAIN/seedS`, resuming
-/// an interrupted one. A failing cell is reported and the others go on.
-fn run_cells(cmd: &TableCmd, table: &Path, seeds: &[u64]) -> Result<(), Failure> {
+/// an interrupted one. A failing cell is reported and the others go on; the failed ones are
+/// returned.
+fn run_cells(cmd: &TableCmd, table: &Path, seeds: &[u64]) -> Vec<String> {
     let mut failed = Vec::new();
     for d in &cmd.domains {
         for &s in seeds {
@@ -280,14 +308,7 @@ fn run_cells(cmd: &TableCmd, table: &Path, seeds: &[u64]) -> Result<(), Failure>
             }
         }
     }
-    if failed.is_empty() {
-        Ok(())
-    } else {
-        Err(Failure::user(format!(
-            "cells failed: {}; run the same command again to retry them",
-            failed.join(", ")
-        )))
-    }
+    failed
 }
 
 /// The command of one cell, as `--jobs` prints it: this table command for one domain and seed.
