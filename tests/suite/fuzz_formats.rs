@@ -30,6 +30,7 @@ const TARGETS: &[(&str, Harness)] = &[
     ("pool_manifest", harness::pool_manifest),
     ("safetensors", harness::safetensors),
     ("fd_plan", harness::fd_plan),
+    ("policy_manifest", harness::policy_manifest),
 ];
 
 fn fuzz_dir() -> PathBuf {
@@ -131,6 +132,16 @@ fn seeds_are_valid_inputs() {
             )
         });
     }
+    for p in &fx.policies {
+        let d = p.domain;
+        ivntr_learner::policy::policy_file::decode(
+            &fx.domains[d],
+            fx.sources[d],
+            p.manifest,
+            p.weights,
+        )
+        .unwrap_or_else(|e| panic!("fuzz/policies: {e}; train the policy again (docs/fuzzing.md)"));
+    }
     for p in &fx.pools {
         let d = p.domain;
         ivntr_learner::pool_file::read(&fx.domains[d], fx.sources[d], p.manifest, p.weights)
@@ -204,6 +215,13 @@ const JSON_TOKENS: &[&str] = &[
     "\"distinct\"",
     "\"samplers\"",
     "\"acceptor\"",
+    "\"node_dim\"",
+    "\"edge_dim\"",
+    "\"slots\"",
+    "\"depth\"",
+    "\"approach\"",
+    "\"gnn\"",
+    "\"transformer\"",
     "\"source\"",
     "\"quantified\"",
     "\"forall\"",
@@ -331,6 +349,11 @@ proptest! {
     #[test]
     fn mutated_fd_plans_never_panic(w in 0usize..64, muts in prop::collection::vec(mutation(), 1..6)) {
         mutated("fd_plan", w, &muts);
+    }
+
+    #[test]
+    fn mutated_policy_manifests_never_panic(w in 0usize..64, muts in prop::collection::vec(mutation(), 1..6)) {
+        mutated("policy_manifest", w, &muts);
     }
 
     #[test]
@@ -467,6 +490,22 @@ fn write_seeds() {
             &format!("{name}-pool.safetensors"),
             sel,
             p.weights,
+        );
+    }
+    for (k, p) in fx.policies.iter().enumerate() {
+        let n = fx.policies.len() as u8;
+        let name = ["satellites-gnn", "satellites-transformer"][k];
+        write(
+            "policy_manifest",
+            &format!("{name}.json"),
+            Some(b'0' + k as u8),
+            p.manifest.as_bytes(),
+        );
+        write(
+            "policy_manifest",
+            &format!("{name}-empty-weights.json"),
+            Some(b'0' + n + k as u8),
+            p.manifest.as_bytes(),
         );
     }
 }
