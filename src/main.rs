@@ -63,9 +63,10 @@ enum Command {
     /// operators and samplers; writes DIR/model.json, classifiers.safetensors,
     /// samplers.safetensors and domain.pddl. Plan with it: `ivntr eval --approach ivntr --model DIR`.
     Learn(learning::LearnCmd),
-    /// Train a Table I baseline policy from demonstrations (`--approach gnn`: a graph network
-    /// cloned from the demonstrated steps); writes DIR/policy.json and policy.safetensors. Plan
-    /// with it: `ivntr eval --approach gnn --policy DIR --model MODEL` (the model's samplers).
+    /// Train a Table I baseline from demonstrations (`--approach gnn` or `transformer`: a
+    /// network cloned from the demonstrated steps, DIR/policy.json and policy.safetensors, then
+    /// `ivntr eval --approach gnn --policy DIR --model MODEL`; `--approach grammar`: a model
+    /// directory learned from grammar predicates, `ivntr eval --approach grammar --model DIR`).
     Baseline(baseline::BaselineCmd),
     /// Export a learned model as PDDL: its domain and one problem per task, the init atoms
     /// given by the learned classifiers, for any PDDL planner.
@@ -75,7 +76,9 @@ enum Command {
     /// paper's and writes report.md and success.svg.
     Run(run::RunCmd),
     /// Table I from `ivntr run` directories (one per domain): each approach's mean train /
-    /// test success beside the paper's row.
+    /// test success and drop beside the paper's row; with `--domains D,... -o DIR`, runs or
+    /// reuses one cell per domain and seed first (`--jobs` lists them, `--collect DIR`
+    /// assembles them).
     Table(table::TableCmd),
     /// Benchmark task planning: our A* + LM-cut against Fast Downward on Blocks of growing size.
     Bench(bench::BenchCmd),

@@ -345,13 +345,15 @@ pub fn run_seed(
     let mut baselines = Vec::new();
     for b in &settings.baselines {
         let t = Instant::now();
-        let model = learned.model().clone();
+        // Random and the cloned policies shoot with the learned model's dummy operators and
+        // samplers; the Grammar baseline learns its own model.
+        let model = || learned.model().clone();
         let (mut approach, policy, own): (Box<dyn Approach + '_>, _, _) = match b {
-            Baseline::Random => (Box::new(Random::new(domain, model)), None, None),
+            Baseline::Random => (Box::new(Random::new(domain, model())), None, None),
             Baseline::Cloned(cfg) => {
                 let c = clone_behaviour(domain, &demos, cfg).map_err(SeedError::Training)?;
                 (
-                    Box::new(ClonedPolicy::new(domain, model, c.clone())),
+                    Box::new(ClonedPolicy::new(domain, model(), c.clone())),
                     Some(c),
                     None,
                 )
