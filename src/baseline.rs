@@ -121,12 +121,7 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
         cmd.output.display()
     );
     if cmd.json {
-        let bad = |e: serde_json::Error| Failure::user(format!("cannot encode the report: {e}"));
-        let mut v: serde_json::Value = serde_json::from_str(&files.manifest).map_err(bad)?;
-        if let Some(o) = v.as_object_mut() {
-            o.insert("seconds".into(), serde_json::json!(seconds));
-        }
-        println!("{}", serde_json::to_string_pretty(&v).map_err(bad)?);
+        print_report(&files.manifest, seconds)?;
     }
     Ok(())
 }
@@ -170,13 +165,19 @@ fn grammar_cmd(cmd: &BaselineCmd, src: &load::Source, domain: &Domain) -> Result
         cmd.output.display()
     );
     if cmd.json {
-        let bad = |e: serde_json::Error| Failure::user(format!("cannot encode the report: {e}"));
-        let mut v: serde_json::Value = serde_json::from_str(&files.manifest).map_err(bad)?;
-        if let Some(o) = v.as_object_mut() {
-            o.insert("seconds".into(), serde_json::json!(seconds));
-        }
-        println!("{}", serde_json::to_string_pretty(&v).map_err(bad)?);
+        print_report(&files.manifest, seconds)?;
     }
+    Ok(())
+}
+
+/// `--json`: the manifest as written, with the training time added.
+fn print_report(manifest: &str, seconds: f64) -> Result<(), Failure> {
+    let bad = |e: serde_json::Error| Failure::user(format!("cannot encode the report: {e}"));
+    let mut v: serde_json::Value = serde_json::from_str(manifest).map_err(bad)?;
+    if let Some(o) = v.as_object_mut() {
+        o.insert("seconds".into(), serde_json::json!(seconds));
+    }
+    println!("{}", serde_json::to_string_pretty(&v).map_err(bad)?);
     Ok(())
 }
 
