@@ -152,6 +152,19 @@ fn paper(domain: &str, approach: &str) -> (&'static str, Option<(f64, f64)>) {
     (name, figures)
 }
 
+/// A column's chart bars: per approach, ours (`gnn`) and, where Table I has it, the paper's
+/// (`gnn (paper)`).
+fn bars(c: &Column) -> Vec<(String, f64, f64)> {
+    let mut out = Vec::new();
+    for (a, train, test) in &c.ours {
+        out.push((a.clone(), *train, *test));
+        if let Some((pa, pb)) = paper(&c.domain, a).1 {
+            out.push((format!("{a} (paper)"), pa, pb));
+        }
+    }
+    out
+}
+
 /// The table as markdown.
 fn render(columns: &[Column]) -> String {
     let mut approaches: Vec<String> = Vec::new();
@@ -263,11 +276,18 @@ pub fn table_cmd(cmd: &TableCmd) -> Result<(), Failure> {
             .collect::<Result<Vec<_>, _>>()?
     };
     let md = render(&columns);
-    // A table of cells is kept beside them; one of run directories only printed.
+    // A table of cells is kept beside them, with a chart per domain; one of run directories
+    // only printed.
     if cmd.runs.is_empty()
         && let Some(table) = cmd.collect.as_ref().or(cmd.run.output.as_ref())
     {
         crate::fail::write_atomic(&table.join("table.md"), md.as_bytes())?;
+        for c in &columns {
+            let title = format!("{}: mean success (%), ours and Table I's", c.domain);
+            let svg = crate::chart::success_chart(&title, &bars(c)).map_err(Failure::user)?;
+            let name = format!("table-{}.svg", c.domain);
+            crate::fail::write_atomic(&table.join(name), svg.as_bytes())?;
+        }
     }
     print!("{md}");
     Ok(())

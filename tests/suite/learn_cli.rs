@@ -620,6 +620,15 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
         std::fs::read_to_string(dir.join("table.md")).unwrap(),
         table
     );
+    let svg = std::fs::read_to_string(dir.join("table-satellites.svg"))
+        .unwrap()
+        .replace('\n', "");
+    for label in ["ivntr", "ivntr (paper)", "random", "random (paper)"] {
+        assert!(
+            svg.contains(&format!(">{label}<")),
+            "{label} missing from the chart"
+        );
+    }
     // Asked again, the finished cell is kept: the same table, the model not rewritten.
     let again = ok(ivntr(&args("3", &[])));
     assert!(String::from_utf8_lossy(&again.stderr).contains("finished earlier, kept"));
