@@ -87,8 +87,8 @@ pub struct Walked {
 /// The sampled states and the groundings refused in them.
 #[derive(Clone, Debug, Default)]
 pub struct Feasibility {
-    /// Demonstration states, then the states the walks ended in, then the states the walks
-    /// passed through ([`Walked`]). Refused groundings are tried in the first two groups only.
+    /// Demonstration states, then the states the walks passed through ([`Walked`]), walk by
+    /// walk. Refused groundings are tried in every one.
     pub states: Vec<State>,
     /// The true atoms of every choice of selection (given predicates, then the pool's) in each
     /// state; filled in by the caller, which evaluates the classifiers.
@@ -214,7 +214,6 @@ pub fn refused_groundings(
     let controllers = Controllers::new(domain, demos);
     let mut machine = Machine::new(domain);
     let mut out = Feasibility::default();
-    let mut walked = Vec::new();
     // Per walk: its steps, as (controller, objects, state after).
     let mut steps: Vec<Vec<(usize, Vec<ObjId>, State)>> = Vec::new();
     for &(d, i) in &chosen {
@@ -247,13 +246,28 @@ pub fn refused_groundings(
                 None => break,
             }
         }
-        if state.data != start.data {
-            walked.push(state);
-        }
         steps.push(path);
         out.states.push(start);
     }
-    out.states.extend(walked);
+    for (start, path) in steps.into_iter().enumerate() {
+        let mut before = start;
+        for (controller, objects, state) in path {
+            let after = out.states.len();
+            out.states.push(state);
+            out.walked.push(Walked {
+                before,
+                controller,
+                objects,
+                after,
+            });
+            before = after;
+        }
+    }
+    // Refusals are tried in every state a walk passed through, not only where it ended: the
+    // state a demonstrator avoids is often a step or two into a walk (an item fed and scanned
+    // while another waits at the pusher), and the walk's later random steps leave it again
+    // (Conveyor: with the walks' ends alone, seed 15's sample held no state where advancing
+    // onto the occupied pusher is refused, and selection left out "pusher free").
     for (si, state) in out.states.iter().enumerate() {
         for (c, objects) in controllers.groundings(domain, state) {
             out.tried += 1;
@@ -277,23 +291,6 @@ pub fn refused_groundings(
                     objects,
                 });
             }
-        }
-    }
-    // The walks' states go last, so that refused groundings are tried in the same states as
-    // before the steps were kept (a walk's last state is thus stored twice: among the walks'
-    // ends above, and here).
-    for (start, path) in steps.into_iter().enumerate() {
-        let mut before = start;
-        for (controller, objects, state) in path {
-            let after = out.states.len();
-            out.states.push(state);
-            out.walked.push(Walked {
-                before,
-                controller,
-                objects,
-                after,
-            });
-            before = after;
         }
     }
     Ok(out)
