@@ -20,6 +20,9 @@ pub enum BaselineArg {
     /// A transformer encoder over the graph's tokens, cloned from the demonstrations
     /// (reference `transformer_nsrt_policy`).
     Transformer,
+    /// A first-order state autoencoder's latent predicates (Asai 2019) as the global feature
+    /// of a GNN cloned from the demonstrations (reference `fosae_policy`).
+    Fosae,
     /// Predicates from a feature grammar (Silver et al., AAAI'23), selected and learned from
     /// as `ivntr learn` does: writes a model directory (`--approach grammar --model DIR`).
     Grammar,
@@ -73,6 +76,7 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
     let (demos, _) = crate::invent::read_demos(&domain, &cmd.demos, cmd.max_demos)?;
     let arch = match cmd.approach {
         BaselineArg::Gnn => Architecture::Gnn,
+        BaselineArg::Fosae => Architecture::Fosae,
         _ => Architecture::Transformer,
     };
     let mut cfg = CloneConfig::new(arch, cmd.seed);
@@ -107,8 +111,19 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
         cmd.force,
     )?;
     let r = &cloned.report;
+    let sae = match (&cloned.sae, &r.sae) {
+        (Some(a), Some(t)) => format!(
+            " and {} latent bits ({} units of {}, reconstruction loss {:.4}, {:.1}% of the bits change from one state to the next)",
+            a.sizes().latent(),
+            a.sizes().units,
+            a.sizes().predicates,
+            t.loss,
+            100.0 * t.bit_changes
+        ),
+        _ => String::new(),
+    };
     eprintln!(
-        "{}: {} (L = {}) on {} examples ({} held out), {} steps; kept step {}, held-out loss {:.4}, controller accuracy {:.1}%; {seconds:.1} s → {}",
+        "{}: {} (L = {}{sae}) on {} examples ({} held out), {} steps; kept step {}, held-out loss {:.4}, controller accuracy {:.1}%; {seconds:.1} s → {}",
         domain.name,
         arch.name(),
         cloned.net.sizes().hidden,
@@ -131,7 +146,7 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
 fn grammar_cmd(cmd: &BaselineCmd, src: &load::Source, domain: &Domain) -> Result<(), Failure> {
     if cmd.steps.is_some() || cmd.batch.is_some() || cmd.hidden.is_some() {
         return Err(Failure::user(
-            "--steps, --batch and --hidden size the GNN and Transformer; the grammar trains no network",
+            "--steps, --batch and --hidden size the GNN, Transformer and FOSAE; the grammar trains no network",
         ));
     }
     crate::output::check_replaceable(&cmd.output, crate::output::Kind::Model, cmd.force)?;
@@ -194,7 +209,7 @@ pub fn load_policy(
         .map_err(|_| Failure::user(format!("`{}` is not UTF-8", dir.join(FILES[0]).display())))?;
     let cloned = policy_file::decode(domain, &src.text, &manifest, &read(FILES[1])?)
         .map_err(|e| Failure::user(format!("`{}`: {e}", dir.display())))?;
-    let found = cloned.net.architecture();
+    let found = cloned.architecture();
     if found != arch {
         return Err(Failure::user(format!(
             "`{}` holds a {} policy, not a {} one",

@@ -95,16 +95,17 @@ pub fn eval_seed(seed: u64) -> Result<u64, Failure> {
 #[derive(clap::Args, Debug, Clone)]
 pub struct PlanArgs {
     /// The approach: `oracle` (the spec's reference abstraction), `ivntr` (a learned model,
-    /// with --model), `random` (shooting with the model's samplers, with --model), `gnn`
-    /// or `transformer` (shooting with a trained policy, --policy, and the model's samplers,
-    /// --model).
+    /// with --model), `random` (shooting with the model's samplers, with --model), `gnn`,
+    /// `transformer` or `fosae` (shooting with a trained policy, --policy, and the model's
+    /// samplers, --model).
     #[arg(long, value_enum, default_value_t = ApproachArg::Oracle)]
     pub approach: ApproachArg,
-    /// With `--approach ivntr`, `random`, `gnn` or `transformer`: the model directory written
-    /// by `ivntr learn`.
+    /// With `--approach ivntr`, `grammar`, `random`, `gnn`, `transformer` or `fosae`: the model
+    /// directory written by `ivntr learn`.
     #[arg(long)]
     pub model: Option<std::path::PathBuf>,
-    /// With `--approach gnn` or `transformer`: the policy directory written by `ivntr baseline`.
+    /// With `--approach gnn`, `transformer` or `fosae`: the policy directory written by `ivntr
+    /// baseline`.
     #[arg(long)]
     pub policy: Option<std::path::PathBuf>,
     /// Seconds per task (default: the spec's `plan { timeout }`).
@@ -160,6 +161,9 @@ pub enum ApproachArg {
     /// As `gnn`, with a transformer encoder (`ivntr baseline --approach transformer`): the
     /// Table I Transformer baseline.
     Transformer,
+    /// As `gnn`, with a first-order state autoencoder's latent bits as the graph's global
+    /// feature (`ivntr baseline --approach fosae`): the Table I FOSAE baseline.
+    Fosae,
     /// A model learned from grammar predicates (`--model DIR`, from `ivntr baseline --approach
     /// grammar`), planned with exactly as `ivntr`: the Table I Grammar baseline.
     Grammar,
@@ -174,6 +178,7 @@ impl ApproachArg {
             ApproachArg::Random => "random",
             ApproachArg::Gnn => "gnn",
             ApproachArg::Transformer => "transformer",
+            ApproachArg::Fosae => "fosae",
             ApproachArg::Grammar => "grammar",
         }
     }
@@ -219,10 +224,13 @@ impl PlanArgs {
         src: &load::Source,
         domain: &'d Domain,
     ) -> Result<Box<dyn Approach + 'd>, Failure> {
-        let cloned = matches!(self.approach, ApproachArg::Gnn | ApproachArg::Transformer);
+        let cloned = matches!(
+            self.approach,
+            ApproachArg::Gnn | ApproachArg::Transformer | ApproachArg::Fosae
+        );
         if self.policy.is_some() && !cloned {
             return Err(Failure::user(
-                "--policy is only used with --approach gnn or transformer",
+                "--policy is only used with --approach gnn, transformer or fosae",
             ));
         }
         match (self.approach, &self.model) {
@@ -234,17 +242,17 @@ impl PlanArgs {
                 let model = crate::learning::load_model(src, domain, dir)?;
                 Ok(Box::new(ivntr_learner::random::Random::new(domain, model)))
             }
-            (a @ (ApproachArg::Gnn | ApproachArg::Transformer), Some(dir)) => {
+            (a @ (ApproachArg::Gnn | ApproachArg::Transformer | ApproachArg::Fosae), Some(dir)) => {
                 let Some(policy) = &self.policy else {
                     return Err(Failure::user(format!(
                         "--approach {0} needs --policy DIR (from `ivntr baseline --approach {0}`)",
                         a.name()
                     )));
                 };
-                let arch = if a == ApproachArg::Gnn {
-                    Architecture::Gnn
-                } else {
-                    Architecture::Transformer
+                let arch = match a {
+                    ApproachArg::Gnn => Architecture::Gnn,
+                    ApproachArg::Fosae => Architecture::Fosae,
+                    _ => Architecture::Transformer,
                 };
                 let cloned = crate::baseline::load_policy(src, domain, policy, arch)?;
                 let model = crate::learning::load_model(src, domain, dir)?;
@@ -255,14 +263,15 @@ impl PlanArgs {
                 | ApproachArg::Grammar
                 | ApproachArg::Random
                 | ApproachArg::Gnn
-                | ApproachArg::Transformer),
+                | ApproachArg::Transformer
+                | ApproachArg::Fosae),
                 None,
             ) => Err(Failure::user(format!(
                 "--approach {} needs --model DIR (from `ivntr learn`)",
                 a.name()
             ))),
             (ApproachArg::Oracle, Some(_)) => Err(Failure::user(
-                "--model is only used with --approach ivntr, grammar, random, gnn or transformer",
+                "--model is only used with --approach ivntr, grammar, random, gnn, transformer or fosae",
             )),
             (ApproachArg::Oracle, None) => Ok(Box::new(Oracle::new(domain))),
         }
@@ -499,7 +508,9 @@ pub fn eval_cmd(cmd: &EvalCmd) -> Result<(), Failure> {
             med,
             max
         );
-        let approach = match &args.model {
+        // The replay names everything the failure depends on: the approach's files and the
+        // budget it planned under.
+        let mut approach = match &args.model {
             Some(m) if args.approach != ApproachArg::Oracle => {
                 format!(
                     " --approach {} --model {}",
@@ -509,6 +520,12 @@ pub fn eval_cmd(cmd: &EvalCmd) -> Result<(), Failure> {
             }
             _ => String::new(),
         };
+        if let Some(p) = &args.policy {
+            approach.push_str(&format!(" --policy {}", p.display()));
+        }
+        if let Some(b) = &args.budget {
+            approach.push_str(&format!(" --budget {b}"));
+        }
         for (i, o) in failures {
             println!(
                 "  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -n {n} -o t.json && ivntr plan {spec} --tasks t.json --task {i} --seed {seed}{approach})",

@@ -67,12 +67,12 @@ pub struct RunArgs {
     #[arg(long, value_name = "nodes:N,samples:M")]
     pub budget: Option<String>,
     /// Table I baselines to evaluate beside the learned model on the same tasks, with its
-    /// samplers: `random`, `gnn`, `transformer` (cloned from the seed's demonstrations; their
-    /// policies are kept in `gnn-seedS/`, `transformer-seedS/`), `grammar` (its own model,
-    /// kept in `grammar-seedS/`), comma-separated.
+    /// samplers: `random`, `gnn`, `transformer`, `fosae` (cloned from the seed's
+    /// demonstrations; their policies are kept in `gnn-seedS/`, `transformer-seedS/`,
+    /// `fosae-seedS/`), `grammar` (its own model, kept in `grammar-seedS/`), comma-separated.
     #[arg(long, value_enum, value_delimiter = ',')]
     pub baselines: Vec<BaselineArg>,
-    /// Training steps of the GNN and Transformer baselines [default: 2000].
+    /// Training steps of the GNN, Transformer and FOSAE policies [default: 2000].
     #[arg(long, value_name = "N")]
     pub gnn_steps: Option<usize>,
     /// Continue the run in the output directory: keep the seeds that finished, compute the
@@ -99,6 +99,9 @@ pub enum BaselineArg {
     Gnn,
     /// A Transformer cloned from the seed's demonstrations, shooting with the model's samplers.
     Transformer,
+    /// A state autoencoder's latent predicates as a cloned GNN's global feature, shooting with
+    /// the model's samplers.
+    Fosae,
     /// Predicates from a feature grammar, selected and learned from as IVNTR's (its model is
     /// kept in `grammar-seedS/`).
     Grammar,
@@ -110,6 +113,7 @@ impl BaselineArg {
             BaselineArg::Random => "random",
             BaselineArg::Gnn => "gnn",
             BaselineArg::Transformer => "transformer",
+            BaselineArg::Fosae => "fosae",
             BaselineArg::Grammar => "grammar",
         }
     }
@@ -370,11 +374,11 @@ fn run_seed(
             .map(|b| match b {
                 BaselineArg::Random => Baseline::Random,
                 BaselineArg::Grammar => Baseline::Grammar(Default::default()),
-                BaselineArg::Gnn | BaselineArg::Transformer => {
-                    let arch = if *b == BaselineArg::Gnn {
-                        Architecture::Gnn
-                    } else {
-                        Architecture::Transformer
+                BaselineArg::Gnn | BaselineArg::Transformer | BaselineArg::Fosae => {
+                    let arch = match b {
+                        BaselineArg::Gnn => Architecture::Gnn,
+                        BaselineArg::Fosae => Architecture::Fosae,
+                        _ => Architecture::Transformer,
                     };
                     let base = CloneConfig::new(arch, seed);
                     Baseline::Cloned(CloneConfig {

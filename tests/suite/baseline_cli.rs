@@ -1,6 +1,6 @@
-//! `ivntr baseline --approach gnn` and `--approach gnn` end to end on a small policy: the
-//! policy directory is deterministic, shooting with it is reproducible under a sample budget,
-//! and a missing flag, a policy of another spec, a tampered manifest or truncated weights are
+//! `ivntr baseline --approach gnn|transformer|fosae` and `--approach gnn` end to end on a
+//! small policy: the policy directory is deterministic, shooting with it is reproducible under
+//! a sample budget, and a missing flag, a policy of another spec, a tampered manifest or truncated weights are
 //! refused with a message.
 
 use crate::support::{SMALL, run as ivntr, run_ok};
@@ -131,6 +131,33 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
         "holds a gnn policy, not a transformer one",
     );
 
+    // FOSAE: the autoencoder's sizes in the manifest, its bits in the global row; it shoots
+    // under its own name, and a GNN policy is not one (nor the other way round).
+    let fo = dir.join("fosae");
+    let printed = train_as("fosae", "satellites", &demos, &fo);
+    let f: serde_json::Value = serde_json::from_slice(&printed.stdout).expect("json");
+    assert_eq!(f["approach"], "fosae");
+    assert_eq!(f["sae"]["units"].as_u64(), Some(8), "{f}");
+    assert!(f["training"]["sae"]["loss"].as_f64().is_some(), "{f}");
+    assert_eq!(
+        f["global_dim"].as_u64().unwrap(),
+        v["global_dim"].as_u64().unwrap() + 64
+    );
+    let e: serde_json::Value =
+        serde_json::from_slice(&run_ok_out(eval_as("fosae", &fo, &model)).stdout).expect("json");
+    assert_eq!(
+        (e["approach"].as_str(), e["tasks"].as_u64()),
+        (Some("fosae"), Some(2))
+    );
+    refused(
+        &eval_as("fosae", &a, &model),
+        "holds a gnn policy, not a fosae one",
+    );
+    refused(
+        &eval_as("gnn", &fo, &model),
+        "holds a fosae policy, not a gnn one",
+    );
+
     // Flags.
     let base = ["eval", "satellites", "--dist", "train", "--approach"];
     let m = model.to_str().unwrap();
@@ -145,7 +172,7 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
     );
     refused(
         &ivntr(&[&base[..], &["ivntr", "--model", m, "--policy", p]].concat()),
-        "--policy is only used with --approach gnn or transformer",
+        "--policy is only used with --approach gnn, transformer or fosae",
     );
 
     // A policy of another spec.

@@ -108,6 +108,12 @@ impl GraphLayout {
         }
     }
 
+    /// Width of the part of a node row that describes the state (type, raw features, the
+    /// given unary atoms that hold); the goal's unary atoms follow it.
+    pub fn state_width(&self) -> usize {
+        self.types + self.raw_width + self.unary.len()
+    }
+
     /// The graph of `state` with `goal` (atoms in the spec's predicate ids).
     pub fn encode(
         &self,

@@ -13,6 +13,7 @@
 //! is tried first. The ranking is deterministic, so shots differ only in the samplers' draws.
 
 pub mod batch;
+pub mod fosae;
 pub mod gnn;
 pub mod graph;
 mod layers;
@@ -43,6 +44,9 @@ pub enum Architecture {
     Gnn,
     /// A transformer encoder over node, edge and global tokens.
     Transformer,
+    /// The GNN with a first-order state autoencoder's latent bits as its global feature
+    /// ([`fosae`]).
+    Fosae,
 }
 
 impl Architecture {
@@ -51,20 +55,25 @@ impl Architecture {
         match self {
             Architecture::Gnn => "gnn",
             Architecture::Transformer => "transformer",
+            Architecture::Fosae => "fosae",
         }
     }
 
     /// The architecture `--approach` calls `name`.
     pub fn from_name(name: &str) -> Option<Self> {
-        [Architecture::Gnn, Architecture::Transformer]
-            .into_iter()
-            .find(|a| a.name() == name)
+        [
+            Architecture::Gnn,
+            Architecture::Transformer,
+            Architecture::Fosae,
+        ]
+        .into_iter()
+        .find(|a| a.name() == name)
     }
 
     /// Its default depth: message passes (the reference's 3) or encoder layers (its 2).
     pub fn default_depth(self) -> usize {
         match self {
-            Architecture::Gnn => 3,
+            Architecture::Gnn | Architecture::Fosae => 3,
             Architecture::Transformer => 2,
         }
     }
@@ -80,14 +89,16 @@ pub enum Network {
 }
 
 impl Network {
-    /// Seeded initial weights.
+    /// Seeded initial weights (FOSAE's policy is a GNN).
     pub fn new(arch: Architecture, rng: &mut Rng, sizes: NetSizes) -> Result<Self, Error> {
         Ok(match arch {
-            Architecture::Gnn => Network::Gnn(Box::new(gnn::Net::new(rng, sizes)?)),
+            Architecture::Gnn | Architecture::Fosae => {
+                Network::Gnn(Box::new(gnn::Net::new(rng, sizes)?))
+            }
             Architecture::Transformer => Network::Transformer(transformer::Net::new(rng, sizes)?),
         })
     }
-    /// Its architecture.
+    /// Its architecture (a FOSAE policy's network is a GNN: see [`Cloned::architecture`]).
     pub fn architecture(&self) -> Architecture {
         match self {
             Network::Gnn(_) => Architecture::Gnn,
@@ -136,7 +147,9 @@ impl Network {
         sizes: NetSizes,
     ) -> Result<Self, WeightsError> {
         Ok(match arch {
-            Architecture::Gnn => Network::Gnn(Box::new(gnn::Net::load(file, sizes)?)),
+            Architecture::Gnn | Architecture::Fosae => {
+                Network::Gnn(Box::new(gnn::Net::load(file, sizes)?))
+            }
             Architecture::Transformer => Network::Transformer(transformer::Net::load(file, sizes)?),
         })
     }
@@ -188,7 +201,7 @@ impl<'a> NetworkPolicy<'a> {
             .layout
             .encode(&mut self.machine, state, self.goal)?;
         self.machine.refuel();
-        let graph = self.cloned.normalised(&graph);
+        let graph = self.cloned.input(&graph).map_err(net_err)?;
         let batch = Batch::new(&[&graph], self.cloned.net.sizes()).map_err(net_err)?;
         let (nodes, global) = self.cloned.net.forward(&batch).map_err(net_err)?;
         let nodes = candle_nn::ops::sigmoid(&nodes)
@@ -252,7 +265,7 @@ impl<'d> ClonedPolicy<'d> {
 
 impl Approach for ClonedPolicy<'_> {
     fn name(&self) -> &'static str {
-        self.cloned.net.architecture().name()
+        self.cloned.architecture().name()
     }
 
     fn solve(

@@ -15,6 +15,7 @@
 //! read off the data rather than named per domain ([`hidden_for`]).
 
 use super::batch::{Batch, NetSizes};
+use super::fosae::{Sae, SaeConfig, SaeReport};
 use super::graph::{Graph, GraphLayout};
 use super::{Architecture, Network};
 use crate::classifier::Error;
@@ -46,6 +47,8 @@ pub struct CloneConfig {
     pub val_every: usize,
     /// Seed of the initial weights and the mini-batches.
     pub seed: u64,
+    /// The state autoencoder, trained first (FOSAE only).
+    pub sae: SaeConfig,
 }
 
 impl CloneConfig {
@@ -60,6 +63,7 @@ impl CloneConfig {
             lr: 1e-3,
             val_every: 50,
             seed,
+            sae: SaeConfig::default(),
         }
     }
 }
@@ -115,6 +119,8 @@ pub struct Cloned {
     pub normaliser: Normaliser,
     /// The network.
     pub net: Network,
+    /// FOSAE's state autoencoder, whose latent bits extend each graph's global row.
+    pub sae: Option<Sae>,
     /// How training went.
     pub report: CloneReport,
 }
@@ -136,15 +142,31 @@ pub struct CloneReport {
     pub loss: f64,
     /// Held-out accuracy of the controller (argmax of the global logits), in [0, 1].
     pub controller_accuracy: f64,
+    /// How the state autoencoder's training went (FOSAE only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sae: Option<SaeReport>,
 }
 
 impl Cloned {
-    /// `graph` with its node rows normalised.
-    pub fn normalised(&self, graph: &Graph) -> Graph {
-        Graph {
+    /// Which baseline it is.
+    pub fn architecture(&self) -> Architecture {
+        match self.sae {
+            Some(_) => Architecture::Fosae,
+            None => self.net.architecture(),
+        }
+    }
+
+    /// `graph` as the network reads it: node rows normalised, and with an autoencoder, its
+    /// latent bits appended to the global row.
+    pub fn input(&self, graph: &Graph) -> Result<Graph, Error> {
+        let mut g = Graph {
             node_rows: self.normaliser.apply(&graph.node_rows),
             ..graph.clone()
+        };
+        if let Some(sae) = &self.sae {
+            g.global_row.extend(sae.latents(&g.node_rows, g.nodes)?);
         }
+        Ok(g)
     }
 }
 
@@ -187,7 +209,7 @@ fn loss(net: &Network, examples: &[&Example]) -> Result<(Tensor, usize), Error> 
     Ok((l, right))
 }
 
-/// Trains the GNN on the steps of `demos`.
+/// Trains the policy (for FOSAE, the autoencoder first) on the steps of `demos`.
 pub fn clone_behaviour(
     domain: &Domain,
     demos: &[Demo],
@@ -212,11 +234,36 @@ pub fn clone_behaviour(
     for e in &mut all {
         e.graph.node_rows = normaliser.apply(&e.graph.node_rows);
     }
+    // FOSAE: the autoencoder learns from the training states, then every graph carries its
+    // latent bits in the global row.
+    let sae = match cfg.architecture {
+        Architecture::Fosae => {
+            let states: Vec<(&[f32], usize)> = all[held..]
+                .iter()
+                .map(|e| (e.graph.node_rows.as_slice(), e.graph.nodes))
+                .collect();
+            let (sae, report) = super::fosae::train(
+                &states,
+                layout.node_dim,
+                layout.state_width(),
+                layout.slots,
+                &cfg.sae,
+                cfg.seed,
+            )?;
+            for e in &mut all {
+                let z = sae.latents(&e.graph.node_rows, e.graph.nodes)?;
+                e.graph.global_row.extend(z);
+            }
+            Some((sae, report))
+        }
+        _ => None,
+    };
+    let latent = sae.as_ref().map_or(0, |(s, _)| s.sizes().latent());
     let (val, train) = all.split_at(held);
     let sizes = NetSizes {
         node_dim: layout.node_dim,
         edge_dim: layout.edge_dim,
-        global_dim: layout.global_dim,
+        global_dim: layout.global_dim + latent,
         slots: layout.slots,
         controllers: layout.controllers,
         hidden: cfg.hidden.unwrap_or_else(|| hidden_for(&layout)).max(1),
@@ -265,10 +312,12 @@ pub fn clone_behaviour(
         Some(b) => b,
         None => (last, cfg.steps, 0, net.snapshot()?),
     };
+    let (sae, sae_report) = sae.unzip();
     Ok(Cloned {
         layout,
         normaliser,
         net,
+        sae,
         report: CloneReport {
             examples: train.len(),
             validation: val.len(),
@@ -281,6 +330,7 @@ pub fn clone_behaviour(
             } else {
                 right as f64 / val.len() as f64
             },
+            sae: sae_report,
         },
     })
 }

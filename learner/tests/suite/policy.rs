@@ -1,6 +1,6 @@
-//! The GNN and Transformer baselines' behaviour cloning: deterministic, better than chance at
-//! naming the demonstrated controller on held-out steps (GNN), and their files round-trip to
-//! the same rankings.
+//! The GNN, Transformer and FOSAE baselines' behaviour cloning: deterministic, better than
+//! chance at naming the demonstrated controller on held-out steps (GNN), and their files
+//! round-trip to the same rankings.
 
 use crate::common::{demos, domain};
 use ivntr_compiler::eval::Rng;
@@ -120,6 +120,93 @@ fn a_transformer_policy_is_deterministic_and_round_trips() {
     assert!(clone_behaviour(&d, &demos, &bad).is_err());
 }
 
+/// FOSAE: the autoencoder trains first and deterministically, its latent bits vary between
+/// states (they say something about them), extend the global row the GNN reads, are read for
+/// states with more objects than any training state, and the policy round-trips; a manifest
+/// without its autoencoder, or a GNN's with one, is refused.
+#[test]
+fn a_fosae_policy_reads_latent_bits_and_round_trips() {
+    use ivntr_learner::policy::fosae::SaeConfig;
+    let d = domain("satellites");
+    let demos = demos(&d, 20);
+    let cfg = CloneConfig {
+        hidden: Some(16),
+        steps: 20,
+        batch: 16,
+        sae: SaeConfig {
+            steps: 200,
+            ..SaeConfig::default()
+        },
+        ..CloneConfig::new(Architecture::Fosae, 2)
+    };
+    let text = "spec";
+    let files = |c: &Cloned| policy_file::encode(&d, c, text, 2).expect("encodes");
+    let a = clone_behaviour(&d, &demos, &cfg).expect("trains");
+    let b = clone_behaviour(&d, &demos, &cfg).expect("trains");
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.weights, fb.weights, "same seed, same weights");
+    assert_eq!(fa.manifest, fb.manifest);
+    assert_eq!(a.architecture(), Architecture::Fosae);
+    let v: serde_json::Value = serde_json::from_str(&fa.manifest).expect("json");
+    assert_eq!(v["approach"], "fosae");
+    let sae = a.sae.as_ref().expect("an autoencoder");
+    let latent = sae.sizes().latent();
+    assert_eq!(latent, 64, "8 units of 8 bits");
+    assert_eq!(
+        v["global_dim"].as_u64(),
+        Some((a.layout.global_dim + latent) as u64)
+    );
+    let report = a.report.sae.as_ref().expect("its report");
+    assert!(report.loss.is_finite());
+    assert!(
+        report.bit_changes > 0.0,
+        "the latents never change from one state to the next: {report:?}"
+    );
+
+    // The network's input: the graph's global row, then the bits.
+    let mut machine = ivntr_compiler::eval::Machine::new(&d);
+    let demo = &demos[1];
+    let state = &demo.states[1];
+    let graph = a
+        .layout
+        .encode(&mut machine, state, &demo.task.goal)
+        .expect("encodes");
+    let input = a.input(&graph).expect("reads");
+    assert_eq!(input.global_row.len(), a.layout.global_dim + latent);
+    assert!(
+        input.global_row[a.layout.global_dim..]
+            .iter()
+            .all(|&x| x == 0.0 || x == 1.0)
+    );
+    // Twice the objects of the state: more than any training state has.
+    let rows = [input.node_rows.clone(), input.node_rows.clone()].concat();
+    let bits = sae
+        .latents(&rows, 2 * graph.nodes)
+        .expect("any number of objects");
+    assert_eq!(bits.len(), latent);
+
+    let back = policy_file::decode(&d, text, &fa.manifest, &fa.weights).expect("decodes");
+    assert_eq!(back.architecture(), Architecture::Fosae);
+    let ops = SpecAbstraction::oracle_operators(&d);
+    let cands = candidates(&mut SpecAbstraction::new(&d), &ops, state).expect("candidates");
+    let scores = |c: &Cloned| {
+        NetworkPolicy::new(&d, c, &ops, &demo.task.goal)
+            .scores(state, &cands)
+            .expect("scores")
+    };
+    assert_eq!(scores(&a), scores(&back));
+
+    let mut without = v.clone();
+    without.as_object_mut().unwrap().remove("sae");
+    let Err(err) = policy_file::decode(&d, text, &without.to_string(), &fa.weights) else {
+        panic!("a fosae policy without its autoencoder is read");
+    };
+    assert!(err.to_string().contains("sae"), "{err}");
+    let mut gnn = v.clone();
+    gnn["approach"] = "gnn".into();
+    assert!(policy_file::decode(&d, text, &gnn.to_string(), &fa.weights).is_err());
+}
+
 /// Mutated policy files (bytes flipped, truncated, fields swapped) are refused or read, never
 /// a panic: the loader checks everything before candle sees it.
 #[test]
@@ -128,7 +215,11 @@ fn mutated_policy_files_never_panic() {
     let d = domain("satellites");
     let demos = demos(&d, 5);
     let text = "spec";
-    for arch in [Architecture::Gnn, Architecture::Transformer] {
+    for arch in [
+        Architecture::Gnn,
+        Architecture::Transformer,
+        Architecture::Fosae,
+    ] {
         let cfg = CloneConfig {
             hidden: Some(8),
             steps: 2,
