@@ -371,7 +371,7 @@ fn run_reports_the_table_row_and_writes_the_report() {
         "--binary-steps",
         "100",
         "--baselines",
-        "random,gnn,grammar",
+        "random,gnn,fosae,grammar",
         "--gnn-steps",
         "20",
         "-o",
@@ -384,9 +384,10 @@ fn run_reports_the_table_row_and_writes_the_report() {
     let means: Vec<&str> = (v["baselines"].as_array().unwrap().iter())
         .map(|b| b["approach"].as_str().unwrap())
         .collect();
-    assert_eq!(means, ["random", "gnn", "grammar"]);
+    assert_eq!(means, ["random", "gnn", "fosae", "grammar"]);
     assert_eq!(v["baselines"][1]["paper"]["test"], 0.06);
-    assert_eq!(v["baselines"][2]["paper"]["test"], 0.0);
+    assert_eq!(v["baselines"][2]["paper"]["test"], 0.348);
+    assert_eq!(v["baselines"][3]["paper"]["test"], 0.0);
     let seeds = v["seeds"].as_array().unwrap();
     assert_eq!(seeds.len(), 1);
     let row = &seeds[0];
@@ -425,7 +426,7 @@ fn run_reports_the_table_row_and_writes_the_report() {
         .as_array()
         .unwrap()
         .iter()
-        .zip(["random", "gnn", "grammar"])
+        .zip(["random", "gnn", "fosae", "grammar"])
     {
         assert_eq!(b["approach"], name, "{b}");
         for d in ["train", "test"] {
@@ -438,6 +439,21 @@ fn run_reports_the_table_row_and_writes_the_report() {
     let policy: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("gnn-seed3/policy.json")).unwrap()).unwrap();
     assert_eq!(policy["training"]["steps"], 20);
+    let fosae: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("fosae-seed3/policy.json")).unwrap())
+            .unwrap();
+    assert_eq!(fosae["approach"], "fosae");
+    // Train success far below the oracle's on the same tasks is the learned abstraction's
+    // failure, and the run says so exactly then.
+    let percent = |n: &serde_json::Value| 100.0 * n.as_f64().unwrap() / 2.0;
+    let far = percent(&row["train"]["solved"]) + ivntr_learner::pipeline::FAR_BELOW
+        < percent(&row["oracle_train_solved"]);
+    let warned = (row["advice"].as_array().unwrap().iter()).any(|a| {
+        a.as_str()
+            .unwrap()
+            .contains("of train tasks where the oracle solves")
+    });
+    assert_eq!(far, warned, "{row}");
     // The Grammar baseline's own model, a model directory like the learned one.
     let grammar: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join("grammar-seed3/model.json")).unwrap())
@@ -517,6 +533,50 @@ fn run_reports_the_table_row_and_writes_the_report() {
 /// Same seed, same model bytes: alone with one thread, or with two threads while another
 /// learner loads the machine. No decision of learning reads a clock (selection counts expanded
 /// nodes), and every network's initialisation and mini-batches have their own seeded stream.
+/// With no candidate vectors at all the learned model has only the given predicates and plans
+/// nothing, while the oracle solves the same train tasks: `ivntr run` says the learned
+/// abstraction is what fails (in the report's advice).
+#[test]
+fn run_warns_when_train_success_is_far_below_the_oracles() {
+    let dir = std::env::temp_dir().join(format!("ivntr-run-far-{}", std::process::id()));
+    let out = ok(ivntr(&[
+        "run",
+        "satellites",
+        "--seeds",
+        "0",
+        "--demos",
+        "10",
+        "-n",
+        "2",
+        "--unary-budget",
+        "0",
+        "--binary-budget",
+        "0",
+        "--budget",
+        "nodes:300,samples:300",
+        "-o",
+        dir.to_str().unwrap(),
+        "--quiet",
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let row = &v["seeds"][0];
+    assert_eq!(
+        (
+            row["train"]["solved"].as_u64(),
+            row["oracle_train_solved"].as_u64()
+        ),
+        (Some(0), Some(2)),
+        "{row}"
+    );
+    let warning = "solves 0% of train tasks where the oracle solves 100%";
+    assert!(
+        (row["advice"].as_array().unwrap().iter()).any(|a| a.as_str().unwrap().contains(warning)),
+        "{row}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn same_seed_same_model_bytes_busy_or_idle_at_any_thread_count() {
     let dir = std::env::temp_dir().join(format!("ivntr-determinism-{}", std::process::id()));
