@@ -72,6 +72,8 @@ fn every_example_compiles_without_warnings() {
     }
 }
 
+/// Under a count budget, not the wall clock, so that a loaded machine cannot fail it (Drones'
+/// test tasks take the oracle up to 0.5 s on an idle one, 100× the others).
 #[test]
 fn the_oracle_solves_train_and_test_tasks_of_every_example() {
     for path in examples() {
@@ -85,6 +87,8 @@ fn the_oracle_solves_train_and_test_tasks_of_every_example() {
                 "5",
                 "--seed",
                 "0",
+                "--budget",
+                "nodes:100000,samples:100000",
                 "--json",
             ]));
             assert_eq!(v["solved"], 5, "{} {dist}: {v}", path.display());
