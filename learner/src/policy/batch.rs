@@ -4,6 +4,27 @@
 use super::graph::Graph;
 use crate::classifier::Error;
 use candle_core::{Device, Tensor};
+use ivntr_compiler::eval::Rng;
+use rand::RngExt;
+
+/// Indices of the next mini-batch of `batch` (at most `n`) of `n` examples: mini-batches walk
+/// seeded permutations of the examples, a new one appended whenever fewer than `batch` are left
+/// (`order` carries them between steps).
+pub(crate) fn next_batch(
+    order: &mut Vec<usize>,
+    n: usize,
+    batch: usize,
+    rng: &mut Rng,
+) -> Vec<usize> {
+    if order.len() < batch {
+        let mut p: Vec<usize> = (0..n).collect();
+        for i in (1..p.len()).rev() {
+            p.swap(i, rng.random_range(0..=i));
+        }
+        order.extend(p);
+    }
+    order.drain(..batch).collect()
+}
 
 /// The sizes a network is built with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

@@ -20,13 +20,14 @@
 //! mini-batches, not 20 epochs. Like the reference's variant (its docstring says so), goals
 //! are symbolic (the GNN's goal marks), not encoded by the autoencoder.
 
+use super::batch::next_batch;
 use super::layers::Linear;
 use crate::classifier::Error;
 use crate::tensors::{Loaded, Named, WeightsError};
 use candle_core::{D, DType, Device, Tensor, Var};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
 use ivntr_compiler::eval::Rng;
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 
 /// The sizes an autoencoder is built with.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -299,14 +300,10 @@ pub fn train(
     let mut order: Vec<usize> = Vec::new();
     let mut last = f64::NAN;
     for _ in 0..cfg.steps {
-        if order.len() < batch {
-            let mut p: Vec<usize> = (0..states.len()).collect();
-            for i in (1..p.len()).rev() {
-                p.swap(i, rng.random_range(0..=i));
-            }
-            order.extend(p);
-        }
-        let picked: Vec<(&[f32], usize)> = order.drain(..batch).map(|i| states[i]).collect();
+        let picked: Vec<(&[f32], usize)> = next_batch(&mut order, states.len(), batch, &mut rng)
+            .into_iter()
+            .map(|i| states[i])
+            .collect();
         let l = sae.loss(&picked)?;
         last = l.to_scalar::<f32>()? as f64;
         opt.backward_step(&l)?;

@@ -14,7 +14,7 @@
 //! of 512 graphs and took longer than a whole IVNTR run on two cores. The latent width L is
 //! read off the data rather than named per domain ([`hidden_for`]).
 
-use super::batch::{Batch, NetSizes};
+use super::batch::{Batch, NetSizes, next_batch};
 use super::fosae::{Sae, SaeConfig, SaeReport};
 use super::graph::{Graph, GraphLayout};
 use super::{Architecture, Network};
@@ -26,7 +26,7 @@ use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::value::ObjId;
 use ivntr_planner::demos::Demo;
-use rand::{RngExt, SeedableRng};
+use rand::SeedableRng;
 
 /// How the GNN is trained.
 #[derive(Clone, Debug, PartialEq)]
@@ -295,15 +295,10 @@ pub fn clone_behaviour(
         if step == cfg.steps {
             break;
         }
-        // Mini-batches walk seeded permutations of the training examples.
-        if order.len() < batch {
-            let mut p: Vec<usize> = (0..train.len()).collect();
-            for i in (1..p.len()).rev() {
-                p.swap(i, rng.random_range(0..=i));
-            }
-            order.extend(p);
-        }
-        let picked: Vec<&Example> = order.drain(..batch).map(|i| &train[i]).collect();
+        let picked: Vec<&Example> = next_batch(&mut order, train.len(), batch, &mut rng)
+            .into_iter()
+            .map(|i| &train[i])
+            .collect();
         let (l, _) = loss(&net, &picked)?;
         last = l.to_scalar::<f32>()? as f64;
         opt.backward_step(&l)?;
