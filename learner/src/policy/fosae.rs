@@ -22,10 +22,11 @@
 
 use super::batch::next_batch;
 use super::layers::Linear;
+use super::training::adam;
 use crate::classifier::Error;
 use crate::tensors::{Loaded, Named, WeightsError};
 use candle_core::{D, DType, Device, Tensor, Var};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use candle_nn::Optimizer;
 use ivntr_compiler::eval::Rng;
 use rand::SeedableRng;
 
@@ -227,16 +228,6 @@ impl Sae {
             .collect()
     }
 
-    /// A deep copy.
-    pub fn snapshot(&self) -> Result<Self, Error> {
-        Ok(Sae {
-            sizes: self.sizes,
-            attend: self.attend.copy()?,
-            predicate: [self.predicate[0].copy()?, self.predicate[1].copy()?],
-            decode: [self.decode[0].copy()?, self.decode[1].copy()?],
-        })
-    }
-
     /// Its weights, as `sae.attend`, `sae.predicate0/1`, `sae.decode0/1` (`.weight`, `.bias`).
     pub fn push(&self, out: &mut Named) -> Result<(), Error> {
         for (name, l) in self.layers() {
@@ -288,14 +279,7 @@ pub fn train(
     };
     let mut rng = Rng::seed_from_u64(seed ^ 0xF05A_E000);
     let sae = Sae::new(&mut rng, sizes)?;
-    let mut opt = AdamW::new(
-        sae.vars(),
-        ParamsAdamW {
-            lr: cfg.lr,
-            weight_decay: 0.0,
-            ..ParamsAdamW::default()
-        },
-    )?;
+    let mut opt = adam(sae.vars(), cfg.lr)?;
     let batch = cfg.batch.max(1).min(states.len());
     let mut order: Vec<usize> = Vec::new();
     let mut last = f64::NAN;

@@ -209,6 +209,19 @@ fn loss(net: &Network, examples: &[&Example]) -> Result<(Tensor, usize), Error> 
     Ok((l, right))
 }
 
+/// Adam at `lr` with no weight decay (AdamW with it switched off), as the reference trains its
+/// policies and FOSAE's autoencoder.
+pub(super) fn adam(vars: Vec<candle_core::Var>, lr: f64) -> Result<AdamW, Error> {
+    AdamW::new(
+        vars,
+        ParamsAdamW {
+            lr,
+            weight_decay: 0.0,
+            ..ParamsAdamW::default()
+        },
+    )
+}
+
 /// Trains the policy (for FOSAE, the autoencoder first) on the steps of `demos`.
 pub fn clone_behaviour(
     domain: &Domain,
@@ -271,14 +284,7 @@ pub fn clone_behaviour(
     };
     let mut rng = Rng::seed_from_u64(cfg.seed);
     let net = Network::new(cfg.architecture, &mut rng, sizes)?;
-    let mut opt = AdamW::new(
-        net.vars(),
-        ParamsAdamW {
-            lr: cfg.lr,
-            weight_decay: 0.0,
-            ..ParamsAdamW::default()
-        },
-    )?;
+    let mut opt = adam(net.vars(), cfg.lr)?;
     let batch = cfg.batch.max(1).min(train.len());
     let val_refs: Vec<&Example> = val.iter().collect();
     let mut best: Option<(f64, usize, usize, Network)> = None;

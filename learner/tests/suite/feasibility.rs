@@ -10,14 +10,7 @@ use ivntr_learner::training::TrainConfig;
 use rand::SeedableRng;
 
 fn conveyor() -> Domain {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../examples/conveyor.ivn"
-    ))
-    .unwrap();
-    ivntr_compiler::compile(&text, &ivntr_domains::natives())
-        .domain
-        .unwrap()
+    crate::common::example("conveyor")
 }
 
 /// Refusals are tried in every state a walk passes through, not only where it ends: the states

@@ -12,14 +12,7 @@ use ivntr_learner::variants::distil_moves;
 use std::collections::BTreeSet;
 
 fn rooms() -> Domain {
-    let text = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../examples/rooms.ivn"
-    ))
-    .unwrap();
-    ivntr_compiler::compile(&text, &ivntr_domains::natives())
-        .domain
-        .unwrap()
+    crate::common::example("rooms")
 }
 
 fn controller(d: &Domain, name: &str) -> usize {

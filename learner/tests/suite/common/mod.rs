@@ -13,6 +13,15 @@ pub fn domain(name: &str) -> Domain {
     ivntr_domains::compile_bundled(name).expect("a bundled domain that compiles")
 }
 
+/// The example domain `examples/{name}.ivn`, compiled.
+pub fn example(name: &str) -> Domain {
+    let path = format!("{}/../examples/{name}.ivn", env!("CARGO_MANIFEST_DIR"));
+    let text = std::fs::read_to_string(&path).unwrap();
+    ivntr_compiler::compile(&text, &ivntr_domains::natives())
+        .domain
+        .unwrap()
+}
+
 /// Oracle demonstrations on train tasks `0..n` of seed 0: the solved ones, as `ivntr demos`
 /// collects them (planned, executed, goal checked).
 pub fn demos(d: &Domain, n: u64) -> Vec<Demo> {
