@@ -33,11 +33,14 @@ pub enum Ablation {
     /// Selection's planning cost with the reference's length distance instead of the steps
     /// distance.
     StepsDistance,
+    /// Invention's tree search without probes ([`crate::search::induced_vectors`]): only the
+    /// tree proposes vectors, as in the reference.
+    Probes,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 7] = [
+    pub const ALL: [Ablation; 8] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -45,6 +48,7 @@ impl Ablation {
         Ablation::Acceptor,
         Ablation::Tolerant,
         Ablation::StepsDistance,
+        Ablation::Probes,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -57,6 +61,7 @@ impl Ablation {
             Ablation::Acceptor => "acceptor",
             Ablation::Tolerant => "tolerant",
             Ablation::StepsDistance => "steps-distance",
+            Ablation::Probes => "probes",
         }
     }
 

@@ -173,6 +173,7 @@ pub fn enumerate(domain: &Domain, t: &Transitions, cfg: &GrammarConfig) -> Resul
             group,
             evaluated: bases,
             accepted: pool.predicates.len() - before,
+            induced: 0,
             seconds: start.elapsed().as_secs_f64(),
             tried: Vec::new(),
         });

@@ -267,4 +267,15 @@ impl Labels {
         }
         l
     }
+
+    /// The labels of a *probe* of `vector` ([`crate::search::induced_vectors`]): those of its
+    /// non-zero rows only. A zero row says nothing, where [`Labels::new`] has it keep every
+    /// grounding's value, so that the classifier is free to change the predicate wherever
+    /// what it learned from the other rows' steps says it changes.
+    pub fn probe(pairs: &Pairs, vector: &EffectVector) -> Self {
+        let mut l = Labels::new(pairs, vector);
+        let silent = |i: &usize| vector.get(pairs.controller[*i]) == Some(&Effect::None);
+        l.zero.retain(|i| !silent(i));
+        l
+    }
 }

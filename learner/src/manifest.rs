@@ -1,6 +1,6 @@
 //! The JSON manifests of the learner's files as serde structs: the pool (`ivntr.pool/5`,
 //! [`PoolManifest`]), the model (`ivntr.model/5`, [`ModelManifest`], which embeds the pool's
-//! [`PoolBody`]) and an invention checkpoint's group file (`ivntr.group/1`,
+//! [`PoolBody`]) and an invention checkpoint's group file (`ivntr.group/2`,
 //! [`GroupCheckpoint`]). `docs/formats.md` documents the fields.
 //!
 //! These are the files' shape only: parsing one checks that every field is there with the
@@ -187,6 +187,9 @@ pub struct GroupEntry {
     pub evaluated: usize,
     /// Vectors accepted.
     pub accepted: usize,
+    /// How many of the vectors tried, the first ones, probes induced.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub induced: usize,
     /// The vectors tried.
     pub tried: Vec<TriedEntry>,
     /// Seconds its search took, in a report only.
@@ -350,7 +353,7 @@ pub struct SelectionEntry {
 /// their bits, so a resumed run rebuilds the pool byte for byte.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct GroupCheckpoint {
-    /// `ivntr.group/1`.
+    /// `ivntr.group/2`.
     pub schema: String,
     /// The group's types.
     pub types: Vec<String>,
@@ -362,6 +365,8 @@ pub struct GroupCheckpoint {
     pub accepted: usize,
     /// Seconds the search took.
     pub seconds: f64,
+    /// How many of the vectors tried, the first ones, probes induced.
+    pub induced: usize,
     /// The vectors tried.
     pub tried: Vec<CheckpointTried>,
     /// The accepted candidates (weights `C{k}.…`).
@@ -394,4 +399,8 @@ pub struct CheckpointCandidate {
     pub hidden: usize,
     /// Input width.
     pub input_width: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
 }

@@ -99,11 +99,14 @@ impl InventConfig {
         c
     }
 
-    /// These settings with the input encodings `ablations` switch off
-    /// ([`crate::ablation::Ablations::input`]); the other ablations are not invention's.
+    /// These settings with the input encodings ([`crate::ablation::Ablations::input`]) and the
+    /// probes that `ablations` switch off; the other ablations are not invention's.
     pub fn ablate(mut self, ablations: &crate::ablation::Ablations) -> Self {
         self.unary.input = ablations.input();
         self.binary.input = ablations.input();
+        let probe = !ablations.has(crate::ablation::Ablation::Probes);
+        self.unary.probe = probe;
+        self.binary.probe = probe;
         self
     }
 }
@@ -180,6 +183,8 @@ pub struct GroupReport {
     pub evaluated: usize,
     /// Of those, accepted.
     pub accepted: usize,
+    /// How many of those, the first ones, probes induced ([`crate::search::induced_vectors`]).
+    pub induced: usize,
     /// Wall time of its search.
     pub seconds: f64,
     /// Every vector trained, in order, with its summed guidance, validation loss and whether
@@ -333,6 +338,7 @@ pub fn search_one(
         group: group.clone(),
         evaluated: found.len(),
         accepted: found.iter().filter(|c| c.accepted).count(),
+        induced: found.iter().filter(|c| c.induced).count(),
         // Reported, never decided on: the pool does not depend on it.
         seconds: start.elapsed().as_secs_f64(),
         tried: found

@@ -139,6 +139,7 @@ pub fn body(domain: &Domain, pool: &Pool) -> PoolBody {
             binding: g.group.binding.clone(),
             evaluated: g.evaluated,
             accepted: g.accepted,
+            induced: g.induced,
             tried: g
                 .tried
                 .iter()
@@ -386,6 +387,7 @@ pub fn decode(
             group,
             evaluated: g.evaluated,
             accepted: g.accepted,
+            induced: g.induced,
             seconds: g.seconds.unwrap_or(0.0),
             tried,
         });
@@ -420,7 +422,7 @@ pub fn read(
 }
 
 /// Schema tag of an invention checkpoint's group file.
-pub const GROUP_SCHEMA: &str = "ivntr.group/1";
+pub const GROUP_SCHEMA: &str = "ivntr.group/2";
 
 /// One group's search result as a checkpoint: JSON and safetensors bytes (the accepted
 /// candidates' classifiers as `C{k}`). Losses are stored as their bits as well, so a resumed
@@ -447,6 +449,7 @@ pub fn encode_group(domain: &Domain, r: &GroupResult) -> Result<(String, Vec<u8>
         evaluated: g.evaluated,
         accepted: g.accepted,
         seconds: g.seconds,
+        induced: g.induced,
         tried: g
             .tried
             .iter()
@@ -524,6 +527,7 @@ pub fn decode_group(domain: &Domain, text: &str, bytes: &[u8]) -> Result<GroupRe
             group,
             evaluated: g.evaluated,
             accepted: g.accepted,
+            induced: g.induced,
             seconds: g.seconds,
             tried,
         },

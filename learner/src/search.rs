@@ -8,6 +8,10 @@
 //! Rows the data rules out (the controller never changes a feature of the group's argument
 //! types, or it has no object to bind) are never set. Structural constraints (at least one
 //! non-zero entry, one effect per row) hold by construction, so no SAT solver is needed.
+//!
+//! Before the tree proposes anything, probes ([`induced_vectors`], ours) suggest the vectors
+//! that classifiers trained on a few rows' labels induce on the others: the tree alone reaches
+//! a vector of three or four entries only after the whole two-entry level.
 
 use crate::classifier::{Classifier, Error};
 use crate::group::Group;
@@ -18,7 +22,7 @@ use crate::transitions::Transitions;
 use ivntr_compiler::eval::Rng;
 use ivntr_compiler::ir::Domain;
 use rand::{RngExt, SeedableRng};
-use std::collections::HashSet;
+use std::collections::{BTreeSet, HashSet, VecDeque};
 
 /// Search settings of a group.
 #[derive(Clone, Debug, PartialEq)]
@@ -59,6 +63,9 @@ pub struct SearchConfig {
     pub threads: usize,
     /// How the classifiers read their inputs (ivntr's encodings unless ablated).
     pub input: crate::ablation::Input,
+    /// Whether probes propose the vectors their classifiers induce before the tree's own
+    /// ([`induced_vectors`]; switched off by [`crate::ablation::Ablation::Probes`]).
+    pub probe: bool,
 }
 
 impl Default for SearchConfig {
@@ -78,6 +85,7 @@ impl Default for SearchConfig {
             seed: 0,
             threads: 1,
             input: crate::ablation::Input::default(),
+            probe: true,
         }
     }
 }
@@ -95,6 +103,8 @@ pub struct Candidate {
     pub guidance: Vec<f64>,
     /// Whether it passed acceptance.
     pub accepted: bool,
+    /// Whether a probe induced it ([`induced_vectors`]) rather than the tree.
+    pub induced: bool,
 }
 
 /// A group's data, built once for all of its candidates.
@@ -112,6 +122,8 @@ pub struct GroupData {
     pub allowed: Vec<bool>,
     /// Rows whose steps have a twin grounding ([`Group::twin`]), where move-in is proposed.
     pub twins: Vec<bool>,
+    /// Per row, the features of the group's types its steps change, as `(type, float)`.
+    pub changes: Vec<BTreeSet<(usize, usize)>>,
 }
 
 impl GroupData {
@@ -143,6 +155,7 @@ impl GroupData {
             group: group.clone(),
             normaliser: Normaliser::fit(&train).with_input(cfg.input),
             allowed: allowed_rows(domain, t, group),
+            changes: changed_features(domain, t, group),
             twins: (0..domain.controllers.len())
                 .map(|c| group.twin_positions(domain, c).is_some())
                 .collect(),
@@ -171,6 +184,31 @@ pub fn allowed_rows(domain: &Domain, t: &Transitions, group: &Group) -> Vec<bool
     (0..m)
         .map(|a| bindable[a] && (changes_group[a] || !changes_any[a]))
         .collect()
+}
+
+/// Per controller, the floats of the group's types that its steps change on their arguments,
+/// as `(type, float)`.
+pub fn changed_features(
+    domain: &Domain,
+    t: &Transitions,
+    group: &Group,
+) -> Vec<BTreeSet<(usize, usize)>> {
+    let mut out = vec![BTreeSet::new(); domain.controllers.len()];
+    for tr in &t.all {
+        let a = tr.controller;
+        for (&o, (_, ty)) in tr.objects.iter().zip(&domain.controllers[a].args) {
+            if !group.types.contains(ty) {
+                continue;
+            }
+            let (b, f) = (tr.before.object(o), tr.after.object(o));
+            for (k, (x, y)) in b.iter().zip(f).enumerate() {
+                if x != y {
+                    out[a].insert((*ty, k));
+                }
+            }
+        }
+    }
+    out
 }
 
 /// The classifier's truth values at the operated grounding of every validation transition.
@@ -314,6 +352,16 @@ impl Node {
     }
 }
 
+fn code(e: Effect) -> u8 {
+    match e {
+        Effect::None => 0,
+        Effect::Add => 1,
+        Effect::Del => 2,
+        Effect::MoveIn => 3,
+        Effect::MoveOut => 4,
+    }
+}
+
 fn effect(v: u8) -> Effect {
     match v {
         1 => Effect::Add,
@@ -342,6 +390,8 @@ pub struct Tree {
     pub visits: f64,
     /// Proposed node ids, by vector, awaiting their guidance.
     pending: Vec<(Vec<u8>, usize)>,
+    /// Vectors to propose before the tree's own ([`Tree::suggest`]), in order.
+    suggested: VecDeque<Vec<u8>>,
 }
 
 impl Tree {
@@ -360,6 +410,24 @@ impl Tree {
             r: vec![0.0; m],
             visits: 0.0,
             pending: Vec::new(),
+            suggested: VecDeque::new(),
+        }
+    }
+
+    /// Queues `vector` to be proposed before the tree's own choices (entries on rows not
+    /// allowed are cleared; a vector already queued, or all zero, is skipped; one already
+    /// proposed is skipped when its turn comes). It becomes a node like any other, its
+    /// guidance taken back by [`Tree::update`], and joins the frontier whatever its level:
+    /// its children (one entry more) are searched as those of the vectors within the level
+    /// cap are.
+    pub fn suggest(&mut self, vector: &EffectVector) {
+        let key: Vec<u8> = vector
+            .iter()
+            .zip(&self.allowed)
+            .map(|(e, &ok)| if ok { code(*e) } else { 0 })
+            .collect();
+        if key.iter().any(|&v| v != 0) && !self.suggested.contains(&key) {
+            self.suggested.push_back(key);
         }
     }
 
@@ -379,6 +447,16 @@ impl Tree {
     /// The next vector to evaluate, or `None` once the frontier is empty.
     pub fn propose(&mut self) -> Option<EffectVector> {
         let m = self.r.len();
+        while let Some(cand) = self.suggested.pop_front() {
+            if !self.evaluated.insert(cand.clone()) {
+                continue;
+            }
+            let id = self.nodes.len();
+            self.nodes.push(Node::new(cand.clone()));
+            self.frontier.push(id);
+            self.pending.push((cand.clone(), id));
+            return Some(cand.iter().map(|&v| effect(v)).collect());
+        }
         loop {
             let nodes = &self.nodes;
             self.frontier
@@ -465,16 +543,7 @@ impl Tree {
     /// frontier node's value is recomputed; a node whose assigned entries have mean guidance
     /// ≥ 0.4 is pruned with its subtree.
     pub fn update(&mut self, vector: &EffectVector, g: &[f64]) {
-        let key: Vec<u8> = vector
-            .iter()
-            .map(|e| match e {
-                Effect::None => 0,
-                Effect::Add => 1,
-                Effect::Del => 2,
-                Effect::MoveIn => 3,
-                Effect::MoveOut => 4,
-            })
-            .collect();
+        let key: Vec<u8> = vector.iter().map(|&e| code(e)).collect();
         let Some(pos) = self.pending.iter().position(|(v, _)| *v == key) else {
             return;
         };
@@ -543,6 +612,115 @@ pub fn job_seed(seed: u64, group: &Group, vector: &EffectVector) -> u64 {
     h
 }
 
+/// A probe's classifier must make its own entries' changes at this fraction of their rows'
+/// validation steps for the vector it induces to be kept; and a zero row joins that vector
+/// with the change the classifier makes at more than this fraction of the row's steps.
+pub const PROBE_AGREE: f64 = 0.5;
+
+/// Rounds of probing: the vectors one round induces are the next round's probes.
+pub const PROBE_ROUNDS: usize = 3;
+
+/// The vectors the group's data induces, to be proposed before the tree's own choices, most
+/// refined first (our addition; the reference has no such step).
+///
+/// A probe is a vector trained on the labels of its non-zero rows alone ([`Labels::probe`]):
+/// the other rows are left free instead of being told to keep every value. What the classifier
+/// learns from those controllers' steps (after HandViewObject the hand is where it sees the
+/// target, before it is not) carries over to the other controllers' steps, where it then
+/// changes too (walking away stows the hand: the hand no longer sees the target): the vector
+/// of those changes is the predicate's vector when what it learned is the predicate. Only rows
+/// whose steps change a feature that the probe's rows change can join: a classifier learns to
+/// depend on what separates its before states from its after states, and what it says where
+/// only other features change (a target becoming measured, which no probe step showed) is
+/// extrapolation. Round one probes every single entry; each later round probes the vectors
+/// the previous one induced, until none is new or [`PROBE_ROUNDS`].
+///
+/// The tree reaches a vector of k entries only after every vector of fewer entries it keeps
+/// open, which for the pose predicates of a robot among 11 controllers (HandSees has three
+/// entries, ViewableArm four) lies past any budget that exhausts the two-entry level first; a
+/// probe costs one training, and what it induces is then trained and judged like any other
+/// vector.
+pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Vec<EffectVector>, Error> {
+    let m = data.allowed.len();
+    let mut probes: Vec<EffectVector> = Vec::new();
+    for i in (0..m).filter(|&i| data.allowed[i]) {
+        for e in [Effect::Add, Effect::Del] {
+            let mut v = vec![Effect::None; m];
+            v[i] = e;
+            probes.push(v);
+        }
+    }
+    let mut probed: HashSet<EffectVector> = probes.iter().cloned().collect();
+    let mut rounds: Vec<Vec<EffectVector>> = Vec::new();
+    for _ in 0..PROBE_ROUNDS {
+        if probes.is_empty() {
+            break;
+        }
+        let jobs: Vec<Job> = probes
+            .iter()
+            .map(|v| Job {
+                train: Labels::probe(&data.train, v),
+                val: Labels::probe(&data.val, v),
+                seed: job_seed(cfg.seed ^ PROBE_SEED, &data.group, v),
+            })
+            .collect();
+        let classifiers = train_parallel(
+            &data.train,
+            &data.val,
+            &data.normaliser,
+            &jobs,
+            &cfg.train,
+            cfg.threads,
+        )?;
+        let mut induced: Vec<EffectVector> = Vec::new();
+        for (probe, classifier) in probes.iter().zip(&classifiers) {
+            let dist = OperatedTruth::new(data, classifier)?.distribution(m);
+            let set: Vec<usize> = (0..m).filter(|&a| probe[a] != Effect::None).collect();
+            let class = |e: Effect| if e.at_operated() == Effect::Add { 1 } else { 2 };
+            let fits = set
+                .iter()
+                .all(|&a| dist[a].is_some_and(|p| p[class(probe[a])] >= PROBE_AGREE));
+            if !fits {
+                continue;
+            }
+            let shares = |a: usize| {
+                data.allowed[a]
+                    && set
+                        .iter()
+                        .any(|&b| !data.changes[a].is_disjoint(&data.changes[b]))
+            };
+            let v: EffectVector = (0..m)
+                .map(|a| match dist[a] {
+                    _ if probe[a] != Effect::None => probe[a],
+                    Some(p) if shares(a) && p[1] > PROBE_AGREE => Effect::Add,
+                    Some(p) if shares(a) && p[2] > PROBE_AGREE => Effect::Del,
+                    _ => Effect::None,
+                })
+                .collect();
+            if v != *probe && !induced.contains(&v) {
+                induced.push(v);
+            }
+        }
+        probes = induced
+            .iter()
+            .filter(|v| probed.insert((*v).clone()))
+            .cloned()
+            .collect();
+        rounds.push(induced);
+    }
+    let mut out: Vec<EffectVector> = Vec::new();
+    for v in rounds.into_iter().rev().flatten() {
+        if !out.contains(&v) {
+            out.push(v);
+        }
+    }
+    Ok(out)
+}
+
+/// Mixed into a probe's network seed, so that a probe and the candidate of the same vector
+/// (trained on other labels) do not share an initialisation by construction.
+const PROBE_SEED: u64 = 0x0050_0B5E;
+
 /// Progress of a group's search, reported after each trained batch.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SearchProgress {
@@ -562,6 +740,14 @@ pub fn search_group(
 ) -> Result<Vec<Candidate>, Error> {
     let mut tree = Tree::new(data.allowed.clone(), cfg.max_level, cfg.guidance_thresh);
     tree.allow_moves(&data.twins);
+    let induced: Vec<EffectVector> = if cfg.probe && cfg.budget > 0 {
+        induced_vectors(data, cfg)?
+    } else {
+        Vec::new()
+    };
+    for v in &induced {
+        tree.suggest(v);
+    }
     let mut out: Vec<Candidate> = Vec::new();
     while out.len() < cfg.budget {
         // Propose a batch; no value updates happen within it (as in the reference).
@@ -644,6 +830,7 @@ pub fn search_group(
             tree.update(&vector, &g);
             out.push(Candidate {
                 group: data.group.clone(),
+                induced: induced.contains(&vector),
                 vector,
                 classifier,
                 guidance: g,

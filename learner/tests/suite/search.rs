@@ -4,7 +4,7 @@
 
 use crate::common::{agreement, demos, domain};
 use ivntr_learner::group::Group;
-use ivntr_learner::search::{GroupData, SearchConfig, search_group};
+use ivntr_learner::search::{GroupData, SearchConfig, induced_vectors, search_group};
 use ivntr_learner::transitions::Transitions;
 
 #[test]
@@ -139,4 +139,52 @@ fn heavy_measure_mul_hand_sees_is_invented_once_near_misses_are_refined() {
     );
     assert!(with >= 0.98, "{with}");
     assert!(with > without, "{with} vs {without}");
+}
+
+/// Climb-Measure's HandSees has three entries among the 9 rows its (robot, target) group
+/// allows (+HandViewObject, −MoveAwayFromObject, −MoveAwayFromObjectStair): the tree reaches
+/// three-entry vectors only after the two-entry level, past the default budget. A probe of
+/// +HandViewObject alone, its other rows left free, learns where the hand sees the target and
+/// then deletes it where the robot walks away: probing induces the whole vector (or that of
+/// its negation, which the variants then flip). Without probes the search of this group on
+/// development seed 1 never proposed it in its 128 candidates (best HandSees agreement 90.5%).
+#[test]
+fn climb_measure_hand_sees_is_induced_by_probing_one_entry() {
+    use ivntr_learner::labels::{Effect, oracle_vector};
+    let d = domain("climb-measure");
+    let seed = 1;
+    let demos = ivntr_planner::demos::oracle_demos(&d, 300, seed)
+        .unwrap()
+        .into_demos();
+    let t = Transitions::from_demos(&demos, seed);
+    let group = Group {
+        types: vec![d.type_id("robot").unwrap(), d.type_id("target").unwrap()],
+        binding: vec![0, 0],
+    };
+    let cfg = ivntr_learner::pool::InventConfig::new(seed, 2).binary;
+    let data = GroupData::new(&d, &t, &group, &cfg);
+    let induced = induced_vectors(&data, &cfg).unwrap();
+    let want = oracle_vector(&d, d.pred_id("HandSees").unwrap());
+    let negated: Vec<Effect> = want
+        .iter()
+        .map(|e| match e {
+            Effect::Add => Effect::Del,
+            Effect::Del => Effect::Add,
+            e => *e,
+        })
+        .collect();
+    let names: Vec<&str> = d.controllers.iter().map(|c| c.name.as_str()).collect();
+    for v in &induced {
+        let v: Vec<String> = names
+            .iter()
+            .zip(v)
+            .filter(|(_, e)| **e != Effect::None)
+            .map(|(n, e)| format!("{n}:{e:?}"))
+            .collect();
+        eprintln!("induced {v:?}");
+    }
+    assert!(
+        induced.contains(&want) || induced.contains(&negated),
+        "{want:?} not induced"
+    );
 }

@@ -268,6 +268,60 @@ fn the_tree_accumulates_zero_guidance_and_finds_the_toy_vector() {
     assert_eq!(tree.frontier_len(), 0);
 }
 
+/// A suggested vector ([`Tree::suggest`], what a probe induced) is proposed before anything
+/// else, once however often it is suggested, and joins the frontier although it lies past the
+/// level cap: the three-entry vector next to it is then found among the first proposals, where
+/// the cap alone would first exhaust every vector of one and two entries.
+#[test]
+fn suggested_vectors_come_first_and_their_children_are_searched() {
+    let truth = vec![
+        Effect::Add,
+        Effect::Del,
+        Effect::None,
+        Effect::Del,
+        Effect::None,
+    ];
+    let hint = vec![
+        Effect::Add,
+        Effect::Del,
+        Effect::None,
+        Effect::None,
+        Effect::None,
+    ];
+    let search = |suggest: bool| {
+        let mut tree = Tree::new(vec![true; 5], 1, 0.1);
+        if suggest {
+            tree.suggest(&hint);
+            tree.suggest(&hint);
+        }
+        let mut proposed = Vec::new();
+        while let Some(v) = tree.propose() {
+            tree.update(&v, &toy(&truth, &v));
+            proposed.push(v);
+            if proposed.len() >= 200 {
+                break;
+            }
+        }
+        proposed
+    };
+    let with = search(true);
+    assert_eq!(with[0], hint);
+    assert_eq!(
+        with.iter().filter(|v| **v == hint).count(),
+        1,
+        "proposed once"
+    );
+    let at = |p: &[Vec<Effect>]| p.iter().position(|v| *v == truth).unwrap_or(usize::MAX);
+    let without = search(false);
+    eprintln!(
+        "truth proposed at {} with the hint, {} without",
+        at(&with),
+        at(&without)
+    );
+    assert!(at(&with) < 10, "{with:?}");
+    assert!(at(&without) > 20, "{without:?}");
+}
+
 #[test]
 fn variants_quantify_and_distil() {
     let d = domain("blocks");
