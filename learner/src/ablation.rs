@@ -36,11 +36,14 @@ pub enum Ablation {
     /// Invention's tree search without probes ([`crate::search::induced_vectors`]): only the
     /// tree proposes vectors, as in the reference.
     Probes,
+    /// Learned operators keep every precondition read off the demonstrations, instead of
+    /// dropping those the feasibility walks show unnecessary ([`crate::relaxation`]).
+    Relax,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 8] = [
+    pub const ALL: [Ablation; 9] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -49,6 +52,7 @@ impl Ablation {
         Ablation::Tolerant,
         Ablation::StepsDistance,
         Ablation::Probes,
+        Ablation::Relax,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -62,6 +66,7 @@ impl Ablation {
             Ablation::Tolerant => "tolerant",
             Ablation::StepsDistance => "steps-distance",
             Ablation::Probes => "probes",
+            Ablation::Relax => "relax",
         }
     }
 

@@ -50,6 +50,16 @@ pub enum Advice {
         /// Its demonstrated steps.
         steps: usize,
     },
+    /// Preconditions read off the demonstrations that the feasibility walks showed
+    /// unnecessary, dropped ([`crate::relaxation`]).
+    RelaxedPreconditions {
+        /// The operator.
+        operator: String,
+        /// The dropped preconditions, as `Pred(?var, …)`.
+        dropped: Vec<String>,
+        /// Walked steps that ran without them and changed what the operator says.
+        support: usize,
+    },
 }
 
 impl std::fmt::Display for Advice {
@@ -74,6 +84,15 @@ impl std::fmt::Display for Advice {
             } => write!(
                 f,
                 "operator `{operator}`'s preconditions all held before only {held} of its {steps} demonstrated steps: the learned predicates disagree with what the demonstrations did, and plans needing it will be scarce"
+            ),
+            Advice::RelaxedPreconditions {
+                operator,
+                dropped,
+                support,
+            } => write!(
+                f,
+                "operator `{operator}` no longer requires {}: it held before the demonstrated steps, but {support} steps sampled in the simulator ran without it and changed what the operator says",
+                dropped.join(", ")
             ),
         }
     }

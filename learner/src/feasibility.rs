@@ -88,7 +88,8 @@ pub struct Walked {
 #[derive(Clone, Debug, Default)]
 pub struct Feasibility {
     /// Demonstration states, then the states the walks passed through ([`Walked`]), walk by
-    /// walk. Refused groundings are tried in every one.
+    /// walk, then the states after the groundings that ran ([`Feasibility::ran`]). Refused
+    /// groundings are tried in all but the last.
     pub states: Vec<State>,
     /// The true atoms of every choice of selection (given predicates, then the pool's) in each
     /// state; filled in by the caller, which evaluates the classifiers.
@@ -99,6 +100,11 @@ pub struct Feasibility {
     pub tried: usize,
     /// Every step of every walk, in order.
     pub walked: Vec<Walked>,
+    /// Every grounding that ran while refusals were tried, with the first proposal that the
+    /// simulator applied and that changed the state; the states after them follow the walks'
+    /// in [`Feasibility::states`]. Only precondition relaxation reads them
+    /// ([`crate::relaxation`]): they are the sample's evidence of where a controller runs.
+    pub ran: Vec<Walked>,
 }
 
 /// Which controllers were demonstrated, and per controller the pairs of argument positions
@@ -268,10 +274,13 @@ pub fn refused_groundings(
     // while another waits at the pusher), and the walk's later random steps leave it again
     // (Conveyor: with the walks' ends alone, seed 15's sample held no state where advancing
     // onto the occupied pusher is refused, and selection left out "pusher free").
+    let mut ran = Vec::new();
     for (si, state) in out.states.iter().enumerate() {
         for (c, objects) in controllers.groundings(domain, state) {
             out.tried += 1;
-            let runs = proposals(
+            let mut runs = false;
+            let mut moved = None;
+            for params in proposals(
                 domain,
                 regressors,
                 c,
@@ -279,19 +288,38 @@ pub fn refused_groundings(
                 state,
                 cfg.proposals,
                 &mut rng,
-            )?
-            .iter()
-            .any(|params| {
-                step(&mut machine, state, c, &objects, params, &mut rng).is_ok_and(|s| s.applied)
-            });
+            )? {
+                if let Ok(s) = step(&mut machine, state, c, &objects, &params, &mut rng)
+                    && s.applied
+                {
+                    // The first proposal that runs ends the tries, as before the runs were
+                    // kept, so that the draws (and the refusals after it) stay the same.
+                    runs = true;
+                    if s.state.data != state.data {
+                        moved = Some(s.state);
+                    }
+                    break;
+                }
+            }
             if !runs {
                 out.refused.push(Refused {
                     state: si,
                     controller: c,
                     objects,
                 });
+            } else if let Some(after) = moved {
+                ran.push((si, c, objects, after));
             }
         }
+    }
+    for (before, controller, objects, state) in ran {
+        out.ran.push(Walked {
+            before,
+            controller,
+            objects,
+            after: out.states.len(),
+        });
+        out.states.push(state);
     }
     Ok(out)
 }

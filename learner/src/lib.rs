@@ -39,6 +39,7 @@ pub mod pool;
 pub mod pool_file;
 pub mod poses;
 pub mod random;
+pub mod relaxation;
 pub mod samplers;
 pub mod search;
 pub mod selection;

@@ -8,6 +8,7 @@ use crate::advice::Advice;
 use crate::classifier::Error;
 use crate::feasibility::{FeasibilityConfig, refused_groundings};
 use crate::pool::Pool;
+use crate::relaxation::relax_preconditions;
 use crate::samplers::{GaussianSampler, OperatorSampler, SamplerStep};
 use crate::selection::{
     AtomTable, Choice, Score, SelectConfig, Step, given_predicates, operators_for, select,
@@ -224,7 +225,7 @@ pub fn learn_reported(
         &cfg.select,
     );
     lap(&mut stages.selection, &mut since);
-    let (operators, atoms) = operators_for(
+    let (mut operators, atoms) = operators_for(
         domain,
         demos,
         &choices,
@@ -232,8 +233,35 @@ pub fn learn_reported(
         &chosen,
         cfg.select.operators,
     );
+    let relaxed = if cfg.ablations.has(Ablation::Relax) {
+        Vec::new()
+    } else {
+        relax_preconditions(&mut operators, choices.len(), &chosen, &feasibility)
+    };
     let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
-    let advice = crate::advice::advise(domain, demos, &names, &operators, &atoms);
+    let mut advice = crate::advice::advise(domain, demos, &names, &operators, &atoms);
+    for r in relaxed {
+        let Some(op) = operators.iter().find(|o| o.name == r.operator) else {
+            continue;
+        };
+        let dropped = r
+            .dropped
+            .iter()
+            .map(|a| {
+                let args: Vec<String> = a
+                    .args
+                    .iter()
+                    .map(|&v| format!("?{}", op.vars[v].0))
+                    .collect();
+                format!("{}({})", names[a.pred], args.join(", "))
+            })
+            .collect();
+        advice.push(Advice::RelaxedPreconditions {
+            operator: r.operator,
+            dropped,
+            support: r.support,
+        });
+    }
     lap(&mut stages.operators, &mut since);
     let mut samplers = Vec::new();
     for op in &operators {

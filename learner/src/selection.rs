@@ -201,7 +201,10 @@ impl Abstraction for TableAbstraction<'_> {
 }
 
 /// Restricts atoms to the chosen predicates, renumbered in the order of `chosen`.
-fn restrict(set: &BTreeSet<GroundAtom>, local: &[Option<usize>]) -> BTreeSet<GroundAtom> {
+pub(crate) fn restrict(
+    set: &BTreeSet<GroundAtom>,
+    local: &[Option<usize>],
+) -> BTreeSet<GroundAtom> {
     set.iter()
         .filter_map(|(p, a)| local.get(*p).copied().flatten().map(|l| (l, a.clone())))
         .collect()
@@ -418,7 +421,7 @@ pub fn score(
 /// How many of the refused groundings the operators `ops` of the set `chosen` allow, plus how
 /// many walked steps ([`crate::feasibility::Walked`]) change an atom that no applicable
 /// operator's effects mention.
-fn unsound(
+pub(crate) fn unsound(
     ops: &[LiftedOperator],
     choices: usize,
     chosen: &[usize],

@@ -15,6 +15,7 @@ mod moves;
 mod operators;
 mod policy;
 mod reference_bugs;
+mod relaxation;
 mod samplers;
 mod search;
 mod selection;

@@ -1,0 +1,149 @@
+//! Precondition relaxation: a precondition read off the demonstrations is dropped when the
+//! simulator ran the controller without it and the step did what the operator says.
+//!
+//! Preconditions are the atoms true before (nearly) every demonstrated step of a controller
+//! ([`crate::operators`]), so they hold whatever the demonstrator happened to keep true, not
+//! only what the controller needs: on Climb-Measure the demonstrator moves away from a target
+//! only once it is measured, so the learned MoveAwayFromObject requires `Measured(?t)` and a
+//! plan cannot step back from a target to measure another first. The feasibility sample
+//! ([`crate::feasibility`]) runs controllers where the demonstrator did not: the random walks'
+//! steps, and every grounding that ran in a sampled state while refusals were tried. Such a
+//! step is evidence against the preconditions it violated when its abstract change is the
+//! operator's: something changed, every add effect holds after it, every delete effect is false
+//! after it, and nothing else changed. A step whose change differs (a hand moved to view a
+//! target that is not viewable, and sees nothing) says the missing atom is what makes the
+//! effect happen, and is no evidence.
+//!
+//! Each set of violated preconditions shown by at least [`MIN_SUPPORT`] steps is a candidate,
+//! tried by support. Dropping it lets the operator through where the steps ran, and also where
+//! the simulator refuses or the operator mispredicts
+//! ([`crate::selection::unsound`]); it is kept when the steps it explains outnumber the
+//! promises it adds. Both kinds of error are counted on the same sample, and they cost
+//! differently: a precondition too many makes a task unsolvable (search exhausted), one too few
+//! costs refinement a skeleton that fails to refine, after which the next one is tried.
+//! [`MIN_SUPPORT`] keeps one misclassified atom in a sampled state from removing a
+//! precondition for good, as [`crate::operators::PRE_FRACTION`] does in the demonstrations.
+
+use crate::feasibility::Feasibility;
+use crate::operators::GroundAtom;
+use crate::selection::{restrict, unsound};
+use ivntr_compiler::ir::LiftedAtom;
+use ivntr_compiler::value::ObjId;
+use ivntr_planner::LiftedOperator;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Steps that must show a set of preconditions unnecessary before it is dropped.
+pub const MIN_SUPPORT: usize = 3;
+
+/// One dropped set of preconditions.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Relaxed {
+    /// The operator's name.
+    pub operator: String,
+    /// The preconditions dropped.
+    pub dropped: Vec<LiftedAtom>,
+    /// Sampled steps that ran without them and changed what the operator says.
+    pub support: usize,
+}
+
+/// Drops preconditions of `ops` (learned over `chosen`, indices into the `choices` predicate
+/// choices) that the feasibility sample shows unnecessary, and says which. Deterministic:
+/// operators in order, each one's candidates by support, then in the order of their atoms.
+pub fn relax_preconditions(
+    ops: &mut [LiftedOperator],
+    choices: usize,
+    chosen: &[usize],
+    feasibility: &Feasibility,
+) -> Vec<Relaxed> {
+    let mut local = vec![None; choices];
+    for (l, &c) in chosen.iter().enumerate() {
+        local[c] = Some(l);
+    }
+    let truth: Vec<BTreeSet<GroundAtom>> = feasibility
+        .atoms
+        .iter()
+        .map(|all| restrict(all, &local))
+        .collect();
+    let mut base = unsound(ops, choices, chosen, feasibility);
+    let mut out = Vec::new();
+    for k in 0..ops.len() {
+        // Per set of violated preconditions (indices into `pre`), the sampled steps that ran
+        // with exactly those violated and did what the operator says.
+        let mut violated: BTreeMap<Vec<usize>, usize> = BTreeMap::new();
+        let op = &ops[k];
+        let steps = feasibility.walked.iter().chain(&feasibility.ran);
+        for w in steps.filter(|w| w.controller == op.controller) {
+            let (Some(before), Some(after)) = (truth.get(w.before), truth.get(w.after)) else {
+                continue;
+            };
+            if !op
+                .distinct
+                .iter()
+                .all(|&(i, j)| w.objects[i] != w.objects[j])
+            {
+                continue;
+            }
+            let ground = |l: &LiftedAtom| -> GroundAtom {
+                (
+                    l.pred,
+                    l.args.iter().map(|&v| w.objects[v]).collect::<Vec<ObjId>>(),
+                )
+            };
+            let adds: BTreeSet<GroundAtom> = op.add.iter().map(ground).collect();
+            let dels: BTreeSet<GroundAtom> = op.del.iter().map(ground).collect();
+            // A step that changed nothing abstract agrees with every operator: no evidence.
+            let as_said = before != after
+                && adds.iter().all(|g| after.contains(g))
+                && dels.iter().all(|g| !after.contains(g) || adds.contains(g))
+                && before
+                    .symmetric_difference(after)
+                    .all(|g| adds.contains(g) || dels.contains(g));
+            if !as_said {
+                continue;
+            }
+            let missing: Vec<usize> = (0..op.pre.len())
+                .filter(|&i| !before.contains(&ground(&op.pre[i])))
+                .collect();
+            if !missing.is_empty() {
+                *violated.entry(missing).or_default() += 1;
+            }
+        }
+        let mut candidates: Vec<(Vec<usize>, usize)> = violated
+            .into_iter()
+            .filter(|(_, n)| *n >= MIN_SUPPORT)
+            .collect();
+        candidates.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
+        // Dropped atoms, by value: indices shift as atoms go.
+        let original = ops[k].pre.clone();
+        for (missing, support) in candidates {
+            let drop: Vec<&LiftedAtom> = missing.iter().map(|&i| &original[i]).collect();
+            let kept: Vec<LiftedAtom> = ops[k]
+                .pre
+                .iter()
+                .filter(|a| !drop.contains(a))
+                .cloned()
+                .collect();
+            if kept.len() == ops[k].pre.len() {
+                continue;
+            }
+            let saved = std::mem::replace(&mut ops[k].pre, kept);
+            let now = unsound(ops, choices, chosen, feasibility);
+            if now < base + support as f64 {
+                base = now;
+                let dropped: Vec<LiftedAtom> = saved
+                    .iter()
+                    .filter(|a| !ops[k].pre.contains(a))
+                    .cloned()
+                    .collect();
+                out.push(Relaxed {
+                    operator: ops[k].name.clone(),
+                    dropped,
+                    support,
+                });
+            } else {
+                ops[k].pre = saved;
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,130 @@
+//! Precondition relaxation: a precondition goes when enough sampled steps ran without it and did
+//! what the operator says, and stays when the steps did something else, when too few show it,
+//! or when dropping it lets more refused groundings through than steps it explains.
+
+use crate::common::{demos, domain};
+use ivntr_compiler::ir::LiftedAtom;
+use ivntr_compiler::state::State;
+use ivntr_learner::feasibility::{Feasibility, Refused, Walked};
+use ivntr_learner::operators::GroundAtom;
+use ivntr_learner::relaxation::{MIN_SUPPORT, relax_preconditions};
+use ivntr_planner::LiftedOperator;
+use std::collections::BTreeSet;
+
+fn atom(pred: usize, args: &[usize]) -> LiftedAtom {
+    LiftedAtom {
+        pred,
+        args: args.to_vec(),
+    }
+}
+
+/// `Op(a, b)`: requires `P0(a)` and `P1(a, b)`, adds `P2(b)`.
+fn operator() -> LiftedOperator {
+    let d = domain("blocks");
+    let block = d.type_id("block").unwrap();
+    LiftedOperator {
+        name: "Op0_Test".into(),
+        controller: 0,
+        vars: vec![("a".into(), block), ("b".into(), block)],
+        pre: vec![atom(0, &[0]), atom(1, &[0, 1])],
+        distinct: vec![(0, 1)],
+        add: vec![atom(2, &[1])],
+        del: Vec::new(),
+    }
+}
+
+/// Walked steps of controller 0 on objects (1, 2), from states with `before` true to states
+/// with `after` true, `n` of each kind.
+fn sample(kinds: &[(Vec<GroundAtom>, Vec<GroundAtom>, usize)]) -> Feasibility {
+    let d = domain("blocks");
+    let state: State = demos(&d, 1)[0].states[0].clone();
+    let mut f = Feasibility::default();
+    for (before, after, n) in kinds {
+        for _ in 0..*n {
+            let b = f.states.len();
+            f.states.push(state.clone());
+            f.atoms
+                .push(before.iter().cloned().collect::<BTreeSet<_>>());
+            f.states.push(state.clone());
+            f.atoms.push(after.iter().cloned().collect::<BTreeSet<_>>());
+            f.walked.push(Walked {
+                before: b,
+                controller: 0,
+                objects: vec![1, 2],
+                after: b + 1,
+            });
+        }
+    }
+    f
+}
+
+#[test]
+fn a_precondition_the_walks_ran_without_is_dropped_when_the_effects_are_as_said() {
+    let p0 = (0, vec![1]);
+    let p2 = (2, vec![2]);
+    // P1(1, 2) false before, and the step added P2(2) as the operator says.
+    let f = sample(&[(vec![p0.clone()], vec![p0.clone(), p2.clone()], MIN_SUPPORT)]);
+    let mut ops = vec![operator()];
+    let relaxed = relax_preconditions(&mut ops, 3, &[0, 1, 2], &f);
+    assert_eq!(ops[0].pre, vec![atom(0, &[0])]);
+    assert_eq!(relaxed.len(), 1);
+    assert_eq!(relaxed[0].dropped, vec![atom(1, &[0, 1])]);
+    assert_eq!(relaxed[0].support, MIN_SUPPORT);
+    // Groundings that ran while refusals were tried count as the walks' steps do.
+    let mut f = f;
+    f.ran = std::mem::take(&mut f.walked);
+    let mut ops = vec![operator()];
+    assert_eq!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f), relaxed);
+}
+
+#[test]
+fn a_precondition_stays_when_the_walks_did_something_else_or_too_rarely() {
+    let p0 = (0, vec![1]);
+    let p1 = (1, vec![1, 2]);
+    let p2 = (2, vec![2]);
+    // Without P0 the step changed nothing: P0 is what makes the effect happen.
+    let f = sample(&[(vec![p1.clone()], vec![p1.clone()], 2 * MIN_SUPPORT)]);
+    let mut ops = vec![operator()];
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).is_empty());
+    assert_eq!(ops[0].pre, operator().pre);
+    // Without P1 it did what the operator says, but too few times.
+    let f = sample(&[(
+        vec![p0.clone()],
+        vec![p0.clone(), p2.clone()],
+        MIN_SUPPORT - 1,
+    )]);
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).is_empty());
+    // And a step that also changed an atom the operator does not mention is no evidence.
+    let other = (0, vec![2]);
+    let f = sample(&[(vec![p0.clone()], vec![p0, p2, other], MIN_SUPPORT)]);
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).is_empty());
+    assert_eq!(ops[0].pre, operator().pre);
+}
+
+#[test]
+fn a_precondition_stays_when_dropping_it_lets_more_refused_groundings_through_than_it_explains() {
+    let p0 = (0, vec![1]);
+    let p2 = (2, vec![2]);
+    let with_refusals = |n: usize| {
+        let mut f = sample(&[(vec![p0.clone()], vec![p0.clone(), p2.clone()], MIN_SUPPORT)]);
+        // The simulator refused the grounding in other states where only P1 forbids it.
+        for _ in 0..n {
+            f.states.push(f.states[0].clone());
+            f.atoms.push([p0.clone()].into_iter().collect());
+            f.refused.push(Refused {
+                state: f.states.len() - 1,
+                controller: 0,
+                objects: vec![1, 2],
+            });
+        }
+        f
+    };
+    let mut ops = vec![operator()];
+    let f = with_refusals(MIN_SUPPORT);
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).is_empty());
+    assert_eq!(ops[0].pre, operator().pre);
+    // Fewer refusals than steps run without it: the precondition goes.
+    let f = with_refusals(MIN_SUPPORT - 1);
+    assert_eq!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).len(), 1);
+    assert_eq!(ops[0].pre, vec![atom(0, &[0])]);
+}
