@@ -2,7 +2,8 @@
 //! and samplers, then planning held-out tasks, every plan executed and its goal checked — with
 //! a success floor: on a reduced budget for the bundled Satellites and for the same domain with
 //! its declarations in other orders (oracle predicates first, given ones interleaved, goal
-//! predicates last, types reversed); with the default settings for Measure-Mul.
+//! predicates last, types reversed); with the default settings for Measure-Mul; on fewer
+//! demonstrations for Climb-Measure.
 //!
 //! Heavy (a few minutes on two cores): `#[ignore]`d in the default tier, run by `.ci/run` with
 //! `cargo test --workspace --release -- --ignored heavy_`.
@@ -104,5 +105,20 @@ fn heavy_measure_mul_learns_with_the_default_settings() {
     let (train, test) = learned_success_with("measure-mul", &dir, 500, 2, &[]);
     assert!(train >= 8, "{train}/10 train tasks");
     assert!(test >= 8, "{test}/10 test tasks");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+#[ignore = "heavy: learns a Climb-Measure model"]
+fn heavy_climb_measure_learns_from_fewer_demonstrations() {
+    let dir = std::env::temp_dir().join(format!("ivntr-e2e-cm-{}", std::process::id()));
+    // 200 demonstrations (the default is 500) and the default budgets: development seed 3
+    // solved 10/10 train and 7/10 test tasks (the three others timed out) and learned in 736 s
+    // beside two other learning runs on two cores. Floors well under that, far above a broken
+    // invention or selection (0/10: without a predicate for "the hand sees the target",
+    // Measure never becomes applicable).
+    let (train, test) = learned_success_with("climb-measure", &dir, 200, 3, &[]);
+    assert!(train >= 7, "{train}/10 train tasks");
+    assert!(test >= 4, "{test}/10 test tasks");
     std::fs::remove_dir_all(&dir).ok();
 }
