@@ -8,9 +8,9 @@
 //! plan cannot step back from a target to measure another first. The feasibility sample
 //! ([`crate::feasibility`]) runs controllers where the demonstrator did not: the random walks'
 //! steps, and every grounding that ran in a sampled state while refusals were tried. Such a
-//! step is evidence against the preconditions it violated when its abstract change is the
-//! operator's: something changed, every add effect holds after it, every delete effect is false
-//! after it, and nothing else changed. A step whose change differs (a hand moved to view a
+//! step is evidence against the preconditions it violated when its abstract change is exactly
+//! the operator's: every add effect false before and true after, every delete effect true
+//! before and false after, nothing else changed. A step whose change differs (a hand moved to view a
 //! target that is not viewable, and sees nothing) says the missing atom is what makes the
 //! effect happen, and is no evidence.
 //!
@@ -91,13 +91,22 @@ pub fn relax_preconditions(
             };
             let adds: BTreeSet<GroundAtom> = op.add.iter().map(ground).collect();
             let dels: BTreeSet<GroundAtom> = op.del.iter().map(ground).collect();
-            // A step that changed nothing abstract agrees with every operator: no evidence.
-            let as_said = before != after
-                && adds.iter().all(|g| after.contains(g))
-                && dels.iter().all(|g| !after.contains(g) || adds.contains(g))
-                && before
-                    .symmetric_difference(after)
-                    .all(|g| adds.contains(g) || dels.contains(g));
+            // Exactly the operator's change: every add false before and true after, every
+            // delete true before and false after, nothing else. An effect that already held
+            // is no evidence that the operator's change happened: Blocks' Unstack(b, o) runs
+            // from the table with any o (the controller lifts b wherever it is), and with
+            // `Clear(o)` already true it would have shown `On(b, o)` unnecessary.
+            let changed: BTreeSet<&GroundAtom> = before.symmetric_difference(after).collect();
+            let as_said = !changed.is_empty()
+                && adds
+                    .iter()
+                    .all(|g| !before.contains(g) && after.contains(g))
+                && dels
+                    .iter()
+                    .all(|g| adds.contains(g) || (before.contains(g) && !after.contains(g)))
+                && changed
+                    .iter()
+                    .all(|g| adds.contains(*g) || dels.contains(*g));
             if !as_said {
                 continue;
             }
