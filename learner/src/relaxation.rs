@@ -10,9 +10,9 @@
 //! steps, and every grounding that ran in a sampled state while refusals were tried. Such a
 //! step is evidence against the preconditions it violated when its abstract change is exactly
 //! the operator's: every add effect false before and true after, every delete effect true
-//! before and false after, nothing else changed. A step whose change differs (a hand moved to view a
-//! target that is not viewable, and sees nothing) says the missing atom is what makes the
-//! effect happen, and is no evidence.
+//! before and false after, nothing else changed. A step whose change differs (a hand moved to
+//! view a target that is not viewable, and sees nothing) says the missing atom is what makes
+//! the effect happen, and is no evidence.
 //!
 //! Each set of violated preconditions shown by at least [`MIN_SUPPORT`] steps is a candidate,
 //! tried by support. Dropping it lets the operator through where the steps ran, and also where
