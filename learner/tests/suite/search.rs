@@ -110,14 +110,7 @@ fn heavy_measure_mul_hand_sees_is_invented_once_near_misses_are_refined() {
     use ivntr_learner::pool::{InventConfig, invent};
     let d = domain("measure-mul");
     let seed = 3;
-    let demos = ivntr_planner::demos::oracle_demos(&d, 500, seed)
-        .unwrap()
-        .into_demos();
-    let t = Transitions::from_demos(&demos, seed);
-    let group = Group {
-        types: vec![d.type_id("robot").unwrap(), d.type_id("target").unwrap()],
-        binding: vec![0, 0],
-    };
+    let (t, group) = robot_target(&d, 500, seed);
     let best_hand_sees = |refine_factor: usize| {
         let mut cfg = InventConfig::new(seed, 2);
         cfg.groups = Some(vec![group.clone()]);
@@ -153,14 +146,7 @@ fn climb_measure_hand_sees_is_induced_by_probing_one_entry() {
     use ivntr_learner::labels::{Effect, oracle_vector};
     let d = domain("climb-measure");
     let seed = 1;
-    let demos = ivntr_planner::demos::oracle_demos(&d, 300, seed)
-        .unwrap()
-        .into_demos();
-    let t = Transitions::from_demos(&demos, seed);
-    let group = Group {
-        types: vec![d.type_id("robot").unwrap(), d.type_id("target").unwrap()],
-        binding: vec![0, 0],
-    };
+    let (t, group) = robot_target(&d, 300, seed);
     let cfg = ivntr_learner::pool::InventConfig::new(seed, 2).binary;
     let data = GroupData::new(&d, &t, &group, &cfg);
     let induced = induced_vectors(&data, &cfg).unwrap();
@@ -187,4 +173,17 @@ fn climb_measure_hand_sees_is_induced_by_probing_one_entry() {
         induced.contains(&want) || induced.contains(&negated),
         "{want:?} not induced"
     );
+}
+
+/// The transitions of `n` oracle demonstrations of `seed`, and the (robot, target) group with
+/// both arguments bound to the controllers' first of each type.
+fn robot_target(d: &ivntr_compiler::ir::Domain, n: u64, seed: u64) -> (Transitions, Group) {
+    let demos = ivntr_planner::demos::oracle_demos(d, n, seed)
+        .unwrap()
+        .into_demos();
+    let group = Group {
+        types: vec![d.type_id("robot").unwrap(), d.type_id("target").unwrap()],
+        binding: vec![0, 0],
+    };
+    (Transitions::from_demos(&demos, seed), group)
 }
