@@ -39,11 +39,15 @@ pub enum Ablation {
     /// Learned operators keep every precondition read off the demonstrations, instead of
     /// dropping those the feasibility walks show unnecessary ([`crate::relaxation`]).
     Relax,
+    /// Selection without the larger tasks ([`crate::larger`]): a set is scored on the
+    /// demonstrations and the feasibility sample alone, as in the reference (which has no
+    /// feasibility sample either).
+    Larger,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 9] = [
+    pub const ALL: [Ablation; 10] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -53,6 +57,7 @@ impl Ablation {
         Ablation::StepsDistance,
         Ablation::Probes,
         Ablation::Relax,
+        Ablation::Larger,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -67,6 +72,7 @@ impl Ablation {
             Ablation::StepsDistance => "steps-distance",
             Ablation::Probes => "probes",
             Ablation::Relax => "relax",
+            Ablation::Larger => "larger",
         }
     }
 

@@ -88,8 +88,9 @@ pub struct Walked {
 #[derive(Clone, Debug, Default)]
 pub struct Feasibility {
     /// Demonstration states, then the states the walks passed through ([`Walked`]), walk by
-    /// walk, then the states after the groundings that ran ([`Feasibility::ran`]). Refused
-    /// groundings are tried in all but the last.
+    /// walk, then the states after the groundings that ran ([`Feasibility::ran`]), then the
+    /// initial states of the larger tasks ([`Feasibility::larger`]). Refused groundings are
+    /// tried in the demonstrations' and the walks' states.
     pub states: Vec<State>,
     /// The true atoms of every choice of selection (given predicates, then the pool's) in each
     /// state; filled in by the caller, which evaluates the classifiers.
@@ -105,6 +106,33 @@ pub struct Feasibility {
     /// in [`Feasibility::states`]. Only precondition relaxation reads them
     /// ([`crate::relaxation`]): they are the sample's evidence of where a controller runs.
     pub ran: Vec<Walked>,
+    /// Tasks with more objects than the demonstrations' ([`crate::larger`]): each one's initial
+    /// state (an index in [`Feasibility::states`]) and its goal. Selection asks that a set's
+    /// operators reach their goals ([`crate::selection::Score::stuck`]).
+    pub larger: Vec<LargerTask>,
+}
+
+/// A task of [`Feasibility::larger`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct LargerTask {
+    /// Its initial state's index in [`Feasibility::states`].
+    pub state: usize,
+    /// Its goal atoms (spec predicates).
+    pub goal: Vec<ivntr_compiler::state::GroundAtom>,
+}
+
+impl Feasibility {
+    /// Adds `tasks` as larger tasks: their initial states follow the others in
+    /// [`Feasibility::states`], so that the caller's classifiers evaluate them with the rest.
+    pub fn add_larger(&mut self, tasks: Vec<ivntr_compiler::state::Task>) {
+        for t in tasks {
+            self.larger.push(LargerTask {
+                state: self.states.len(),
+                goal: t.goal,
+            });
+            self.states.push(t.init);
+        }
+    }
 }
 
 /// Which controllers were demonstrated, and per controller the pairs of argument positions

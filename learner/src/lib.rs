@@ -28,6 +28,7 @@ pub mod grammar;
 pub mod group;
 pub mod ids;
 pub mod labels;
+pub mod larger;
 pub mod manifest;
 pub mod model;
 pub mod model_file;

@@ -329,6 +329,9 @@ pub struct AcceptorEntry {
 /// The selection's score and climb (informative; missing or `null` scores read as NaN).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct SelectionEntry {
+    /// Larger tasks without a skeleton (absent in models before they were scored: 0).
+    #[serde(default)]
+    pub stuck: f64,
     /// Demonstrations without a skeleton.
     #[serde(default = "nan", deserialize_with = "nan_as_null::deserialize")]
     pub missed: f64,

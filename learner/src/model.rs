@@ -205,6 +205,13 @@ pub fn learn_reported(
             ..FeasibilityConfig::default()
         },
     )?;
+    if !cfg.ablations.has(Ablation::Larger) {
+        feasibility.add_larger(crate::larger::larger_tasks(
+            domain,
+            crate::larger::LARGER_TASKS,
+            cfg.seed,
+        ));
+    }
     let walked: Vec<&State> = feasibility.states.iter().collect();
     let walked_pool = pool.atoms(domain, &walked)?;
     feasibility.atoms = state_atoms(domain, &walked, &given, walked_pool)

@@ -210,6 +210,7 @@ pub fn encode(
         samplers,
         pool: crate::pool_file::body(domain, &model.pool),
         selection: SelectionEntry {
+            stuck: score.stuck,
             missed: score.missed,
             by_steps: score.by_steps,
             unsound: score.unsound,
@@ -354,6 +355,7 @@ pub fn decode(
         pool,
         selection: (
             Score {
+                stuck: sel.stuck,
                 missed: sel.missed,
                 by_steps: sel.by_steps,
                 unsound: sel.unsound,

@@ -284,6 +284,10 @@ pub fn operators_for(
 /// each step closer to the demonstration, one predicate at a time.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Score {
+    /// Larger tasks ([`crate::larger`]) whose goal no skeleton reaches within the node budget:
+    /// the set's operators use up what a routine needs, so a task that needs it once more
+    /// than a demonstration did cannot be planned.
+    pub stuck: f64,
     /// Demonstrations for which no skeleton was found (unreachable, or beyond the search
     /// budget).
     pub missed: f64,
@@ -301,8 +305,8 @@ pub struct Score {
 }
 
 impl Score {
-    /// Whether `self` is better than `other` (lexicographic: missed demonstrations, cost,
-    /// nearness, length).
+    /// Whether `self` is better than `other` (lexicographic: stuck larger tasks, missed
+    /// demonstrations, cost, nearness, length).
     pub fn better(&self, other: &Score) -> bool {
         self.tiers() < other.tiers()
     }
@@ -317,12 +321,18 @@ impl Score {
     }
 
     fn tiers(&self) -> [f64; TIERS] {
-        [self.missed, self.cost(), self.by_near, self.by_length]
+        [
+            self.stuck,
+            self.missed,
+            self.cost(),
+            self.by_near,
+            self.by_length,
+        ]
     }
 
-    /// How `self` improves on `other` within `tol`: the first of the four measures that differs
-    /// by more than its tolerance decides — `Some(k)` if it is lower there (k = 0 missed,
-    /// 1 cost, 2 nearness, 3 length), `None` if it is higher or none differs. Differences
+    /// How `self` improves on `other` within `tol`: the first of the five measures that differs
+    /// by more than its tolerance decides — `Some(k)` if it is lower there (k = 0 stuck,
+    /// 1 missed, 2 cost, 3 nearness, 4 length), `None` if it is higher or none differs. Differences
     /// within the tolerance are noise of the estimate: the next measure then tells the sets
     /// apart.
     pub fn gain(&self, other: &Score, tol: &Tolerance) -> Option<usize> {
@@ -342,6 +352,8 @@ impl Score {
 /// How much each measure of a [`Score`] must improve to count (see [`Score::gain`]).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Tolerance {
+    /// For `stuck`.
+    pub stuck: f64,
     /// For `missed`.
     pub missed: f64,
     /// For the planning cost ([`Score::cost`]).
@@ -361,10 +373,12 @@ impl Tolerance {
     /// cost scales `by_steps` by the refused groundings allowed, and so does its absolute
     /// tolerance. Missed demonstrations: [`MISSED_TOLERANCE`] of those scored, or one,
     /// whichever is more, so that a classifier wrong in one demonstration's state does not
-    /// keep the right predicate out.
-    pub fn new(best: &Score, demos: usize, min_gain: f64) -> Self {
+    /// keep the right predicate out. Stuck larger tasks: [`STUCK_TOLERANCE`] of `larger`, or
+    /// none (half a task), whichever is more.
+    pub fn new(best: &Score, demos: usize, larger: usize, min_gain: f64) -> Self {
         let abs = min_gain * demos as f64;
         Tolerance {
+            stuck: (STUCK_TOLERANCE * larger as f64).max(0.5),
             missed: (MISSED_TOLERANCE * demos as f64).max(0.5),
             cost: (abs * (best.unsound + 1.0)).max(RELATIVE_TOLERANCE * best.cost()),
             near: abs,
@@ -373,12 +387,21 @@ impl Tolerance {
     }
 
     fn tiers(&self) -> [f64; TIERS] {
-        [self.missed, self.cost, self.near, self.length]
+        [self.stuck, self.missed, self.cost, self.near, self.length]
     }
 }
 
 /// The measures of a [`Score`], in the order they decide.
-const TIERS: usize = 4;
+const TIERS: usize = 5;
+
+/// The index of the planning cost among [`Score`]'s measures.
+const COST_TIER: usize = 2;
+
+/// Differences in stuck larger tasks up to this fraction of them count as ties: a classifier
+/// wrong on one larger task's initial state (more objects than it was trained on) should not
+/// keep the right predicate out, while a set that uses up a routine is stuck on every task
+/// that needs the routine twice.
+pub const STUCK_TOLERANCE: f64 = 0.1;
 
 /// Differences of J below this fraction count as ties ([`Tolerance::new`]).
 pub const RELATIVE_TOLERANCE: f64 = 0.01;
@@ -407,9 +430,11 @@ pub fn score(
         goal_of,
         feasibility,
         cfg,
-        &|_| Bound::Full,
+        f64::INFINITY,
+        &|_, _| Bound::Full,
     )
     .unwrap_or(Score {
+        stuck: f64::INFINITY,
         missed: f64::INFINITY,
         by_steps: f64::INFINITY,
         unsound: f64::INFINITY,
@@ -498,6 +523,73 @@ pub(crate) fn unsound(
     n as f64
 }
 
+/// How many of the feasibility sample's larger tasks ([`crate::larger`]) the operators `ops`
+/// of the set `chosen` cannot plan: a goal atom without a predicate, no skeleton (a goal atom
+/// unreachable), or none within `cfg.max_expanded` nodes. Counting stops once it exceeds
+/// `give_up`, which the caller would reject anyway.
+#[allow(clippy::too_many_arguments)]
+fn stuck(
+    domain: &Domain,
+    ops: &[LiftedOperator],
+    choices: &[Choice],
+    chosen: &[usize],
+    goal_of: &dyn Fn(usize) -> Option<usize>,
+    feasibility: &Feasibility,
+    cfg: &SelectConfig,
+    give_up: f64,
+) -> f64 {
+    if feasibility.larger.is_empty() {
+        return 0.0;
+    }
+    let mut local = vec![None; choices.len()];
+    for (l, &c) in chosen.iter().enumerate() {
+        local[c] = Some(l);
+    }
+    let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
+    let types: Vec<Vec<TypeId>> = chosen.iter().map(|&c| choices[c].types.clone()).collect();
+    let spec: Vec<Option<usize>> = (0..domain.predicates.len())
+        .map(|p| goal_of(p).and_then(|c| local[c]))
+        .collect();
+    let mut n = 0.0;
+    for t in &feasibility.larger {
+        let (Some(all), Some(state)) = (
+            feasibility.atoms.get(t.state),
+            feasibility.states.get(t.state),
+        ) else {
+            continue;
+        };
+        let truth = restrict(all, &local);
+        let mut abs = TableAbstraction {
+            names: names.clone(),
+            types: types.clone(),
+            spec: spec.clone(),
+            truth: &truth,
+        };
+        let planned = (|| {
+            let goal = goal_atoms(domain, &abs, &t.goal).ok()?;
+            let task = AbstractTask::new(&mut abs, ops, state, &goal).ok()?;
+            let mut search = SkeletonSearch::new(
+                &task,
+                HeuristicKind::LmCut,
+                Algorithm::Astar,
+                cfg.seed,
+                1,
+                domain.plan.horizon,
+            );
+            search.limit_expansions(cfg.max_expanded);
+            search.next_skeleton(None).ok()
+        })()
+        .is_some();
+        if !planned {
+            n += 1.0;
+            if n > give_up {
+                break;
+            }
+        }
+    }
+    n
+}
+
 /// What one demonstration contributes to J is a function of its abstract task and its steps:
 /// the initial atoms, the goal, the objects and the demonstrated steps. Demonstrations that
 /// agree on all four are planned once.
@@ -508,18 +600,22 @@ type DemoKey = (
     Vec<(usize, Vec<ObjId>)>,
 );
 
-/// How far to score a set: in full, or until its partial `by_steps` or its partial `missed`
-/// exceeds a bound (both only grow with each demonstration, so such a set cannot beat it).
+/// How far to score a set: in full, not at all, or until its partial `by_steps` or its partial
+/// `missed` exceeds a bound (both only grow with each demonstration, so such a set cannot beat
+/// it).
 pub(crate) enum Bound {
     /// Score every demonstration.
     Full,
+    /// Score none: the set has lost already.
+    Abandon,
     /// Abandon once `by_steps` exceeds the first or `missed` the second.
     Steps(f64, f64),
     /// Abandon once `missed` exceeds this.
     Missed(f64),
 }
 
-/// [`score`], abandoned (`None`) where `bound`, given the set's soundness, says so.
+/// [`score`], abandoned (`None`) where `bound`, given the set's soundness and its stuck larger
+/// tasks (both known before any demonstration is planned), says so.
 #[allow(clippy::too_many_arguments)]
 fn score_within(
     domain: &Domain,
@@ -530,12 +626,24 @@ fn score_within(
     goal_of: &dyn Fn(usize) -> Option<usize>,
     feasibility: &Feasibility,
     cfg: &SelectConfig,
-    bound: &dyn Fn(f64) -> Bound,
+    max_stuck: f64,
+    bound: &dyn Fn(f64, f64) -> Bound,
 ) -> Option<Score> {
     let (ops, atoms) = operators_for(domain, demos, choices, table, chosen, cfg.operators);
     let refused = unsound(&ops, choices.len(), chosen, feasibility);
-    let (limit, max_missed) = match bound(refused) {
+    let stuck = stuck(
+        domain,
+        &ops,
+        choices,
+        chosen,
+        goal_of,
+        feasibility,
+        cfg,
+        max_stuck,
+    );
+    let (limit, max_missed) = match bound(refused, stuck) {
         Bound::Full => (f64::INFINITY, f64::INFINITY),
+        Bound::Abandon => return None,
         Bound::Steps(b, m) => (b, m),
         Bound::Missed(m) => (f64::INFINITY, m),
     };
@@ -551,6 +659,7 @@ fn score_within(
         .collect();
     let p: f64 = 1.0 - 1e-5;
     let mut total = Score {
+        stuck,
         unsound: refused,
         ..Score::default()
     };
@@ -726,8 +835,13 @@ fn best_addition(
     let ceiling = best.cost() + tol.cost;
     let rank = |j: &Score, k: usize, i: usize| {
         let t = j.tiers();
-        (k, t[k], t[0], t[1], t[2], t[3], i)
+        (k, t[k], t[0], t[1], t[2], t[3], t[4], i)
     };
+    // Stuck larger tasks are the first measure and known before any demonstration is
+    // planned: a set stuck on more than this cannot gain, and one stuck on fewer than
+    // `stuck_floor` gains there whatever its other measures.
+    let max_stuck = best.stuck + tol.stuck;
+    let stuck_floor = best.stuck - tol.stuck;
     // A set that misses more demonstrations than this cannot gain (missed is the first measure,
     // and only grows with each demonstration). One that misses fewer than `floor` gains there
     // whatever its other measures, so it is scored in full; `floor` is below zero, and the
@@ -738,7 +852,13 @@ fn best_addition(
         loop {
             let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
             let Some(&c) = left.get(i) else { break };
-            let bound = |unsound: f64| {
+            let bound = |unsound: f64, stuck: f64| {
+                if stuck > max_stuck {
+                    return Bound::Abandon;
+                }
+                if stuck < stuck_floor {
+                    return Bound::Full;
+                }
                 if floor > 0.0 {
                     // Could gain on missed demonstrations whatever its other measures.
                     return Bound::Missed(max_missed);
@@ -749,7 +869,7 @@ fn best_addition(
                 // the cost itself. With its soundness known, that bounds its `by_steps`.
                 let r = round.lock().unwrap_or_else(|p| p.into_inner());
                 let cost = match *r {
-                    Some((_, b, 1)) => b.cost(),
+                    Some((_, b, COST_TIER)) => b.cost(),
                     _ => ceiling,
                 };
                 Bound::Steps(cost / (unsound + 1.0), max_missed)
@@ -765,6 +885,7 @@ fn best_addition(
                 goal_of,
                 feasibility,
                 cfg,
+                max_stuck,
                 &bound,
             ) else {
                 continue;
@@ -834,7 +955,7 @@ pub fn select(
     let mut steps = Vec::new();
     let mut left: Vec<usize> = candidates.to_vec();
     while best.by_steps > cfg.good_enough && !left.is_empty() {
-        let tol = Tolerance::new(&best, demos.len(), cfg.min_gain);
+        let tol = Tolerance::new(&best, demos.len(), feasibility.larger.len(), cfg.min_gain);
         let round = best_addition(
             domain,
             demos,

@@ -50,10 +50,12 @@ fn a_model_reads_back_and_writes_out_byte_for_byte() {
     assert_eq!(files.samplers, fx.samplers);
     // The climb's steps are a report of how the selection went, not part of the model: a model
     // read back has none. The fixture predates the `missed` score, which reads back as NaN and
-    // is written as `null`. Everything else is the same text.
+    // is written as `null`, and the `stuck` one, which reads back as 0. Everything else is the
+    // same text.
     let expected = edited(&fx, |v| {
         let s = &v["selection"];
         v["selection"] = serde_json::json!({
+            "stuck": s.get("stuck").cloned().unwrap_or(serde_json::json!(0.0)),
             "missed": s.get("missed").cloned().unwrap_or(Value::Null),
             "by_steps": s["by_steps"],
             "unsound": s["unsound"],

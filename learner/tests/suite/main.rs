@@ -10,6 +10,7 @@ mod classifiers;
 mod feasibility;
 mod formats;
 mod grammar;
+mod larger;
 mod learned_planner;
 mod moves;
 mod operators;

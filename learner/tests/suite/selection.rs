@@ -83,6 +83,7 @@ fn blocks_selection_recovers_a_planning_abstraction() {
 fn soundness_and_steps_trade_by_the_planning_cost() {
     use ivntr_learner::selection::{Score, Tolerance};
     let s = |by_steps: f64, unsound: f64| Score {
+        stuck: 0.0,
         missed: 0.0,
         by_steps,
         unsound,
@@ -92,10 +93,10 @@ fn soundness_and_steps_trade_by_the_planning_cost() {
     // Drones, seed 1, after Over: OnPad cuts the refused groundings allowed from 1452 to 136
     // with J by steps unchanged; "left this pad" cuts J by steps by 12% alone.
     let base = s(50e6, 1452.0);
-    let tol = Tolerance::new(&base, 500, 0.01);
+    let tol = Tolerance::new(&base, 500, 0, 0.01);
     let (on_pad, left_pad) = (s(50e6, 136.0), s(43.86e6, 1452.0));
-    assert_eq!(on_pad.gain(&base, &tol), Some(1));
-    assert_eq!(left_pad.gain(&base, &tol), Some(1));
+    assert_eq!(on_pad.gain(&base, &tol), Some(2));
+    assert_eq!(left_pad.gain(&base, &tol), Some(2));
     assert!(
         on_pad.cost() < left_pad.cost(),
         "OnPad is the better addition"
@@ -107,15 +108,15 @@ fn soundness_and_steps_trade_by_the_planning_cost() {
         by_near: 10.0,
         ..s(819.0, 61.0)
     };
-    let tol = Tolerance::new(&base, 60, 0.01);
+    let tol = Tolerance::new(&base, 60, 0, 0.01);
     assert_eq!(s(3825.0, 47.0).gain(&base, &tol), None);
-    assert_eq!(s(819.0, 54.0).gain(&base, &tol), Some(1));
+    assert_eq!(s(819.0, 54.0).gain(&base, &tol), Some(2));
     // Within the tolerance the next measure decides.
     let nearer = Score {
         by_near: 5.0,
         ..s(820.0, 61.0)
     };
-    assert_eq!(nearer.gain(&base, &tol), Some(2));
+    assert_eq!(nearer.gain(&base, &tol), Some(3));
 }
 
 /// A walked step that changes an atom no applicable operator mentions counts against a set:
