@@ -114,11 +114,14 @@ pub fn invent_config(
         return Err(Failure::user("--threads must be at least 1"));
     }
     let mut cfg = InventConfig::for_domain(domain, args.seed, threads);
+    // A budget given on the command line is the budget of every group.
     if let Some(b) = args.budgets.unary_budget {
         cfg.unary.budget = b;
+        cfg.unary.rows_budget = 0;
     }
     if let Some(b) = args.budgets.binary_budget {
         cfg.binary.budget = b;
+        cfg.binary.rows_budget = 0;
     }
     if let Some(s) = args.budgets.binary_steps {
         cfg.binary.train.steps = s;
@@ -200,6 +203,8 @@ impl<'d> GroupBars<'d> {
     /// Group `index` has evaluated `p.evaluated` candidate vectors.
     pub fn update(&self, index: usize, _: &Group, p: SearchProgress) {
         if let Some(bar) = self.bars.lock().ok().and_then(|b| b.get(index).cloned()) {
+            // A group's budget grows with its rows (`SearchConfig::for_group`).
+            bar.set_length(p.budget as u64);
             bar.set_position(p.evaluated as u64);
             bar.set_message(format!("{} accepted", p.accepted));
             if p.evaluated >= p.budget {

@@ -44,8 +44,14 @@ impl InventConfig {
             threads,
             ..SearchConfig::default()
         };
+        // Binary groups' budgets grow with their rows (`rows_budget`): Climb-Measure's
+        // (robot, target) group allows 9 rows, and development seed 4 found Close, a
+        // four-entry vector, as its 196th candidate (3 · 9² = 243); with 128 its pool had no
+        // Close and no ViewableArm, and it solved 80 / 24 instead of 96 / 56. Groups of up to
+        // 6 rows (every group of Satellites, Blocks and Measure-Mul) keep 128.
         let binary = SearchConfig {
             budget: 128,
+            rows_budget: 3,
             batch: 4,
             max_level: 1,
             guidance_thresh: 0.1,
@@ -81,6 +87,13 @@ impl InventConfig {
         };
         set(&mut c.unary.budget, l.unary_budget);
         set(&mut c.binary.budget, l.binary_budget);
+        // A budget the spec states is the budget of every group.
+        if l.unary_budget.is_some() {
+            c.unary.rows_budget = 0;
+        }
+        if l.binary_budget.is_some() {
+            c.binary.rows_budget = 0;
+        }
         set(&mut c.unary.train.steps, l.unary_steps);
         set(&mut c.binary.train.steps, l.binary_steps);
         set(&mut c.unary.train.hidden, l.unary_hidden);
@@ -333,6 +346,7 @@ pub fn search_one(
         &cfg.unary
     };
     let data = GroupData::new(domain, t, group, scfg);
+    let scfg = &scfg.for_group(data.allowed.iter().filter(|&&a| a).count());
     let found = search_group(&data, scfg, &|p| progress(gi, group, p))?;
     let report = GroupReport {
         group: group.clone(),
@@ -398,9 +412,9 @@ pub fn invent_with(
                     gi,
                     &group,
                     SearchProgress {
-                        evaluated: scfg.budget,
+                        evaluated: r.report.evaluated.max(scfg.budget),
                         accepted: r.accepted.len(),
-                        budget: scfg.budget,
+                        budget: r.report.evaluated.max(scfg.budget),
                     },
                 );
                 r

@@ -27,8 +27,13 @@ use std::collections::{BTreeSet, HashSet, VecDeque};
 /// Search settings of a group.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SearchConfig {
-    /// Candidate vectors evaluated at most.
+    /// Candidate vectors evaluated at most (raised by [`SearchConfig::rows_budget`]).
     pub budget: usize,
+    /// A group whose data allows `r` non-zero rows gets a budget of at least this × r²
+    /// ([`SearchConfig::for_group`]; 0: `budget` for every group). The vectors of up to two
+    /// entries alone number 2r², so a fixed budget that covers a robot among 5 controllers
+    /// stops a robot among 11 before its three- and four-entry vectors.
+    pub rows_budget: usize,
     /// Candidate vectors proposed, then trained together, per iteration.
     pub batch: usize,
     /// Initial level cap: frontier nodes have at most this many non-zero entries (proposals one
@@ -72,6 +77,7 @@ impl Default for SearchConfig {
     fn default() -> Self {
         SearchConfig {
             budget: 24,
+            rows_budget: 0,
             batch: 8,
             max_level: 1,
             guidance_thresh: 0.1,
@@ -86,6 +92,17 @@ impl Default for SearchConfig {
             threads: 1,
             input: crate::ablation::Input::default(),
             probe: true,
+        }
+    }
+}
+
+impl SearchConfig {
+    /// These settings for a group whose data allows `allowed` non-zero rows: the budget raised
+    /// to [`SearchConfig::rows_budget`] × `allowed`².
+    pub fn for_group(&self, allowed: usize) -> SearchConfig {
+        SearchConfig {
+            budget: self.budget.max(self.rows_budget * allowed * allowed),
+            ..self.clone()
         }
     }
 }

@@ -175,6 +175,36 @@ fn climb_measure_hand_sees_is_induced_by_probing_one_entry() {
     );
 }
 
+/// A binary group's budget grows with the square of the rows its data allows: Climb-Measure's
+/// (robot, target) group allows 9 of the 11 controllers' rows and gets 3 · 9², a group of 5
+/// rows keeps the fixed 128, and a budget set by hand (`rows_budget` 0) is every group's.
+#[test]
+fn a_binary_groups_budget_grows_with_its_rows() {
+    let d = domain("climb-measure");
+    let (t, group) = robot_target(&d, 20, 0);
+    let cfg = ivntr_learner::pool::InventConfig::new(0, 1).binary;
+    let data = GroupData::new(&d, &t, &group, &cfg);
+    let rows = data.allowed.iter().filter(|&&a| a).count();
+    assert_eq!(
+        rows, 9,
+        "every controller but MoveToReachObject and PickObjectFromTop"
+    );
+    assert_eq!(cfg.for_group(rows).budget, 243);
+    assert_eq!(cfg.for_group(5).budget, 128);
+    let fixed = SearchConfig {
+        rows_budget: 0,
+        ..cfg.clone()
+    };
+    assert_eq!(fixed.for_group(rows).budget, 128);
+    assert_eq!(
+        ivntr_learner::pool::InventConfig::new(0, 1)
+            .unary
+            .for_group(rows)
+            .budget,
+        96
+    );
+}
+
 /// The transitions of `n` oracle demonstrations of `seed`, and the (robot, target) group with
 /// both arguments bound to the controllers' first of each type.
 fn robot_target(d: &ivntr_compiler::ir::Domain, n: u64, seed: u64) -> (Transitions, Group) {
