@@ -258,8 +258,9 @@ pub fn operators_for(
 /// J, finds a demonstration when a skeleton has its length; `missed` counts the demonstrations
 /// for which no skeleton was found at all.
 ///
-/// Sets compare by `missed` first: a demonstration is proof that its task can be solved, so a
-/// set whose operators cannot even reach its goal is wrong about the domain, however few
+/// Sets compare by `stuck` first (larger tasks whose goal the operators cannot reach,
+/// [`crate::larger`]), then by `missed`: a demonstration is proof that its task can be solved,
+/// so a set whose operators cannot even reach its goal is wrong about the domain, however few
 /// groundings it lets through that the simulator refuses. Then by the planning cost
 /// ([`Score::cost`]), `by_steps` × (`unsound` + 1), then `by_near`, then `by_length`.
 ///
