@@ -48,7 +48,8 @@ impl InventConfig {
         // (robot, target) group allows 9 rows, and development seed 4 found Close, a
         // four-entry vector, as its 196th candidate (3 · 9² = 243); with 128 its pool had no
         // Close and no ViewableArm, and it solved 80 / 24 instead of 96 / 56. Groups of up to
-        // 6 rows (every group of Satellites, Blocks and Measure-Mul) keep 128.
+        // 6 rows (every group of Blocks and Measure-Mul) keep 128; Satellites' (satellite,
+        // object) group allows 8 and gets 192.
         let binary = SearchConfig {
             budget: 128,
             rows_budget: 3,
