@@ -182,6 +182,48 @@ struct TableAbstraction<'a> {
     truth: &'a BTreeSet<GroundAtom>,
 }
 
+/// A set of chosen predicates as the planner sees it: each choice's index in the set (`None`
+/// outside it), and the names, argument types and goal-predicate ids of its abstractions.
+struct SetView {
+    local: Vec<Option<usize>>,
+    names: Vec<String>,
+    types: Vec<Vec<TypeId>>,
+    spec: Vec<Option<usize>>,
+}
+
+impl SetView {
+    fn new(
+        domain: &Domain,
+        choices: &[Choice],
+        chosen: &[usize],
+        goal_of: &dyn Fn(usize) -> Option<usize>,
+    ) -> Self {
+        let mut local = vec![None; choices.len()];
+        for (l, &c) in chosen.iter().enumerate() {
+            local[c] = Some(l);
+        }
+        let spec = (0..domain.predicates.len())
+            .map(|p| goal_of(p).and_then(|c| local[c]))
+            .collect();
+        SetView {
+            names: chosen.iter().map(|&c| choices[c].name.clone()).collect(),
+            types: chosen.iter().map(|&c| choices[c].types.clone()).collect(),
+            spec,
+            local,
+        }
+    }
+
+    /// The abstraction of one state whose true atoms (over the set) are `truth`.
+    fn abstraction<'a>(&self, truth: &'a BTreeSet<GroundAtom>) -> TableAbstraction<'a> {
+        TableAbstraction {
+            names: self.names.clone(),
+            types: self.types.clone(),
+            spec: self.spec.clone(),
+            truth,
+        }
+    }
+}
+
 impl Abstraction for TableAbstraction<'_> {
     fn len(&self) -> usize {
         self.names.len()
@@ -542,15 +584,7 @@ fn stuck(
     if feasibility.larger.is_empty() {
         return 0.0;
     }
-    let mut local = vec![None; choices.len()];
-    for (l, &c) in chosen.iter().enumerate() {
-        local[c] = Some(l);
-    }
-    let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
-    let types: Vec<Vec<TypeId>> = chosen.iter().map(|&c| choices[c].types.clone()).collect();
-    let spec: Vec<Option<usize>> = (0..domain.predicates.len())
-        .map(|p| goal_of(p).and_then(|c| local[c]))
-        .collect();
+    let view = SetView::new(domain, choices, chosen, goal_of);
     let mut n = 0.0;
     for t in &feasibility.larger {
         let (Some(all), Some(state)) = (
@@ -559,13 +593,8 @@ fn stuck(
         ) else {
             continue;
         };
-        let truth = restrict(all, &local);
-        let mut abs = TableAbstraction {
-            names: names.clone(),
-            types: types.clone(),
-            spec: spec.clone(),
-            truth: &truth,
-        };
+        let truth = restrict(all, &view.local);
+        let mut abs = view.abstraction(&truth);
         let planned = (|| {
             let goal = goal_atoms(domain, &abs, &t.goal).ok()?;
             let task = AbstractTask::new(&mut abs, ops, state, &goal).ok()?;
@@ -649,15 +678,7 @@ fn score_within(
         Bound::Missed(m) => (f64::INFINITY, m),
     };
     let mut memo: std::collections::HashMap<DemoKey, (f64, f64, f64, f64)> = Default::default();
-    let mut local = vec![None; choices.len()];
-    for (l, &c) in chosen.iter().enumerate() {
-        local[c] = Some(l);
-    }
-    let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
-    let types: Vec<Vec<TypeId>> = chosen.iter().map(|&c| choices[c].types.clone()).collect();
-    let spec: Vec<Option<usize>> = (0..domain.predicates.len())
-        .map(|p| goal_of(p).and_then(|c| local[c]))
-        .collect();
+    let view = SetView::new(domain, choices, chosen, goal_of);
     let p: f64 = 1.0 - 1e-5;
     let mut total = Score {
         stuck,
@@ -693,12 +714,7 @@ fn score_within(
             continue;
         }
         let contribution = (|| {
-            let mut abs = TableAbstraction {
-                names: names.clone(),
-                types: types.clone(),
-                spec: spec.clone(),
-                truth: &per[0],
-            };
+            let mut abs = view.abstraction(&per[0]);
             let Ok(goal) = goal_atoms(domain, &abs, &d.task.goal) else {
                 return (UPPER_BOUND, demo.len() as f64, UPPER_BOUND, 1.0);
             };
