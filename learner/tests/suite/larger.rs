@@ -1,7 +1,7 @@
 //! Larger tasks in selection: a set whose operators use up a routine reproduces every
 //! demonstration, and only a task with one more stair than the demonstrations tells it apart.
 
-use crate::common::{demos, domain};
+use crate::common::{demos, domain, spec_choices};
 use ivntr_compiler::Role;
 use ivntr_learner::feasibility::Feasibility;
 use ivntr_learner::larger::{larger_counts, larger_tasks};
@@ -48,14 +48,7 @@ fn a_flag_the_first_climb_uses_up_is_stuck_on_larger_tasks() {
         .filter(|&p| d.predicates[p].role == Role::Oracle)
         .collect();
     let all: Vec<usize> = given.iter().chain(&oracle).copied().collect();
-    let mut choices: Vec<Choice> = all
-        .iter()
-        .map(|&p| Choice {
-            name: d.predicates[p].name.clone(),
-            types: d.predicates[p].params.iter().map(|(_, t)| *t).collect(),
-            effects: None,
-        })
-        .collect();
+    let mut choices = spec_choices(&d, &all);
     choices.push(Choice {
         name: "Fresh".into(),
         types: vec![d.type_id("robot").unwrap()],

@@ -23,7 +23,7 @@ use ivntr_learner::labels::{Effect, Labels, oracle_vector};
 use ivntr_learner::pairs::Normaliser;
 use ivntr_learner::pool::{InventConfig, invent};
 use ivntr_learner::search::{GroupData, SearchConfig};
-use ivntr_learner::selection::{AtomTable, Choice, SelectConfig, given_predicates, score};
+use ivntr_learner::selection::{AtomTable, SelectConfig, given_predicates, score};
 use ivntr_learner::training::{Job, TrainConfig, train_stack};
 use ivntr_learner::transitions::Transitions;
 use ivntr_learner::variants::distil;
@@ -119,14 +119,7 @@ fn selection_scores_every_demonstration() {
     let d = domain("satellites");
     let ds = demos(&d, 6);
     let given = given_predicates(&d);
-    let choices: Vec<Choice> = given
-        .iter()
-        .map(|&p| Choice {
-            name: d.predicates[p].name.clone(),
-            types: d.predicates[p].params.iter().map(|(_, t)| *t).collect(),
-            effects: None,
-        })
-        .collect();
+    let choices = crate::common::spec_choices(&d, &given);
     let chosen: Vec<usize> = (0..given.len()).collect();
     let goal_of = |pred: usize| given.iter().position(|&p| p == pred);
     let cfg = SelectConfig::default();

@@ -2,24 +2,12 @@
 //! candidates, hill climbing finds a set under which A* + LM-cut finds every demonstration's
 //! skeleton, far below the score of the given predicates alone.
 
-use crate::common::{demos, domain};
+use crate::common::{demos, domain, spec_choices};
 use ivntr_compiler::Role;
 use ivntr_learner::feasibility::Feasibility;
 use ivntr_learner::selection::{
-    AtomTable, Choice, SelectConfig, UPPER_BOUND, given_predicates, score, select,
+    AtomTable, SelectConfig, UPPER_BOUND, given_predicates, score, select,
 };
-
-/// The spec predicates `preds`, offered to selection as if they were the pool.
-fn spec_choices(d: &ivntr_compiler::ir::Domain, preds: &[usize]) -> Vec<Choice> {
-    preds
-        .iter()
-        .map(|&p| Choice {
-            name: d.predicates[p].name.clone(),
-            types: d.predicates[p].params.iter().map(|(_, t)| *t).collect(),
-            effects: None,
-        })
-        .collect()
-}
 
 fn check(name: &str, n: u64) {
     let d = domain(name);

@@ -52,3 +52,15 @@ pub fn agreement(d: &Domain, group: &Group, pred: &str, c: &Classifier, t: &Tran
     }
     same as f64 / total.max(1) as f64
 }
+
+/// The spec predicates `preds`, offered to selection as if they were the pool.
+pub fn spec_choices(d: &Domain, preds: &[usize]) -> Vec<ivntr_learner::selection::Choice> {
+    preds
+        .iter()
+        .map(|&p| ivntr_learner::selection::Choice {
+            name: d.predicates[p].name.clone(),
+            types: d.predicates[p].params.iter().map(|(_, t)| *t).collect(),
+            effects: None,
+        })
+        .collect()
+}
