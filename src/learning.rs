@@ -25,6 +25,11 @@ pub struct LearnCmd {
     /// anew from --demos.
     #[arg(long, value_name = "DIR")]
     pub reuse_pool: Option<std::path::PathBuf>,
+    /// Keep exactly these pool candidates (comma-separated names, e.g. `P1,P11`) beside the
+    /// given predicates instead of selecting: to try a set by hand. Its J is reported and
+    /// recorded as the climb's would be.
+    #[arg(long, value_name = "NAMES", value_delimiter = ',')]
+    pub keep: Option<Vec<String>>,
     #[command(flatten)]
     pub args: crate::invent::InventArgs,
 }
@@ -85,7 +90,9 @@ pub fn learn_cmd(cmd: &LearnCmd) -> Result<(), Failure> {
         }
     };
     let candidates = pool.predicates.len();
-    let (model, report) = learn_reported(&domain, &parsed, pool, &learn_config(&domain, args))
+    let mut cfg = learn_config(&domain, args);
+    cfg.keep = cmd.keep.clone();
+    let (model, report) = learn_reported(&domain, &parsed, pool, &cfg)
         .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
     let stages = report.stages;
     let files = model_file::encode(&domain, &model, &src.text, args.seed)

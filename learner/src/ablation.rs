@@ -43,11 +43,14 @@ pub enum Ablation {
     /// demonstrations and the feasibility sample alone, as in the reference (which has no
     /// feasibility sample either).
     Larger,
+    /// Selection offered every candidate, also those whose effect vector contradicts itself
+    /// along the demonstrations ([`crate::consistency`]), as in the reference.
+    Contradictions,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 10] = [
+    pub const ALL: [Ablation; 11] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -58,6 +61,7 @@ impl Ablation {
         Ablation::Probes,
         Ablation::Relax,
         Ablation::Larger,
+        Ablation::Contradictions,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -73,6 +77,7 @@ impl Ablation {
             Ablation::Probes => "probes",
             Ablation::Relax => "relax",
             Ablation::Larger => "larger",
+            Ablation::Contradictions => "contradictions",
         }
     }
 

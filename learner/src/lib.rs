@@ -21,6 +21,7 @@ pub mod advice;
 pub mod agreement;
 pub mod approach;
 pub mod classifier;
+pub mod consistency;
 pub mod dense;
 pub mod feasibility;
 pub mod format_error;

@@ -63,6 +63,10 @@ pub struct LearnConfig {
     pub seed: u64,
     /// Deviations from the reference switched off ([`LearnConfig::ablate`]).
     pub ablations: Ablations,
+    /// Pool candidates to keep instead of selecting (by name, beside the given predicates),
+    /// or `None`: selection's climb. A set chosen by hand is scored all the same, so that its
+    /// J can be set beside the climb's (`ivntr learn --keep`).
+    pub keep: Option<Vec<String>>,
 }
 
 impl LearnConfig {
@@ -83,6 +87,7 @@ impl LearnConfig {
             },
             seed,
             ablations: Ablations::default(),
+            keep: None,
         }
     }
 
@@ -169,6 +174,25 @@ pub fn learn_reported(
             effects: Some((p.vector.clone(), p.binding.clone())),
         });
     }
+    // A set chosen by hand is looked up before anything is trained, so that a misspelt name
+    // costs no more than the atoms.
+    let kept: Option<Vec<usize>> = match &cfg.keep {
+        None => None,
+        Some(names) => Some(
+            names
+                .iter()
+                .map(|name| {
+                    (given.len()..choices.len())
+                        .find(|&c| choices[c].name == *name)
+                        .ok_or_else(|| {
+                            Error::Msg(format!(
+                                "`{name}` is not a candidate of the pool (its candidates are named P0, P1, …)"
+                            ))
+                        })
+                })
+                .collect::<Result<_, _>>()?,
+        ),
+    };
     lap(&mut stages.atoms, &mut since);
     // Each controller's parameter regressor depends on the demonstrations alone, not on the
     // predicates, so it is trained first: it proposes the parameters with which the simulator
@@ -217,8 +241,19 @@ pub fn learn_reported(
     feasibility.atoms = state_atoms(domain, &walked, &given, walked_pool)
         .map_err(|e| Error::Msg(format!("evaluating the given predicates: {e}")))?;
     lap(&mut stages.feasibility, &mut since);
-    let start: Vec<usize> = (0..given.len()).collect();
-    let candidates: Vec<usize> = (given.len()..choices.len()).collect();
+    let mut start: Vec<usize> = (0..given.len()).collect();
+    let mut candidates: Vec<usize> = (given.len()..choices.len()).collect();
+    if let Some(kept) = kept {
+        for c in kept {
+            if !start.contains(&c) {
+                start.push(c);
+            }
+        }
+        candidates.clear();
+    } else if !cfg.ablations.has(Ablation::Contradictions) {
+        // Vectors that contradict themselves along the demonstrations describe no predicate.
+        candidates.retain(|&c| !crate::consistency::contradicts(domain, demos, &choices[c]));
+    }
     let goal_of = |pred: usize| given.iter().position(|&p| p == pred);
     let (chosen, best, climb) = select(
         domain,

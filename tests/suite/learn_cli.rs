@@ -201,6 +201,47 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
         assert_eq!(op["distinct"], serde_json::json!([]), "{op}");
     }
     ok(eval_with("satellites", &ablated));
+    // `--keep`: a set chosen by hand instead of the climb, scored all the same.
+    let last = written["pool"]["candidates"]
+        .as_array()
+        .unwrap()
+        .last()
+        .unwrap()["name"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let kept = dir.join("kept");
+    learn(
+        &demos,
+        &kept,
+        &["--reuse-pool", a.to_str().unwrap(), "--keep", &last],
+    );
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(kept.join("model.json")).unwrap()).unwrap();
+    let invented: Vec<&str> = m["predicates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["source"].get("pool").is_some())
+        .map(|p| p["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(invented, [last.as_str()]);
+    assert!(m["selection"]["by_steps"].as_f64().is_some(), "{m}");
+    refused(
+        &ivntr(&[
+            "learn",
+            "satellites",
+            "--demos",
+            demos.to_str().unwrap(),
+            "-o",
+            dir.join("kept-unknown").to_str().unwrap(),
+            "--reuse-pool",
+            a.to_str().unwrap(),
+            "--keep",
+            "Nope",
+        ]),
+        "`Nope` is not a candidate of the pool",
+    );
     // The input encodings are invention's: each base records them.
     let inputs = dir.join("ablated-inputs");
     learn(&demos, &inputs, &["--ablate", "abs-differences,clamp"]);
