@@ -3,7 +3,7 @@
 //! a success floor: on a reduced budget for the bundled Satellites and for the same domain with
 //! its declarations in other orders (oracle predicates first, given ones interleaved, goal
 //! predicates last, types reversed); with the default settings for Measure-Mul; on fewer
-//! demonstrations for Climb-Measure.
+//! demonstrations for Climb-Measure and Climb-Transport.
 //!
 //! Heavy (a few minutes on two cores): `#[ignore]`d in the default tier, run by `.ci/run` with
 //! `cargo test --workspace --release -- --ignored heavy_`.
@@ -120,5 +120,20 @@ fn heavy_climb_measure_learns_from_fewer_demonstrations() {
     let (train, test) = learned_success_with("climb-measure", &dir, 200, 3, &[]);
     assert!(train >= 7, "{train}/10 train tasks");
     assert!(test >= 4, "{test}/10 test tasks");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+#[ignore = "heavy: learns a Climb-Transport model"]
+fn heavy_climb_transport_learns_from_fewer_demonstrations() {
+    let dir = std::env::temp_dir().join(format!("ivntr-e2e-ct-{}", std::process::id()));
+    // 200 demonstrations (the default is 500) and the default budgets: development seed 1
+    // solved 10/10 train and 5/10 test tasks (four search-exhausted, one timeout; README § Climb
+    // on the two-stair test tasks); the test took 614 s beside a learning run on two cores. A train
+    // floor that needs the stair routines (about half the train tasks use a stair) and a test
+    // floor under what it solved.
+    let (train, test) = learned_success_with("climb-transport", &dir, 200, 1, &[]);
+    assert!(train >= 7, "{train}/10 train tasks");
+    assert!(test >= 3, "{test}/10 test tasks");
     std::fs::remove_dir_all(&dir).ok();
 }
