@@ -24,7 +24,7 @@ use std::collections::HashMap;
 /// Demonstrations, as a fraction of them, along which a candidate may contradict itself and
 /// still be offered to selection: a few odd demonstrations (a step the simulator's noise made
 /// a no-op) should not take a predicate out, while a vector that misdescribes a routine
-/// contradicts itself in every demonstration of it (119 of 490 on Climb-Transport).
+/// contradicts itself in every demonstration of it (119 of 491 on Climb-Transport).
 pub const CONTRADICTION_TOLERANCE: f64 = 0.01;
 
 /// Whether an invented candidate contradicts itself in more than [`CONTRADICTION_TOLERANCE`]
