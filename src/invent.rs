@@ -64,6 +64,10 @@ pub struct InventArgs {
     /// Worker threads (default: the machine's cores). The result does not depend on it.
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Selection rehearses its set on the larger tasks and climbs again where that charges it
+    /// (`learn` and `run`; experimental, off by default: docs/deviations.md).
+    #[arg(long)]
+    pub rehearse: bool,
     /// Print the report as one JSON object (the manifest) on stdout.
     #[arg(long)]
     pub json: bool,

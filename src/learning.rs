@@ -121,6 +121,15 @@ pub fn learn_cmd(cmd: &LearnCmd) -> Result<(), Failure> {
         start.elapsed().as_secs_f64(),
         output.display()
     );
+    for r in &report.rehearsals {
+        eprintln!(
+            "rehearsal on the larger tasks: {} steps tried, the set stuck on {} → {} of them{}",
+            r.steps,
+            r.stuck_before,
+            r.stuck_after,
+            if r.reclimbed { ", climbed again" } else { "" }
+        );
+    }
     for a in &report.advice {
         eprintln!("warning: {a}");
     }
@@ -165,10 +174,11 @@ fn learn_json(
     serde_json::to_string_pretty(&v).map_err(bad)
 }
 
-/// Model-learning settings for the spec: its defaults, with `--threads` for selection too and
-/// `--ablate`.
+/// Model-learning settings for the spec: its defaults, with `--threads` for selection too,
+/// `--ablate` and `--rehearse`.
 pub(crate) fn learn_config(domain: &Domain, args: &InventArgs) -> LearnConfig {
     let mut cfg = LearnConfig::for_domain(domain, args.seed).ablate(&args.ablate.ablations());
+    cfg.rehearse = args.rehearse;
     if let Some(t) = args.threads {
         cfg.select.threads = t.max(1);
     }

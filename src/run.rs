@@ -61,6 +61,10 @@ pub struct RunArgs {
     pub budgets: Budgets,
     #[command(flatten)]
     pub ablate: crate::ablate::AblateArgs,
+    /// Selection rehearses its set on the larger tasks and climbs again where that charges it
+    /// (experimental, off by default: docs/deviations.md).
+    #[arg(long)]
+    pub rehearse: bool,
     /// Evaluate with a budget of search nodes and samples per task instead of the spec's
     /// timeout, `nodes:N,samples:M`: success that does not depend on the machine's speed
     /// (every approach, the oracle's demonstrations excepted).
@@ -349,6 +353,7 @@ fn run_seed(
         budgets: args.budgets.clone(),
         ablate: args.ablate.clone(),
         threads: None,
+        rehearse: args.rehearse,
         json: false,
         quiet,
         force: false,

@@ -89,8 +89,9 @@ pub struct Walked {
 pub struct Feasibility {
     /// Demonstration states, then the states the walks passed through ([`Walked`]), walk by
     /// walk, then the states after the groundings that ran ([`Feasibility::ran`]), then the
-    /// initial states of the larger tasks ([`Feasibility::larger`]). Refused groundings are
-    /// tried in the demonstrations' and the walks' states.
+    /// initial states of the larger tasks ([`Feasibility::larger`]), then the states of the
+    /// rehearsals there ([`crate::rehearsal`]). Refused groundings are tried in the
+    /// demonstrations' and the random walks' states.
     pub states: Vec<State>,
     /// The true atoms of every choice of selection (given predicates, then the pool's) in each
     /// state; filled in by the caller, which evaluates the classifiers.
@@ -110,6 +111,24 @@ pub struct Feasibility {
     /// state (an index in [`Feasibility::states`]) and its goal. Selection asks that a set's
     /// operators reach their goals ([`crate::selection::Score::stuck`]).
     pub larger: Vec<LargerTask>,
+    /// The steps of the rehearsals on the larger tasks ([`crate::rehearsal`]), in order.
+    pub trials: Vec<Trial>,
+}
+
+/// One step of a rehearsal ([`crate::rehearsal`]) on a larger task: a skeleton step in one
+/// state, with every proposal of it that the simulator ran.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Trial {
+    /// The larger task, an index in [`Feasibility::larger`].
+    pub task: usize,
+    /// The state before the step, an index in [`Feasibility::states`].
+    pub before: usize,
+    /// The controller.
+    pub controller: usize,
+    /// Its objects.
+    pub objects: Vec<ObjId>,
+    /// The states after each proposal that the simulator applied and that changed the state.
+    pub afters: Vec<usize>,
 }
 
 /// A task of [`Feasibility::larger`].
@@ -122,6 +141,19 @@ pub struct LargerTask {
 }
 
 impl Feasibility {
+    /// Adds `state`, with the true atoms of every choice there, after the others; returns its
+    /// index.
+    pub fn push(
+        &mut self,
+        state: State,
+        atoms: std::collections::BTreeSet<crate::operators::GroundAtom>,
+    ) -> usize {
+        debug_assert_eq!(self.states.len(), self.atoms.len());
+        self.states.push(state);
+        self.atoms.push(atoms);
+        self.states.len() - 1
+    }
+
     /// Adds `tasks` as larger tasks: their initial states follow the others in
     /// [`Feasibility::states`], so that the caller's classifiers evaluate them with the rest.
     pub fn add_larger(&mut self, tasks: Vec<ivntr_compiler::state::Task>) {
@@ -196,7 +228,7 @@ impl Controllers {
 
 /// Proposed parameters of controller `c` at `objects` in `state`, clamped to its box: from
 /// its regressor, or the box's centre once when it has none (or no parameters).
-fn proposals(
+pub(crate) fn proposals(
     domain: &Domain,
     regressors: &[Option<&GaussianSampler>],
     c: usize,

@@ -41,6 +41,7 @@ pub mod pool;
 pub mod pool_file;
 pub mod poses;
 pub mod random;
+pub mod rehearsal;
 pub mod relaxation;
 pub mod samplers;
 pub mod search;

@@ -67,6 +67,10 @@ pub struct LearnConfig {
     /// or `None`: selection's climb. A set chosen by hand is scored all the same, so that its
     /// J can be set beside the climb's (`ivntr learn --keep`).
     pub keep: Option<Vec<String>>,
+    /// Whether selection rehearses the climb's set on the larger tasks and climbs again where
+    /// that charges it ([`crate::rehearsal`]; `--rehearse`). Off by default until it has been
+    /// measured on every bundled domain.
+    pub rehearse: bool,
 }
 
 impl LearnConfig {
@@ -88,6 +92,7 @@ impl LearnConfig {
             seed,
             ablations: Ablations::default(),
             keep: None,
+            rehearse: false,
         }
     }
 
@@ -124,6 +129,21 @@ pub struct LearnReport {
     pub stages: Stages,
     /// What an author can act on ([`crate::advice`]).
     pub advice: Vec<Advice>,
+    /// The rehearsals after the climb ([`crate::rehearsal`]), in order.
+    pub rehearsals: Vec<Rehearsal>,
+}
+
+/// One rehearsal of the climb's set on the larger tasks ([`crate::rehearsal`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Rehearsal {
+    /// Skeleton steps tried, over all larger tasks ([`crate::feasibility::Trial`]).
+    pub steps: usize,
+    /// The set's [`crate::selection::Score::stuck`] before them.
+    pub stuck_before: f64,
+    /// And with them: the larger tasks it cannot plan or whose rehearsal it does not keep.
+    pub stuck_after: f64,
+    /// Whether the climb ran again (the steps charged the set).
+    pub reclimbed: bool,
 }
 
 /// Selects predicates from the pool, learns operators over them and a sampler per operator.
@@ -255,17 +275,80 @@ pub fn learn_reported(
         candidates.retain(|&c| !crate::consistency::contradicts(domain, demos, &choices[c]));
     }
     let goal_of = |pred: usize| given.iter().position(|&p| p == pred);
-    let (chosen, best, climb) = select(
-        domain,
-        demos,
-        &choices,
-        &table,
-        &start,
-        &candidates,
-        &goal_of,
-        &feasibility,
-        &cfg.select,
-    );
+    let climb_once = |feasibility: &crate::feasibility::Feasibility| {
+        select(
+            domain,
+            demos,
+            &choices,
+            &table,
+            &start,
+            &candidates,
+            &goal_of,
+            feasibility,
+            &cfg.select,
+        )
+    };
+    let (mut chosen, mut best, mut climb) = climb_once(&feasibility);
+    let mut rehearsals = Vec::new();
+    if cfg.keep.is_none() && cfg.rehearse {
+        let proposers: Vec<Option<&GaussianSampler>> =
+            regressors.iter().map(Option::as_ref).collect();
+        for _ in 0..crate::rehearsal::REHEARSALS {
+            let (ops, _) = operators_for(
+                domain,
+                demos,
+                &choices,
+                &table,
+                &chosen,
+                cfg.select.operators,
+            );
+            let stuck = |f: &crate::feasibility::Feasibility| {
+                crate::selection::stuck(
+                    domain,
+                    &ops,
+                    &choices,
+                    &chosen,
+                    &goal_of,
+                    f,
+                    &cfg.select,
+                    f64::INFINITY,
+                )
+            };
+            let before = stuck(&feasibility);
+            let mut evaluate = |states: &[&State]| -> Result<Vec<_>, Error> {
+                let pool_atoms = pool.atoms(domain, states)?;
+                state_atoms(domain, states, &given, pool_atoms)
+                    .map_err(|e| Error::Msg(format!("evaluating the given predicates: {e}")))
+            };
+            let steps = crate::rehearsal::rehearse(
+                domain,
+                &ops,
+                &choices,
+                &chosen,
+                &goal_of,
+                &mut feasibility,
+                &proposers,
+                &mut evaluate,
+                &cfg.select,
+                cfg.seed,
+            )?;
+            if steps == 0 {
+                break;
+            }
+            let after = stuck(&feasibility);
+            let reclimbed = after > before;
+            rehearsals.push(Rehearsal {
+                steps,
+                stuck_before: before,
+                stuck_after: after,
+                reclimbed,
+            });
+            if !reclimbed {
+                break;
+            }
+            (chosen, best, climb) = climb_once(&feasibility);
+        }
+    }
     lap(&mut stages.selection, &mut since);
     let (mut operators, atoms) = operators_for(
         domain,
@@ -365,7 +448,11 @@ pub fn learn_reported(
             selection: (best, climb),
             ablations: cfg.ablations.clone(),
         },
-        LearnReport { stages, advice },
+        LearnReport {
+            stages,
+            advice,
+            rehearsals,
+        },
     ))
 }
 

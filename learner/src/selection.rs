@@ -568,10 +568,11 @@ pub(crate) fn unsound(
 
 /// How many of the feasibility sample's larger tasks ([`crate::larger`]) the operators `ops`
 /// of the set `chosen` cannot plan: a goal atom without a predicate, no skeleton (a goal atom
-/// unreachable), or none within `cfg.max_expanded` nodes. Counting stops once it exceeds
-/// `give_up`, which the caller would reject anyway.
+/// unreachable), none within `cfg.max_expanded` nodes, or a rehearsed step there that the set
+/// does not keep ([`keeps`]). Counting stops once it exceeds `give_up`, which the caller would
+/// reject anyway.
 #[allow(clippy::too_many_arguments)]
-fn stuck(
+pub(crate) fn stuck(
     domain: &Domain,
     ops: &[LiftedOperator],
     choices: &[Choice],
@@ -585,32 +586,16 @@ fn stuck(
         return 0.0;
     }
     let view = SetView::new(domain, choices, chosen, goal_of);
+    let mut unkept = BTreeSet::new();
+    for trial in &feasibility.trials {
+        if !unkept.contains(&trial.task) && !keeps(ops, &view.local, feasibility, trial) {
+            unkept.insert(trial.task);
+        }
+    }
     let mut n = 0.0;
-    for t in &feasibility.larger {
-        let (Some(all), Some(state)) = (
-            feasibility.atoms.get(t.state),
-            feasibility.states.get(t.state),
-        ) else {
-            continue;
-        };
-        let truth = restrict(all, &view.local);
-        let mut abs = view.abstraction(&truth);
-        let planned = (|| {
-            let goal = goal_atoms(domain, &abs, &t.goal).ok()?;
-            let task = AbstractTask::new(&mut abs, ops, state, &goal).ok()?;
-            let mut search = SkeletonSearch::new(
-                &task,
-                HeuristicKind::LmCut,
-                Algorithm::Astar,
-                cfg.seed,
-                1,
-                domain.plan.horizon,
-            );
-            search.limit_expansions(cfg.max_expanded);
-            search.next_skeleton(None).ok()
-        })()
-        .is_some();
-        if !planned {
+    for (i, t) in feasibility.larger.iter().enumerate() {
+        if unkept.contains(&i) || larger_skeleton(domain, ops, &view, feasibility, t, cfg).is_none()
+        {
             n += 1.0;
             if n > give_up {
                 break;
@@ -618,6 +603,122 @@ fn stuck(
         }
     }
     n
+}
+
+/// Whether the operators `ops` (over the set whose choices `local` numbers) keep what they
+/// promise at the rehearsed step `trial` ([`crate::rehearsal`]): no operator of its controller
+/// applies in the state before it, or one that applies is kept by one of the proposals that
+/// ran: its add effects true after it and its delete effects false, what refinement checks of
+/// a step. (Atoms the operator does not mention may change: with more objects a move changes
+/// atoms of objects outside its arguments, which no lifted operator over them can state, and
+/// refinement minds them only where a later step needs them.) A set that promises a step which
+/// none of the regressors' proposals delivers is one whose refinement fails there, as the
+/// learned planner's would on such a task.
+fn keeps(
+    ops: &[LiftedOperator],
+    local: &[Option<usize>],
+    feasibility: &Feasibility,
+    trial: &crate::feasibility::Trial,
+) -> bool {
+    let truth = |i: usize| feasibility.atoms.get(i).map(|all| restrict(all, local));
+    let Some(before) = truth(trial.before) else {
+        return true;
+    };
+    let ground = |l: &LiftedAtom| -> Option<GroundAtom> {
+        let args: Option<Vec<ObjId>> = l
+            .args
+            .iter()
+            .map(|&v| trial.objects.get(v).copied())
+            .collect();
+        Some((l.pred, args?))
+    };
+    let applicable: Vec<&LiftedOperator> = ops
+        .iter()
+        .filter(|op| {
+            op.controller == trial.controller
+                && op.vars.len() == trial.objects.len()
+                && op
+                    .distinct
+                    .iter()
+                    .all(|&(i, j)| trial.objects[i] != trial.objects[j])
+                && op
+                    .pre
+                    .iter()
+                    .all(|l| ground(l).is_some_and(|g| before.contains(&g)))
+        })
+        .collect();
+    if applicable.is_empty() {
+        return true;
+    }
+    let afters: Vec<BTreeSet<GroundAtom>> = trial.afters.iter().filter_map(|&i| truth(i)).collect();
+    applicable.iter().any(|op| {
+        let add: BTreeSet<GroundAtom> = op.add.iter().filter_map(ground).collect();
+        let del: BTreeSet<GroundAtom> = op.del.iter().filter_map(ground).collect();
+        afters.iter().any(|after| {
+            add.iter().all(|g| after.contains(g)) && del.iter().all(|g| !after.contains(g))
+        })
+    })
+}
+
+/// The steps of the first skeleton that the operators `ops` of the set `chosen` find for the
+/// larger task `task` within `cfg.max_expanded` nodes, each the lifted operator and the objects
+/// bound to its variables, or `None` where [`stuck`] counts the task unplanned.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn larger_skeleton_of(
+    domain: &Domain,
+    ops: &[LiftedOperator],
+    choices: &[Choice],
+    chosen: &[usize],
+    goal_of: &dyn Fn(usize) -> Option<usize>,
+    feasibility: &Feasibility,
+    task: &crate::feasibility::LargerTask,
+    cfg: &SelectConfig,
+) -> Option<Vec<(LiftedOperator, Vec<ObjId>)>> {
+    let view = SetView::new(domain, choices, chosen, goal_of);
+    larger_skeleton(domain, ops, &view, feasibility, task, cfg)
+}
+
+fn larger_skeleton(
+    domain: &Domain,
+    ops: &[LiftedOperator],
+    view: &SetView,
+    feasibility: &Feasibility,
+    t: &crate::feasibility::LargerTask,
+    cfg: &SelectConfig,
+) -> Option<Vec<(LiftedOperator, Vec<ObjId>)>> {
+    let all = feasibility.atoms.get(t.state)?;
+    let state = feasibility.states.get(t.state)?;
+    let truth = restrict(all, &view.local);
+    let mut abs = view.abstraction(&truth);
+    let goal = goal_atoms(domain, &abs, &t.goal).ok()?;
+    let task = AbstractTask::new(&mut abs, ops, state, &goal).ok()?;
+    let mut search = SkeletonSearch::new(
+        &task,
+        HeuristicKind::LmCut,
+        Algorithm::Astar,
+        cfg.seed,
+        1,
+        domain.plan.horizon,
+    );
+    search.limit_expansions(cfg.max_expanded);
+    let plan = search.next_skeleton(None).ok()?;
+    Some(
+        plan.iter()
+            .map(|&o| {
+                let g = &task.ops[o];
+                (task.lifted[g.lifted].clone(), g.objects.clone())
+            })
+            .collect(),
+    )
+}
+
+/// The controller and objects of ground operator `o` of `task` (its arguments beyond the
+/// controller's, if any, left out).
+fn step_of(domain: &Domain, task: &AbstractTask, o: usize) -> (usize, Vec<ObjId>) {
+    let g = &task.ops[o];
+    let c = task.lifted[g.lifted].controller;
+    let n = domain.controllers[c].args.len().min(g.objects.len());
+    (c, g.objects[..n].to_vec())
 }
 
 /// What one demonstration contributes to J is a function of its abstract task and its steps:
@@ -751,15 +852,8 @@ fn score_within(
                 miss_len *= 1.0 - rho;
                 // Ours: steps in one skeleton and not the other (as multisets, so a reordering of
                 // independent steps still matches).
-                let mut steps: Vec<(usize, Vec<ObjId>)> = plan
-                    .iter()
-                    .map(|&o| {
-                        let g = &task.ops[o];
-                        let c = task.lifted[g.lifted].controller;
-                        let n = domain.controllers[c].args.len().min(g.objects.len());
-                        (c, g.objects[..n].to_vec())
-                    })
-                    .collect();
+                let mut steps: Vec<(usize, Vec<ObjId>)> =
+                    plan.iter().map(|&o| step_of(domain, &task, o)).collect();
                 steps.sort();
                 let delta = multiset_distance(&steps, &demo);
                 near = near.min(delta);

@@ -5,7 +5,6 @@ use ivntr_compiler::eval::{Machine, Rng};
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::simulator::step;
 use ivntr_learner::feasibility::{FeasibilityConfig, refused_groundings};
-use ivntr_learner::samplers::{GaussianSampler, SamplerStep};
 use ivntr_learner::training::TrainConfig;
 use rand::SeedableRng;
 
@@ -30,23 +29,7 @@ fn refusals_are_tried_in_every_state_a_walk_passes_through() {
         batch_zero: 64,
         ..TrainConfig::default()
     };
-    let regressors: Vec<Option<GaussianSampler>> = (0..d.controllers.len())
-        .map(|c| {
-            let steps: Vec<SamplerStep> = demos
-                .iter()
-                .flat_map(|demo| {
-                    demo.actions
-                        .iter()
-                        .enumerate()
-                        .filter(move |(_, a)| a.controller == c)
-                        .map(move |(i, a)| {
-                            (&demo.states[i], a.objects.as_slice(), a.params.as_slice())
-                        })
-                })
-                .collect();
-            GaussianSampler::train(&d, c, &steps, &cfg, c as u64).unwrap()
-        })
-        .collect();
+    let regressors = crate::common::regressors(&d, &demos, &cfg);
     let refs: Vec<_> = regressors.iter().map(Option::as_ref).collect();
     let sample = FeasibilityConfig {
         states: 40,

@@ -17,6 +17,7 @@ mod moves;
 mod operators;
 mod policy;
 mod reference_bugs;
+mod rehearsal;
 mod relaxation;
 mod samplers;
 mod search;

@@ -64,3 +64,29 @@ pub fn spec_choices(d: &Domain, preds: &[usize]) -> Vec<ivntr_learner::selection
         })
         .collect()
 }
+
+/// A parameter regressor per controller, trained with `cfg` on the demonstrations' steps (as
+/// the learner trains them before selection).
+pub fn regressors(
+    d: &Domain,
+    demos: &[Demo],
+    cfg: &ivntr_learner::training::TrainConfig,
+) -> Vec<Option<ivntr_learner::samplers::GaussianSampler>> {
+    (0..d.controllers.len())
+        .map(|c| {
+            let steps: Vec<ivntr_learner::samplers::SamplerStep> = demos
+                .iter()
+                .flat_map(|demo| {
+                    demo.actions
+                        .iter()
+                        .enumerate()
+                        .filter(move |(_, a)| a.controller == c)
+                        .map(move |(i, a)| {
+                            (&demo.states[i], a.objects.as_slice(), a.params.as_slice())
+                        })
+                })
+                .collect();
+            ivntr_learner::samplers::GaussianSampler::train(d, c, &steps, cfg, c as u64).unwrap()
+        })
+        .collect()
+}
