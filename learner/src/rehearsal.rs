@@ -23,9 +23,10 @@
 //! set that has an operator applicable at one of its trials which none of the proposals keeps
 //! (its add effects true after it, its deletes false). If that charges the chosen set, the
 //! climb runs again with the trials, and the new set is rehearsed in turn, up to
-//! [`REHEARSALS`] times: each set's refinement gets further (on Climb-Transport the first set
-//! failed at the first move to a stair, the second at the move to the second stair), and only
-//! its own skeletons reach the scenes where it breaks.
+//! [`REHEARSALS`] times, since only a set's own skeletons reach the scenes where it breaks (on
+//! Climb-Transport the first set failed at the first move to a stair, the second at the move
+//! to the second stair). Measured there, the rounds did not converge (docs/deviations.md), so
+//! it is off by default (`--rehearse`).
 
 use crate::classifier::Error;
 use crate::feasibility::{Feasibility, Trial, proposals};

@@ -594,8 +594,7 @@ pub(crate) fn stuck(
     }
     let mut n = 0.0;
     for (i, t) in feasibility.larger.iter().enumerate() {
-        if unkept.contains(&i) || larger_skeleton(domain, ops, &view, feasibility, t, cfg).is_none()
-        {
+        if unkept.contains(&i) || larger_plan(domain, ops, &view, feasibility, t, cfg).is_none() {
             n += 1.0;
             if n > give_up {
                 break;
@@ -675,17 +674,27 @@ pub(crate) fn larger_skeleton_of(
     cfg: &SelectConfig,
 ) -> Option<Vec<(LiftedOperator, Vec<ObjId>)>> {
     let view = SetView::new(domain, choices, chosen, goal_of);
-    larger_skeleton(domain, ops, &view, feasibility, task, cfg)
+    let (task, plan) = larger_plan(domain, ops, &view, feasibility, task, cfg)?;
+    Some(
+        plan.iter()
+            .map(|&o| {
+                let g = &task.ops[o];
+                (task.lifted[g.lifted].clone(), g.objects.clone())
+            })
+            .collect(),
+    )
 }
 
-fn larger_skeleton(
+/// The abstract task of the larger task `t` under the set `view` and the first skeleton its
+/// operators find there, as ground operator ids of that task.
+fn larger_plan(
     domain: &Domain,
     ops: &[LiftedOperator],
     view: &SetView,
     feasibility: &Feasibility,
     t: &crate::feasibility::LargerTask,
     cfg: &SelectConfig,
-) -> Option<Vec<(LiftedOperator, Vec<ObjId>)>> {
+) -> Option<(AbstractTask, Vec<usize>)> {
     let all = feasibility.atoms.get(t.state)?;
     let state = feasibility.states.get(t.state)?;
     let truth = restrict(all, &view.local);
@@ -702,14 +711,8 @@ fn larger_skeleton(
     );
     search.limit_expansions(cfg.max_expanded);
     let plan = search.next_skeleton(None).ok()?;
-    Some(
-        plan.iter()
-            .map(|&o| {
-                let g = &task.ops[o];
-                (task.lifted[g.lifted].clone(), g.objects.clone())
-            })
-            .collect(),
-    )
+    drop(search);
+    Some((task, plan))
 }
 
 /// The controller and objects of ground operator `o` of `task` (its arguments beyond the
