@@ -68,6 +68,10 @@ pub struct InventArgs {
     /// (`learn` and `run`; experimental, off by default: docs/deviations.md).
     #[arg(long)]
     pub rehearse: bool,
+    /// Invention's probes also propose the vectors of conjunctions of two or three of them
+    /// (experimental, off by default: docs/deviations.md).
+    #[arg(long)]
+    pub conjunctions: bool,
     /// Print the report as one JSON object (the manifest) on stdout.
     #[arg(long)]
     pub json: bool,
@@ -130,6 +134,8 @@ pub fn invent_config(
     if let Some(s) = args.budgets.binary_steps {
         cfg.binary.train.steps = s;
     }
+    cfg.unary.conjunctions = args.conjunctions;
+    cfg.binary.conjunctions = args.conjunctions;
     Ok(cfg.ablate(&args.ablate.ablations()))
 }
 

@@ -65,6 +65,10 @@ pub struct RunArgs {
     /// (experimental, off by default: docs/deviations.md).
     #[arg(long)]
     pub rehearse: bool,
+    /// Invention's probes also propose the vectors of conjunctions of two or three of them
+    /// (experimental, off by default: docs/deviations.md).
+    #[arg(long)]
+    pub conjunctions: bool,
     /// Evaluate with a budget of search nodes and samples per task instead of the spec's
     /// timeout, `nodes:N,samples:M`: success that does not depend on the machine's speed
     /// (every approach, the oracle's demonstrations excepted).
@@ -354,6 +358,7 @@ fn run_seed(
         ablate: args.ablate.clone(),
         threads: None,
         rehearse: args.rehearse,
+        conjunctions: args.conjunctions,
         json: false,
         quiet,
         force: false,

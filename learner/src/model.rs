@@ -68,8 +68,8 @@ pub struct LearnConfig {
     /// J can be set beside the climb's (`ivntr learn --keep`).
     pub keep: Option<Vec<String>>,
     /// Whether selection rehearses the climb's set on the larger tasks and climbs again where
-    /// that charges it ([`crate::rehearsal`]; `--rehearse`). Off by default until it has been
-    /// measured on every bundled domain.
+    /// that charges it ([`crate::rehearsal`]; `--rehearse`); a kept set is rehearsed once and
+    /// reported. Off by default until it has been measured on every bundled domain.
     pub rehearse: bool,
 }
 
@@ -290,7 +290,8 @@ pub fn learn_reported(
     };
     let (mut chosen, mut best, mut climb) = climb_once(&feasibility);
     let mut rehearsals = Vec::new();
-    if cfg.keep.is_none() && cfg.rehearse {
+    // A kept set is rehearsed once, to report how it fares; there is nothing to climb.
+    if cfg.rehearse {
         let proposers: Vec<Option<&GaussianSampler>> =
             regressors.iter().map(Option::as_ref).collect();
         for _ in 0..crate::rehearsal::REHEARSALS {
@@ -336,7 +337,7 @@ pub fn learn_reported(
                 break;
             }
             let after = stuck(&feasibility);
-            let reclimbed = after > before;
+            let reclimbed = after > before && cfg.keep.is_none();
             rehearsals.push(Rehearsal {
                 steps,
                 stuck_before: before,

@@ -71,6 +71,10 @@ pub struct SearchConfig {
     /// Whether probes propose the vectors their classifiers induce before the tree's own
     /// ([`induced_vectors`]; switched off by [`crate::ablation::Ablation::Probes`]).
     pub probe: bool,
+    /// Whether the probes also propose the vectors of their conjunctions ([`induced_vectors`];
+    /// `--conjunctions`). Experimental and off by default: on development seeds it recovers
+    /// Climb-Transport's Reachable but has not raised success (docs/deviations.md).
+    pub conjunctions: bool,
 }
 
 impl Default for SearchConfig {
@@ -92,6 +96,7 @@ impl Default for SearchConfig {
             threads: 1,
             input: crate::ablation::Input::default(),
             probe: true,
+            conjunctions: false,
         }
     }
 }
@@ -650,7 +655,8 @@ pub const PROBE_ROUNDS: usize = 3;
 /// depend on what separates its before states from its after states, and what it says where
 /// only other features change (a target becoming measured, which no probe step showed) is
 /// extrapolation. Round one probes every single entry; each later round probes the vectors
-/// the previous one induced, until none is new or [`PROBE_ROUNDS`].
+/// the previous one induced, until none is new or [`PROBE_ROUNDS`]. Last come the vectors of
+/// conjunctions of round one's probes ([`conjunctions`]) where `cfg.conjunctions` asks for them.
 ///
 /// The tree reaches a vector of k entries only after every vector of fewer entries it keeps
 /// open, which for the pose predicates of a robot among 11 controllers (HandSees has three
@@ -669,7 +675,9 @@ pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Vec<Effec
     }
     let mut probed: HashSet<EffectVector> = probes.iter().cloned().collect();
     let mut rounds: Vec<Vec<EffectVector>> = Vec::new();
-    for _ in 0..PROBE_ROUNDS {
+    // The first round's probes that fit, with their truth: the literals of the conjunctions.
+    let mut literals: Vec<(Vec<usize>, OperatedTruth)> = Vec::new();
+    for round in 0..PROBE_ROUNDS {
         if probes.is_empty() {
             break;
         }
@@ -699,6 +707,9 @@ pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Vec<Effec
                 .all(|&a| dist[a].is_some_and(|p| p[class(probe[a])] >= PROBE_AGREE));
             if !fits {
                 continue;
+            }
+            if round == 0 && cfg.conjunctions {
+                literals.push((set.clone(), OperatedTruth::new(data, classifier)?));
             }
             let shares = |a: usize| {
                 data.allowed[a]
@@ -731,7 +742,100 @@ pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Vec<Effec
             out.push(v);
         }
     }
+    for v in conjunctions(data, &literals) {
+        if !out.contains(&v) && !probed.contains(&v) {
+            out.push(v);
+        }
+    }
     Ok(out)
+}
+
+/// A conjunction's every row must make one change (or none) at this fraction of its
+/// validation steps for its vector to be proposed.
+pub const CONJUNCTION_AGREE: f64 = 0.9;
+
+/// Literals a conjunction joins at most.
+pub const CONJUNCTION_SIZE: usize = 3;
+
+/// The vectors of conjunctions of two or three first-round probes' classifiers, read off their
+/// truth at the operated grounding (our addition, within [`induced_vectors`], opt-in): those
+/// whose every row changes one way at ≥ [`CONJUNCTION_AGREE`] of its steps, in the order found.
+///
+/// A probe learns the simplest thing that separates its rows' before states from their after
+/// states, so a predicate that is a conjunction of such things is induced by none of them.
+/// Climb-Transport's Reachable(robot, stair) has five entries (+MoveToReachObject,
+/// +MoveToPlaceStair, −PickObjectFromTop, −MoveAwayFromOffStair,
+/// −MoveToOnStairsHandViewObject): probing +MoveToReachObject learns "next to the stair", which
+/// stays true on the stair and so deletes at the step down from it; probing −MoveToOnStairs…
+/// learns "not on the stair", and +MoveToPlaceStair "not holding it". Their conjunction has
+/// exactly Reachable's vector (the first two's opposite changes at the step down cancel), which
+/// no probe and no tree within the budget proposed (development seed 0: 128 candidates, the
+/// best Reachable agreement 92%). Reading a conjunction costs no training, only boolean
+/// operations on the probes' truth; what it proposes is then trained on its own labels and
+/// judged like any other vector. A row joins as it does for a probe: only where its steps
+/// change a feature one of the literals' rows change.
+fn conjunctions(data: &GroupData, literals: &[(Vec<usize>, OperatedTruth)]) -> Vec<EffectVector> {
+    let m = data.allowed.len();
+    let n = literals.len();
+    let mut combos: Vec<Vec<usize>> = Vec::new();
+    for a in 0..n {
+        for b in a + 1..n {
+            combos.push(vec![a, b]);
+        }
+    }
+    for size in 3..=CONJUNCTION_SIZE {
+        let smaller: Vec<Vec<usize>> = combos
+            .iter()
+            .filter(|c| c.len() == size - 1)
+            .cloned()
+            .collect();
+        for c in smaller {
+            for k in c[c.len() - 1] + 1..n {
+                let mut next = c.clone();
+                next.push(k);
+                combos.push(next);
+            }
+        }
+    }
+    let mut out: Vec<EffectVector> = Vec::new();
+    for combo in combos {
+        let mut truth = literals[combo[0]].1.clone();
+        for &k in &combo[1..] {
+            let other = &literals[k].1;
+            for (x, y) in truth.before.iter_mut().zip(&other.before) {
+                *x &= *y;
+            }
+            for (x, y) in truth.after.iter_mut().zip(&other.after) {
+                *x &= *y;
+            }
+        }
+        let rows: BTreeSet<usize> = combo.iter().flat_map(|&k| literals[k].0.clone()).collect();
+        let shares = |a: usize| {
+            rows.iter()
+                .any(|&b| !data.changes[a].is_disjoint(&data.changes[b]))
+        };
+        let mut v = vec![Effect::None; m];
+        let mut certain = true;
+        for (a, dist) in truth.distribution(m).into_iter().enumerate() {
+            let Some(p) = dist.filter(|_| data.allowed[a]) else {
+                continue;
+            };
+            let (class, fraction) = (0..3)
+                .map(|k| (k, p[k]))
+                .fold((0, -1.0), |best, x| if x.1 > best.1 { x } else { best });
+            if fraction < CONJUNCTION_AGREE {
+                certain = false;
+                break;
+            }
+            if shares(a) {
+                v[a] = [Effect::None, Effect::Add, Effect::Del][class];
+            }
+        }
+        if certain && v.iter().any(|e| *e != Effect::None) && !out.contains(&v) {
+            out.push(v);
+        }
+    }
+    out
 }
 
 /// Mixed into a probe's network seed, so that a probe and the candidate of the same vector

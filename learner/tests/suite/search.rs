@@ -175,6 +175,34 @@ fn climb_measure_hand_sees_is_induced_by_probing_one_entry() {
     );
 }
 
+/// Climb-Transport's Reachable(robot, stair) has five entries (+MoveToReachObject,
+/// +MoveToPlaceStair, −PickObjectFromTop, −MoveAwayFromOffStair, −MoveToOnStairsHandViewObject),
+/// and no single probe induces it: each learns the simplest separation of its own rows ("next
+/// to the stair", which stays true on it; "not on the stair"; "not holding it"). Their
+/// conjunction is Reachable's vector, read off the probes' truth without training; without
+/// conjunctions no probe proposes it.
+#[test]
+fn climb_transport_reachable_is_induced_by_a_conjunction_of_probes() {
+    let d = domain("climb-transport");
+    let (t, group) = pair(&d, "robot", "stair", 120, 0);
+    let cfg = SearchConfig {
+        conjunctions: true,
+        ..ivntr_learner::pool::InventConfig::new(0, 2).binary
+    };
+    let data = GroupData::new(&d, &t, &group, &cfg);
+    let induced = induced_vectors(&data, &cfg).unwrap();
+    let want = ivntr_learner::labels::oracle_vector(&d, d.pred_id("Reachable").unwrap());
+    assert_eq!(want.iter().filter(|e| e.adds() || e.deletes()).count(), 5);
+    assert!(induced.contains(&want), "{want:?} not in {induced:?}");
+    let single = SearchConfig {
+        conjunctions: false,
+        ..cfg.clone()
+    };
+    let alone = induced_vectors(&data, &single).unwrap();
+    assert!(!alone.contains(&want), "a single probe induced {want:?}");
+    assert!(alone.iter().all(|v| induced.contains(v)));
+}
+
 /// A binary group's budget grows with the square of the rows its data allows: Climb-Measure's
 /// (robot, target) group allows 9 of the 11 controllers' rows and gets 3 · 9², a group of 5
 /// rows keeps the fixed 128, and a budget set by hand (`rows_budget` 0) is every group's.
@@ -208,11 +236,23 @@ fn a_binary_groups_budget_grows_with_its_rows() {
 /// The transitions of `n` oracle demonstrations of `seed`, and the (robot, target) group with
 /// both arguments bound to the controllers' first of each type.
 fn robot_target(d: &ivntr_compiler::ir::Domain, n: u64, seed: u64) -> (Transitions, Group) {
+    pair(d, "robot", "target", n, seed)
+}
+
+/// The transitions of `n` oracle demonstrations and the group of types `a`, `b` bound to each
+/// step's first argument of each.
+fn pair(
+    d: &ivntr_compiler::ir::Domain,
+    a: &str,
+    b: &str,
+    n: u64,
+    seed: u64,
+) -> (Transitions, Group) {
     let demos = ivntr_planner::demos::oracle_demos(d, n, seed)
         .unwrap()
         .into_demos();
     let group = Group {
-        types: vec![d.type_id("robot").unwrap(), d.type_id("target").unwrap()],
+        types: vec![d.type_id(a).unwrap(), d.type_id(b).unwrap()],
         binding: vec![0, 0],
     };
     (Transitions::from_demos(&demos, seed), group)
