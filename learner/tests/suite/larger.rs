@@ -1,14 +1,11 @@
 //! Larger tasks in selection: a set whose operators use up a routine reproduces every
 //! demonstration, and only a task with one more stair than the demonstrations tells it apart.
 
-use crate::common::{demos, domain, spec_choices};
-use ivntr_compiler::Role;
+use crate::common::{demos, domain, given_then_oracle, spec_choices};
 use ivntr_learner::feasibility::Feasibility;
 use ivntr_learner::larger::{larger_counts, larger_tasks};
 use ivntr_learner::operators::GroundAtom;
-use ivntr_learner::selection::{
-    AtomTable, Choice, SelectConfig, given_predicates, score, state_atoms,
-};
+use ivntr_learner::selection::{AtomTable, Choice, SelectConfig, score, state_atoms};
 use std::collections::BTreeSet;
 
 #[test]
@@ -43,11 +40,7 @@ fn larger_counts_add_one_of_each_type_whose_count_varies() {
 fn a_flag_the_first_climb_uses_up_is_stuck_on_larger_tasks() {
     let d = domain("climb-measure");
     let demos = demos(&d, 12);
-    let given = given_predicates(&d);
-    let oracle: Vec<usize> = (0..d.predicates.len())
-        .filter(|&p| d.predicates[p].role == Role::Oracle)
-        .collect();
-    let all: Vec<usize> = given.iter().chain(&oracle).copied().collect();
+    let all = given_then_oracle(&d);
     let mut choices = spec_choices(&d, &all);
     choices.push(Choice {
         name: "Fresh".into(),

@@ -1,8 +1,7 @@
 //! Rehearsal: the chosen set's skeletons for the larger tasks refined in the simulator, so
 //! that a proxy that held on every demonstration is caught where a longer plan breaks it.
 
-use crate::common::{demos, domain, regressors, spec_choices};
-use ivntr_compiler::Role;
+use crate::common::{demos, domain, given_then_oracle, regressors, spec_choices};
 use ivntr_compiler::eval::Machine;
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::State;
@@ -12,7 +11,7 @@ use ivntr_learner::operators::GroundAtom;
 use ivntr_learner::rehearsal::rehearse;
 use ivntr_learner::samplers::GaussianSampler;
 use ivntr_learner::selection::{
-    AtomTable, Choice, SelectConfig, given_predicates, operators_for, score, state_atoms,
+    AtomTable, Choice, SelectConfig, operators_for, score, state_atoms,
 };
 use ivntr_learner::training::TrainConfig;
 use std::collections::BTreeSet;
@@ -49,11 +48,7 @@ fn reaches_all(d: &Domain, s: &State) -> BTreeSet<GroundAtom> {
 fn a_rehearsal_charges_a_proxy_that_a_second_stair_breaks() {
     let d = domain("climb-measure");
     let demos = demos(&d, 40);
-    let given = given_predicates(&d);
-    let oracle: Vec<usize> = (0..d.predicates.len())
-        .filter(|&p| d.predicates[p].role == Role::Oracle)
-        .collect();
-    let all: Vec<usize> = given.iter().chain(&oracle).copied().collect();
+    let all = given_then_oracle(&d);
     let mut choices = spec_choices(&d, &all);
     let [robot_t, stair_t] = ["robot", "stair"].map(|n| d.type_id(n).unwrap());
     choices.push(Choice {

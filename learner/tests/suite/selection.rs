@@ -2,8 +2,7 @@
 //! candidates, hill climbing finds a set under which A* + LM-cut finds every demonstration's
 //! skeleton, far below the score of the given predicates alone.
 
-use crate::common::{demos, domain, spec_choices};
-use ivntr_compiler::Role;
+use crate::common::{demos, domain, given_then_oracle, spec_choices};
 use ivntr_learner::feasibility::Feasibility;
 use ivntr_learner::selection::{
     AtomTable, SelectConfig, UPPER_BOUND, given_predicates, score, select,
@@ -13,11 +12,8 @@ fn check(name: &str, n: u64) {
     let d = domain(name);
     let demos = demos(&d, n);
     let given = given_predicates(&d);
-    let oracle: Vec<usize> = (0..d.predicates.len())
-        .filter(|&p| d.predicates[p].role == Role::Oracle)
-        .collect();
     // Offer the oracle predicates as if they were the pool.
-    let all: Vec<usize> = given.iter().chain(&oracle).copied().collect();
+    let all = given_then_oracle(&d);
     let choices = spec_choices(&d, &all);
     let table = AtomTable::new(&d, &demos, &all, Vec::new()).unwrap();
     let goal_of = |pred: usize| all.iter().position(|&p| p == pred);

@@ -53,6 +53,15 @@ pub fn agreement(d: &Domain, group: &Group, pred: &str, c: &Classifier, t: &Tran
     same as f64 / total.max(1) as f64
 }
 
+/// The given predicates (selection's start) followed by the oracle ones, by spec id: the
+/// oracle abstraction offered to selection as if it were the pool.
+pub fn given_then_oracle(d: &Domain) -> Vec<usize> {
+    let given = ivntr_learner::selection::given_predicates(d);
+    let oracle =
+        (0..d.predicates.len()).filter(|&p| d.predicates[p].role == ivntr_compiler::Role::Oracle);
+    given.into_iter().chain(oracle).collect()
+}
+
 /// The spec predicates `preds`, offered to selection as if they were the pool.
 pub fn spec_choices(d: &Domain, preds: &[usize]) -> Vec<ivntr_learner::selection::Choice> {
     preds
