@@ -6,7 +6,10 @@
 //! demonstrations for Climb-Measure and Climb-Transport.
 //!
 //! Heavy (a few minutes on two cores): `#[ignore]`d in the default tier, run by `.ci/run` with
-//! `cargo test --workspace --release -- --ignored heavy_`.
+//! `cargo test --workspace --release -- --ignored heavy_`. The two Climb ones are long (6 to
+//! 10 minutes each on two cores, and they doubled CI's time to 57 minutes): named `long_`,
+//! they are run by hand before a change to invention or selection lands,
+//! `cargo test --release --test suite -- --ignored long_`.
 
 use std::path::Path;
 
@@ -109,8 +112,8 @@ fn heavy_measure_mul_learns_with_the_default_settings() {
 }
 
 #[test]
-#[ignore = "heavy: learns a Climb-Measure model"]
-fn heavy_climb_measure_learns_from_fewer_demonstrations() {
+#[ignore = "long: learns a Climb-Measure model (run by hand, not by CI)"]
+fn long_climb_measure_learns_from_fewer_demonstrations() {
     let dir = std::env::temp_dir().join(format!("ivntr-e2e-cm-{}", std::process::id()));
     // 200 demonstrations (the default is 500) and the default budgets: development seed 3
     // solved 10/10 train and 8/10 test tasks (the two others timed out); the whole test took
@@ -124,8 +127,8 @@ fn heavy_climb_measure_learns_from_fewer_demonstrations() {
 }
 
 #[test]
-#[ignore = "heavy: learns a Climb-Transport model"]
-fn heavy_climb_transport_learns_from_fewer_demonstrations() {
+#[ignore = "long: learns a Climb-Transport model (run by hand, not by CI)"]
+fn long_climb_transport_learns_from_fewer_demonstrations() {
     let dir = std::env::temp_dir().join(format!("ivntr-e2e-ct-{}", std::process::id()));
     // 200 demonstrations (the default is 500) and the default budgets: development seed 1
     // solved 10/10 train and 5/10 test tasks (four search-exhausted, one timeout; README § Climb
