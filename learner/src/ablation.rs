@@ -46,11 +46,14 @@ pub enum Ablation {
     /// Selection offered every candidate, also those whose effect vector contradicts itself
     /// along the demonstrations ([`crate::consistency`]), as in the reference.
     Contradictions,
+    /// Parameter regressors read a full-turn parameter (an angle in `[-π, π]`) on the line, as
+    /// the reference does, instead of on the circle ([`crate::samplers::circular`]).
+    Circular,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 11] = [
+    pub const ALL: [Ablation; 12] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -62,6 +65,7 @@ impl Ablation {
         Ablation::Relax,
         Ablation::Larger,
         Ablation::Contradictions,
+        Ablation::Circular,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -78,6 +82,7 @@ impl Ablation {
             Ablation::Relax => "relax",
             Ablation::Larger => "larger",
             Ablation::Contradictions => "contradictions",
+            Ablation::Circular => "circular",
         }
     }
 

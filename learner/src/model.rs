@@ -230,8 +230,14 @@ pub fn learn_reported(
                     .map(move |(i, a)| (&d.states[i], a.objects.as_slice(), a.params.as_slice()))
             })
             .collect();
-        let mut regressor =
-            GaussianSampler::train(domain, c, &steps, &cfg.sampler, sampler_seed(c))?;
+        let mut regressor = GaussianSampler::train(
+            domain,
+            c,
+            &steps,
+            &cfg.sampler,
+            sampler_seed(c),
+            !cfg.ablations.has(Ablation::Circular),
+        )?;
         if let Some(r) = &mut regressor {
             // The clamp is a no-op on the data a normaliser was fit on, so switching it off
             // after training is the same as training without it.

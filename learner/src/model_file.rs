@@ -340,6 +340,10 @@ pub fn decode(
                     &Entry::new(file, format!("sampler {k}")),
                 )?;
                 s.gaussian.normaliser.clamp = clamp;
+                s.gaussian.turns = crate::samplers::turns(
+                    &s.gaussian.bounds,
+                    !m.ablations.has(crate::ablation::Ablation::Circular),
+                );
                 if let Some(a) = &mut s.acceptor {
                     a.normaliser.clamp = clamp;
                 }
@@ -508,6 +512,8 @@ fn sampler(
             layers,
             loss: s.loss as f32,
             layout: crate::samplers::InputLayout::new(domain),
+            // Read again from the box; a model learned with the ablation says so below.
+            turns: crate::samplers::turns(&s.bounds, true),
         },
         acceptor,
     })

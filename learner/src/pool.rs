@@ -197,7 +197,8 @@ pub struct GroupReport {
     pub evaluated: usize,
     /// Of those, accepted.
     pub accepted: usize,
-    /// How many of those, the first ones, probes induced ([`crate::search::induced_vectors`]).
+    /// How many of those probes induced ([`crate::search::induced_vectors`]): the first ones,
+    /// and with conjunctions also the last ones.
     pub induced: usize,
     /// Wall time of its search.
     pub seconds: f64,

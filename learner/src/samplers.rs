@@ -55,6 +55,9 @@ pub struct GaussianSampler {
     /// The domain's pose and id features, for the input ([`input`]); from the spec, not
     /// stored.
     pub layout: InputLayout,
+    /// Per parameter, whether it is read on the circle ([`circular`]); from the box and the
+    /// model's ablations, not stored.
+    pub turns: Vec<bool>,
 }
 
 /// An operator's sampler: the regressor and, when the data gave negatives, the acceptance
@@ -241,23 +244,51 @@ fn normal(rng: &mut Rng) -> f64 {
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
 }
 
-/// Mean Gaussian NLL per parameter, up to a constant: `log σ + (y − μ)² / (2σ²)`.
-fn nll(out: &Tensor, y: &Tensor, p: usize) -> Result<Tensor, Error> {
+/// Whether a parameter's box is a full turn (`[-π, π]`, `[0, 2π]`): an angle, whose ends
+/// are the same value.
+///
+/// Its regressor works on the circle: the residual of the mean is wrapped into half a turn
+/// and a draw is wrapped back into the box. Read on the line, a direction just past −π is a
+/// full box away from one just short of π, so the Gaussian's mean falls between the two
+/// clusters and its spread covers the box: on Climb-Transport (development seed 0) 15% of the
+/// demonstrated HandViewObject azimuths lie within 0.64 rad of ±π (the targets face the map's
+/// centre, so about half of them face west), and the feasibility sample's five proposals
+/// missed the view there, charging a set with the right HandSees and ViewableArm for 88 refused
+/// groundings, most of its 144 (docs/deviations.md).
+pub fn circular((lo, hi): (f64, f64)) -> bool {
+    ((hi - lo) - std::f64::consts::TAU).abs() < 1e-9
+}
+
+/// Per parameter of `bounds`, whether a regressor reads it on the circle: full-turn ones, when
+/// `angles`.
+pub fn turns(bounds: &[(f64, f64)], angles: bool) -> Vec<bool> {
+    bounds.iter().map(|&b| angles && circular(b)).collect()
+}
+
+/// Mean Gaussian NLL per parameter, up to a constant: `log σ + (y − μ)² / (2σ²)`, with the
+/// residual `y − μ` of a circular parameter ([`circular`]; `turns` is 1 there, 0 elsewhere, in
+/// box units where a turn is 1) wrapped into half a turn.
+fn nll(out: &Tensor, y: &Tensor, p: usize, turns: &Tensor) -> Result<Tensor, Error> {
     let mu = out.narrow(1, 0, p)?;
     let log_std = out.narrow(1, p, p)?.clamp(LOG_STD.0, LOG_STD.1)?;
-    let z = ((y - mu)? / log_std.exp()?)?;
+    let r = (y - mu)?;
+    // The whole turns to take off: constant for the gradient (rounding has none).
+    let whole = r.round()?.broadcast_mul(turns)?.detach();
+    let z = ((r - whole)? / log_std.exp()?)?;
     (log_std + (z.sqr()? * 0.5)?)?.mean(D::Minus1)?.mean_all()
 }
 
 impl GaussianSampler {
     /// Trains the regressor of `controller` on its demonstrated steps; `None` when the
-    /// controller has no parameters or no steps.
+    /// controller has no parameters or no steps. Full-turn parameters are read on the circle
+    /// when `angles` (ablated: [`crate::ablation::Ablation::Circular`]).
     pub fn train(
         domain: &Domain,
         controller: usize,
         steps: &[SamplerStep],
         cfg: &TrainConfig,
         seed: u64,
+        angles: bool,
     ) -> Result<Option<Self>, Error> {
         let ctrl = &domain.controllers[controller];
         let p = ctrl.params.len();
@@ -295,6 +326,9 @@ impl GaussianSampler {
         } else {
             Some(rows(&val)?)
         };
+        let turns = turns(&bounds, angles);
+        let mask: Vec<f32> = turns.iter().map(|&t| t as u8 as f32).collect();
+        let mask = Tensor::from_vec(mask, (1, p), &dev)?;
         let vars = init(&mut rng, &[d, cfg.hidden, cfg.hidden, 2 * p])?;
         let mut opt = optimiser(&vars, cfg.lr)?;
         let batch = cfg.batch_zero.max(1).min(train.len());
@@ -305,7 +339,7 @@ impl GaussianSampler {
             if let Some((hx, hy)) = &held
                 && (step % cfg.val_every.max(1) == 0 || step == cfg.steps)
             {
-                let v = nll(&forward(&live(&vars), hx)?, hy, p)?.to_scalar::<f32>()?;
+                let v = nll(&forward(&live(&vars), hx)?, hy, p, &mask)?.to_scalar::<f32>()?;
                 best.offer(v, &vars)?;
             }
             if step == cfg.steps {
@@ -315,7 +349,7 @@ impl GaussianSampler {
                 *i = train[rng.random_range(0..train.len())];
             }
             let (xb, yb) = rows(&idx)?;
-            let loss = nll(&forward(&live(&vars), &xb)?, &yb, p)?;
+            let loss = nll(&forward(&live(&vars), &xb)?, &yb, p, &mask)?;
             last = loss.to_scalar::<f32>()?;
             opt.backward_step(&loss)?;
         }
@@ -327,6 +361,7 @@ impl GaussianSampler {
             layers,
             loss,
             layout,
+            turns,
         }))
     }
 
@@ -350,7 +385,13 @@ impl GaussianSampler {
                     .map(|j| {
                         let mu = out[j] as f64;
                         let sd = (out[p + j] as f64).clamp(LOG_STD.0, LOG_STD.1).exp();
-                        from_unit(mu + sd * normal(rng), self.bounds[j])
+                        let u = mu + sd * normal(rng);
+                        let u = if self.turns.get(j) == Some(&true) {
+                            u.rem_euclid(1.0)
+                        } else {
+                            u
+                        };
+                        from_unit(u, self.bounds[j])
                     })
                     .collect()
             })

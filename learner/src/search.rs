@@ -149,6 +149,16 @@ pub struct GroupData {
 }
 
 impl GroupData {
+    /// Trains one classifier per job on this group's pairs, on `threads` workers.
+    fn train_all(
+        &self,
+        jobs: &[Job],
+        cfg: &TrainConfig,
+        threads: usize,
+    ) -> Result<Vec<Classifier>, Error> {
+        train_parallel(&self.train, &self.val, &self.normaliser, jobs, cfg, threads)
+    }
+
     /// Builds the pairs of `group` over the split transitions.
     pub fn new(domain: &Domain, t: &Transitions, group: &Group, cfg: &SearchConfig) -> Self {
         let train = Pairs::build_with(domain, group, t, &t.train, cfg.input);
@@ -663,7 +673,7 @@ pub const PROBE_ROUNDS: usize = 3;
 /// entries, ViewableArm four) lies past any budget that exhausts the two-entry level first; a
 /// probe costs one training, and what it induces is then trained and judged like any other
 /// vector.
-pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Vec<EffectVector>, Error> {
+pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Induced, Error> {
     let m = data.allowed.len();
     let mut probes: Vec<EffectVector> = Vec::new();
     for i in (0..m).filter(|&i| data.allowed[i]) {
@@ -689,14 +699,7 @@ pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Vec<Effec
                 seed: job_seed(cfg.seed ^ PROBE_SEED, &data.group, v),
             })
             .collect();
-        let classifiers = train_parallel(
-            &data.train,
-            &data.val,
-            &data.normaliser,
-            &jobs,
-            &cfg.train,
-            cfg.threads,
-        )?;
+        let classifiers = data.train_all(&jobs, &cfg.train, cfg.threads)?;
         let mut induced: Vec<EffectVector> = Vec::new();
         for (probe, classifier) in probes.iter().zip(&classifiers) {
             let dist = OperatedTruth::new(data, classifier)?.distribution(m);
@@ -736,18 +739,45 @@ pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Vec<Effec
             .collect();
         rounds.push(induced);
     }
-    let mut out: Vec<EffectVector> = Vec::new();
+    let mut out = Induced::default();
     for v in rounds.into_iter().rev().flatten() {
-        if !out.contains(&v) {
-            out.push(v);
+        if !out.probed.contains(&v) {
+            out.probed.push(v);
         }
     }
     for v in conjunctions(data, &literals) {
         if !out.contains(&v) && !probed.contains(&v) {
-            out.push(v);
+            out.conjoined.push(v);
         }
     }
     Ok(out)
+}
+
+/// The vectors probes suggest to a group's search ([`induced_vectors`]).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Induced {
+    /// Induced by the probes, the later rounds' first. The tree proposes them before its own,
+    /// within the group's budget.
+    pub probed: Vec<EffectVector>,
+    /// Of conjunctions of round one's probes ([`conjunctions`]; only with
+    /// [`SearchConfig::conjunctions`]), none among `probed` or probed itself. Trained after
+    /// the tree has spent the budget, on top of it: proposed within it, they displaced the
+    /// tree's last candidates, and on Climb-Measure (development seed 3, 200 demonstrations)
+    /// the pool lost its best ViewableArm (99.9% → 92.3%) and the learned model 6 of its 10
+    /// solved train tasks (docs/deviations.md).
+    pub conjoined: Vec<EffectVector>,
+}
+
+impl Induced {
+    /// Whether `v` is among either kind.
+    pub fn contains(&self, v: &EffectVector) -> bool {
+        self.probed.contains(v) || self.conjoined.contains(v)
+    }
+
+    /// Both kinds, the probes' first.
+    pub fn iter(&self) -> impl Iterator<Item = &EffectVector> {
+        self.probed.iter().chain(&self.conjoined)
+    }
 }
 
 /// A conjunction's every row must make one change (or none) at this fraction of its
@@ -854,6 +884,11 @@ pub struct SearchProgress {
 }
 
 /// Searches a group's effect vectors; returns every evaluated candidate, accepted or not.
+///
+/// The probes' vectors ([`Induced::probed`]) come first and the tree's fill the budget; the
+/// vectors of the probes' conjunctions ([`Induced::conjoined`]) the tree did not propose are
+/// trained last, beyond the budget, so that they add to what the tree reaches and never take
+/// its place.
 pub fn search_group(
     data: &GroupData,
     cfg: &SearchConfig,
@@ -861,15 +896,22 @@ pub fn search_group(
 ) -> Result<Vec<Candidate>, Error> {
     let mut tree = Tree::new(data.allowed.clone(), cfg.max_level, cfg.guidance_thresh);
     tree.allow_moves(&data.twins);
-    let induced: Vec<EffectVector> = if cfg.probe && cfg.budget > 0 {
+    let induced = if cfg.probe && cfg.budget > 0 {
         induced_vectors(data, cfg)?
     } else {
-        Vec::new()
+        Induced::default()
     };
-    for v in &induced {
+    for v in &induced.probed {
         tree.suggest(v);
     }
     let mut out: Vec<Candidate> = Vec::new();
+    let report = |out: &[Candidate], budget: usize| {
+        progress(SearchProgress {
+            evaluated: out.len(),
+            accepted: out.iter().filter(|c| c.accepted).count(),
+            budget,
+        })
+    };
     while out.len() < cfg.budget {
         // Propose a batch; no value updates happen within it (as in the reference).
         let mut vectors = Vec::new();
@@ -882,87 +924,94 @@ pub fn search_group(
         if vectors.is_empty() {
             break;
         }
-        let jobs: Vec<Job> = vectors
-            .iter()
-            .map(|v| Job {
-                train: Labels::new(&data.train, v),
-                val: Labels::new(&data.val, v),
-                seed: job_seed(cfg.seed, &data.group, v),
-            })
-            .collect();
-        let classifiers = train_parallel(
-            &data.train,
-            &data.val,
-            &data.normaliser,
-            &jobs,
-            &cfg.train,
-            cfg.threads,
-        )?;
-        let judge = |classifier: &Classifier, vector: &EffectVector| -> Result<_, Error> {
-            let truth = OperatedTruth::new(data, classifier)?;
-            let g = guidance(&truth, vector, cfg.entropy_w, cfg.loss_w);
-            let accepted = g.iter().sum::<f64>() < cfg.guidance_thresh
-                && classifier.val_loss < cfg.loss_thresh
-                && usable_as_precondition(&truth, vector);
-            Ok((g, accepted))
-        };
-        let mut judged = Vec::with_capacity(vectors.len());
-        for (vector, classifier) in vectors.iter().zip(&classifiers) {
-            judged.push(judge(classifier, vector)?);
+        for c in evaluate_batch(data, cfg, vectors, &induced)? {
+            tree.update(&c.vector, &c.guidance);
+            out.push(c);
         }
-        let mut classifiers = classifiers;
-        // Near misses are trained again, longer, from the same seed (so the first steps are
-        // the same), all of the batch's together; then judged anew. Only those the guidance
-        // rejected: one rejected by `usable_as_precondition` alone is a classifier that
-        // already fits its vector, and a vector no precondition can use stays that way.
-        let near: Vec<usize> = (0..vectors.len())
-            .filter(|&k| {
-                let (g, accepted) = &judged[k];
-                let sum = g.iter().sum::<f64>();
-                cfg.refine_factor > 1
-                    && !accepted
-                    && classifiers[k].val_loss < cfg.loss_thresh
-                    && sum >= cfg.guidance_thresh
-                    && sum < cfg.refine_guidance
-            })
-            .collect();
-        if !near.is_empty() {
-            let long = TrainConfig {
-                steps: cfg.train.steps * cfg.refine_factor,
-                ..cfg.train.clone()
-            };
-            let again: Vec<Job> = near.iter().map(|&k| jobs[k].clone()).collect();
-            let refined = train_parallel(
-                &data.train,
-                &data.val,
-                &data.normaliser,
-                &again,
-                &long,
-                cfg.threads,
-            )?;
-            for (&k, c) in near.iter().zip(refined) {
-                judged[k] = judge(&c, &vectors[k])?;
-                classifiers[k] = c;
-            }
-        }
-        for ((vector, classifier), (g, accepted)) in
-            vectors.into_iter().zip(classifiers).zip(judged)
-        {
-            tree.update(&vector, &g);
-            out.push(Candidate {
-                group: data.group.clone(),
-                induced: induced.contains(&vector),
-                vector,
-                classifier,
-                guidance: g,
-                accepted,
-            });
-        }
-        progress(SearchProgress {
-            evaluated: out.len(),
-            accepted: out.iter().filter(|c| c.accepted).count(),
-            budget: cfg.budget,
-        });
+        report(&out, cfg.budget);
+    }
+    let extra: Vec<EffectVector> = induced
+        .conjoined
+        .iter()
+        .filter(|v| !out.iter().any(|c| &c.vector == *v))
+        .cloned()
+        .collect();
+    let budget = out.len() + extra.len();
+    for batch in extra.chunks(cfg.batch.max(1)) {
+        out.extend(evaluate_batch(data, cfg, batch.to_vec(), &induced)?);
+        report(&out, budget);
     }
     Ok(out)
+}
+
+/// Trains and judges one batch of `vectors`: each classifier on its vector's labels, the near
+/// misses again for longer, then acceptance.
+fn evaluate_batch(
+    data: &GroupData,
+    cfg: &SearchConfig,
+    vectors: Vec<EffectVector>,
+    induced: &Induced,
+) -> Result<Vec<Candidate>, Error> {
+    let jobs: Vec<Job> = vectors
+        .iter()
+        .map(|v| Job {
+            train: Labels::new(&data.train, v),
+            val: Labels::new(&data.val, v),
+            seed: job_seed(cfg.seed, &data.group, v),
+        })
+        .collect();
+    let classifiers = data.train_all(&jobs, &cfg.train, cfg.threads)?;
+    let judge = |classifier: &Classifier, vector: &EffectVector| -> Result<_, Error> {
+        let truth = OperatedTruth::new(data, classifier)?;
+        let g = guidance(&truth, vector, cfg.entropy_w, cfg.loss_w);
+        let accepted = g.iter().sum::<f64>() < cfg.guidance_thresh
+            && classifier.val_loss < cfg.loss_thresh
+            && usable_as_precondition(&truth, vector);
+        Ok((g, accepted))
+    };
+    let mut judged = Vec::with_capacity(vectors.len());
+    for (vector, classifier) in vectors.iter().zip(&classifiers) {
+        judged.push(judge(classifier, vector)?);
+    }
+    let mut classifiers = classifiers;
+    // Near misses are trained again, longer, from the same seed (so the first steps are
+    // the same), all of the batch's together; then judged anew. Only those the guidance
+    // rejected: one rejected by `usable_as_precondition` alone is a classifier that
+    // already fits its vector, and a vector no precondition can use stays that way.
+    let near: Vec<usize> = (0..vectors.len())
+        .filter(|&k| {
+            let (g, accepted) = &judged[k];
+            let sum = g.iter().sum::<f64>();
+            cfg.refine_factor > 1
+                && !accepted
+                && classifiers[k].val_loss < cfg.loss_thresh
+                && sum >= cfg.guidance_thresh
+                && sum < cfg.refine_guidance
+        })
+        .collect();
+    if !near.is_empty() {
+        let long = TrainConfig {
+            steps: cfg.train.steps * cfg.refine_factor,
+            ..cfg.train.clone()
+        };
+        let again: Vec<Job> = near.iter().map(|&k| jobs[k].clone()).collect();
+        let refined = data.train_all(&again, &long, cfg.threads)?;
+        for (&k, c) in near.iter().zip(refined) {
+            judged[k] = judge(&c, &vectors[k])?;
+            classifiers[k] = c;
+        }
+    }
+    Ok(vectors
+        .into_iter()
+        .zip(classifiers)
+        .zip(judged)
+        .map(|((vector, classifier), (guidance, accepted))| Candidate {
+            group: data.group.clone(),
+            induced: induced.contains(&vector),
+            vector,
+            classifier,
+            guidance,
+            accepted,
+        })
+        .collect())
 }

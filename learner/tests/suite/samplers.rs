@@ -189,7 +189,7 @@ fn the_regressor_keeps_the_spread_of_parameters_it_cannot_predict() {
         .collect();
     let cfg = LearnConfig::for_domain(&d, 0).sampler;
     let controller = d.controller_id("MoveAway").unwrap();
-    let gaussian = GaussianSampler::train(&d, controller, &steps, &cfg, 0)
+    let gaussian = GaussianSampler::train(&d, controller, &steps, &cfg, 0, true)
         .unwrap()
         .unwrap();
     // The regressor's own draws (proposals are also cut to the box, which narrows them).
@@ -204,4 +204,76 @@ fn the_regressor_keeps_the_spread_of_parameters_it_cannot_predict() {
             assert!((mean - 0.5).abs() < 0.2, "parameter {k}: mean {mean:.3}");
         }
     }
+}
+
+/// A full-turn parameter is an angle: Measure-Mul's HandViewObject azimuth `phi in [-pi, pi]`
+/// faces the target, and the targets facing west sit at both ends of the box. Read on the
+/// line, the regressor's mean falls between the two clusters and its proposals miss both; on
+/// the circle ([`ivntr_learner::samplers::circular`]) they land next to the demonstrated
+/// azimuth, also at the seam. Held-out demonstrations, 200 for training.
+#[test]
+fn the_regressor_proposes_azimuths_across_the_seam_of_the_circle() {
+    use crate::common::demos;
+    use std::f64::consts::{PI, TAU};
+    let d = domain("measure-mul");
+    let all = demos(&d, 260);
+    let (train, held) = all.split_at(200);
+    let controller = d.controller_id("HandViewObject").unwrap();
+    let phi = d.controllers[controller]
+        .params
+        .iter()
+        .position(|b| b.name == "phi")
+        .unwrap();
+    let bounds = &d.controllers[controller].params[phi];
+    assert!(ivntr_learner::samplers::circular((bounds.lo, bounds.hi)));
+    let steps = |demos: &[ivntr_planner::demos::Demo]| -> Vec<(State, Vec<ObjId>, Vec<f64>)> {
+        demos
+            .iter()
+            .flat_map(|demo| {
+                demo.actions
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, a)| a.controller == controller)
+                    .map(|(i, a)| (demo.states[i].clone(), a.objects.clone(), a.params.clone()))
+            })
+            .collect()
+    };
+    let fit = steps(train);
+    let fit: Vec<SamplerStep> = fit
+        .iter()
+        .map(|(s, o, p)| (s, o.as_slice(), p.as_slice()))
+        .collect();
+    let cfg = LearnConfig::for_domain(&d, 0).sampler;
+    let held = steps(held);
+    let off = |a: f64, b: f64| {
+        let r = (a - b).rem_euclid(TAU);
+        r.min(TAU - r)
+    };
+    // Proposals at the held-out steps by the seam, and how many within 0.3 rad of the
+    // demonstrated azimuth, as the planner takes them (cut to the box).
+    let near_seam = |angles: bool| {
+        let gaussian = GaussianSampler::train(&d, controller, &fit, &cfg, 0, angles)
+            .unwrap()
+            .unwrap();
+        let mut rng = Rng::seed_from_u64(5);
+        let (mut seam, mut near) = (0, 0);
+        for (s, o, p) in held.iter().filter(|(_, _, p)| p[phi].abs() > PI - 0.5) {
+            for draw in gaussian.draw(s, o, 20, &mut rng).unwrap() {
+                let a = draw[phi].clamp(bounds.lo, bounds.hi);
+                seam += 1;
+                near += (off(a, p[phi]) < 0.3) as usize;
+            }
+        }
+        eprintln!("angles {angles}: {near} of {seam} proposals at the seam within 0.3 rad");
+        (near, seam)
+    };
+    let (near, seam) = near_seam(true);
+    assert!(seam >= 100, "{seam} proposals at the seam");
+    assert!(near * 10 >= seam * 8, "{near} of {seam} within 0.3 rad");
+    // Ablated, as the reference reads it: between the clusters (when written, 217 of 480).
+    let (line, _) = near_seam(false);
+    assert!(
+        line * 10 < seam * 7,
+        "on the line, {line} of {seam} within 0.3 rad"
+    );
 }

@@ -160,7 +160,7 @@ fn climb_measure_hand_sees_is_induced_by_probing_one_entry() {
         })
         .collect();
     let names: Vec<&str> = d.controllers.iter().map(|c| c.name.as_str()).collect();
-    for v in &induced {
+    for v in induced.iter() {
         let v: Vec<String> = names
             .iter()
             .zip(v)
@@ -193,14 +193,18 @@ fn climb_transport_reachable_is_induced_by_a_conjunction_of_probes() {
     let induced = induced_vectors(&data, &cfg).unwrap();
     let want = ivntr_learner::labels::oracle_vector(&d, d.pred_id("Reachable").unwrap());
     assert_eq!(want.iter().filter(|e| e.adds() || e.deletes()).count(), 5);
-    assert!(induced.contains(&want), "{want:?} not in {induced:?}");
+    assert!(
+        induced.conjoined.contains(&want),
+        "{want:?} not in {induced:?}"
+    );
     let single = SearchConfig {
         conjunctions: false,
         ..cfg.clone()
     };
     let alone = induced_vectors(&data, &single).unwrap();
     assert!(!alone.contains(&want), "a single probe induced {want:?}");
-    assert!(alone.iter().all(|v| induced.contains(v)));
+    assert!(alone.conjoined.is_empty());
+    assert_eq!(alone.probed, induced.probed);
 }
 
 /// A binary group's budget grows with the square of the rows its data allows: Climb-Measure's

@@ -95,7 +95,8 @@ pub fn regressors(
                         })
                 })
                 .collect();
-            ivntr_learner::samplers::GaussianSampler::train(d, c, &steps, cfg, c as u64).unwrap()
+            ivntr_learner::samplers::GaussianSampler::train(d, c, &steps, cfg, c as u64, true)
+                .unwrap()
         })
         .collect()
 }
