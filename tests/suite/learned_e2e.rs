@@ -117,7 +117,9 @@ fn long_climb_measure_learns_from_fewer_demonstrations() {
     let dir = std::env::temp_dir().join(format!("ivntr-e2e-cm-{}", std::process::id()));
     // 200 demonstrations (the default is 500) and the default budgets: development seed 3
     // solved 10/10 train and 8/10 test tasks (the two others timed out); the whole test took
-    // 379 s beside another learning run on two cores. Floors well under that, far above a broken
+    // 379 s beside another learning run on two cores. At e684cd6, 10/10 and 4/10 (two
+    // unreachable, four timeouts, evaluated beside a learning run): the test floor is at the
+    // edge there. Floors well under that, far above a broken
     // invention or selection (0/10: without a predicate for "the hand sees the target",
     // Measure never becomes applicable).
     let (train, test) = learned_success_with("climb-measure", &dir, 200, 3, &[]);
