@@ -250,11 +250,11 @@ fn normal(rng: &mut Rng) -> f64 {
 /// Its regressor works on the circle: the residual of the mean is wrapped into half a turn
 /// and a draw is wrapped back into the box. Read on the line, a direction just past −π is a
 /// full box away from one just short of π, so the Gaussian's mean falls between the two
-/// clusters and its spread covers the box: on Climb-Transport (development seed 0) 15% of the
+/// clusters and its spread covers the box. On Climb-Transport (development seed 0) 15% of the
 /// demonstrated HandViewObject azimuths lie within 0.64 rad of ±π (the targets face the map's
-/// centre, so about half of them face west), and the feasibility sample's five proposals
-/// missed the view there, charging a set with the right HandSees and ViewableArm for 88 refused
-/// groundings, most of its 144 (docs/deviations.md).
+/// centre, so many face west), and the rehearsal's proposals missed the view there: it counted
+/// the set of the pool's best oracle matches (46 of 50 test tasks solved) stuck on 5 of the 10
+/// larger tasks on the line and on 1 on the circle (docs/deviations.md).
 pub fn circular((lo, hi): (f64, f64)) -> bool {
     ((hi - lo) - std::f64::consts::TAU).abs() < 1e-9
 }
