@@ -702,7 +702,8 @@ pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Induced, 
         let classifiers = data.train_all(&jobs, &cfg.train, cfg.threads)?;
         let mut induced: Vec<EffectVector> = Vec::new();
         for (probe, classifier) in probes.iter().zip(&classifiers) {
-            let dist = OperatedTruth::new(data, classifier)?.distribution(m);
+            let truth = OperatedTruth::new(data, classifier)?;
+            let dist = truth.distribution(m);
             let set: Vec<usize> = (0..m).filter(|&a| probe[a] != Effect::None).collect();
             let class = |e: Effect| if e.at_operated() == Effect::Add { 1 } else { 2 };
             let fits = set
@@ -712,7 +713,7 @@ pub fn induced_vectors(data: &GroupData, cfg: &SearchConfig) -> Result<Induced, 
                 continue;
             }
             if round == 0 && cfg.conjunctions {
-                literals.push((set.clone(), OperatedTruth::new(data, classifier)?));
+                literals.push((set.clone(), truth));
             }
             let shares = |a: usize| {
                 data.allowed[a]
