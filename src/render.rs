@@ -5,7 +5,10 @@
 //! the spec declares in its `render` block ([`ivntr_compiler::ir::RenderHints`]), never guessed
 //! from names: the legged robot's type (its 0.85 × 0.25 m footprint at the body, its second
 //! pose as the hand, joined to the body), the platforms' type and side, the features that mark
-//! an object done (filled) or held (dashed), and the constants that are allowed regions.
+//! an object done (filled) or held (dashed), and the constants that are allowed regions. A spec
+//! whose objects are point clouds (Engrave's blocks) asks for a side view instead (`side`):
+//! each object's cloud seen along y, so piles, a block turned over and its relief (a bump or a
+//! dent sticking out of a face) show as the points do.
 
 use crate::fail::{Failure, write_atomic};
 use ivntr_compiler::eval::Machine;
@@ -107,8 +110,96 @@ fn objects(domain: &Domain, state: &State) -> Vec<Drawn> {
         .collect()
 }
 
+/// Pixels per metre of the side view: its objects are small (Engrave's cubes are 0.1 m).
+const SIDE_SCALE: f64 = 500.0;
+
+/// The side view of one state: every object of type `ty` as the points of its first cloud,
+/// x to the right and z up, labelled with its name; `done` objects in green.
+fn side_svg(domain: &Domain, state: &State, ty: usize, caption: &str) -> String {
+    let o = &state.objects;
+    let Some(cloud) = domain.types[ty]
+        .features
+        .iter()
+        .find(|f| matches!(f.kind, FeatureKind::Cloud(_)))
+    else {
+        return String::new(); // the compiler checked that the type has one
+    };
+    let done = |i: usize| {
+        domain.render.done.iter().any(|n| {
+            domain.types[ty]
+                .feature(n)
+                .is_some_and(|f| state.data[o.offsets[i] + f.offset] > 0.5)
+        })
+    };
+    let clouds: Vec<(usize, &[f64])> = o.by_type[ty]
+        .iter()
+        .map(|&i| {
+            let s = o.offsets[i as usize] + cloud.offset;
+            (i as usize, &state.data[s..s + cloud.kind.width()])
+        })
+        .collect();
+    let (mut lo, mut hi) = ([0.0f64, 0.0], [0.0f64, 0.0]);
+    for p in clouds.iter().flat_map(|(_, c)| c.chunks_exact(3)) {
+        lo = [lo[0].min(p[0]), lo[1].min(p[2])];
+        hi = [hi[0].max(p[0]), hi[1].max(p[2])];
+    }
+    let pad = 0.1;
+    let (w, h) = (
+        (hi[0] - lo[0] + 2.0 * pad) * SIDE_SCALE,
+        (hi[1] - lo[1] + 2.0 * pad) * SIDE_SCALE,
+    );
+    let px = |x: f64| (x - lo[0] + pad) * SIDE_SCALE;
+    let pz = |z: f64| (hi[1] + pad - z) * SIDE_SCALE;
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="11">"#,
+        w,
+        h + 24.0
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    // The ground, z = 0.
+    let _ = writeln!(
+        s,
+        r##"<line x1="0" y1="{0:.1}" x2="{w:.0}" y2="{0:.1}" stroke="#999" stroke-width="1"/>"##,
+        pz(0.0)
+    );
+    for (i, c) in &clouds {
+        // One path per object, a 1.5-pixel square per point, keeps a 1024-point cloud small.
+        let mut d = String::new();
+        for p in c.chunks_exact(3) {
+            let _ = write!(d, "M{:.1} {:.1}h1.5v1.5h-1.5z", px(p[0]), pz(p[2]));
+        }
+        let fill = if done(*i) { "#2a2" } else { "#335" };
+        let _ = writeln!(s, r#"<path d="{d}" fill="{fill}"/>"#);
+        let (mut cx, mut top) = (0.0, f64::NEG_INFINITY);
+        for p in c.chunks_exact(3) {
+            cx += p[0] / (c.len() / 3) as f64;
+            top = top.max(p[2]);
+        }
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" text-anchor="middle">{}</text>"#,
+            px(cx),
+            pz(top) - 4.0,
+            o.names[*i]
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="8" y="{:.0}">{}</text>"#,
+        h + 16.0,
+        caption.replace('&', "&amp;").replace('<', "&lt;")
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
 /// The SVG of one state, with `caption` under the drawing.
 pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
+    if let Some(ty) = domain.render.side {
+        return side_svg(domain, state, ty, caption);
+    }
     let regions = &domain.render.regions;
     let drawn = objects(domain, state);
     let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);

@@ -41,7 +41,7 @@ builtins! {
     MakePose2 = "pose2", MakePose3 = "pose3", Compose = "compose", Inverse = "inverse",
     Transform = "transform", Position = "position", Yaw = "yaw", QuatFromRpy = "quat_from_rpy",
     XAxis = "x_axis", ZAxis = "z_axis", Planar = "planar", Lift = "lift", LookAt = "look_at",
-    Centroid = "centroid",
+    Centroid = "centroid", TranslateCloud = "translate_cloud", TransformCloud = "transform_cloud",
     Index = "index", Len = "len", Range = "range", Take = "take", Drop = "drop",
     Concat = "concat", Chunk = "chunk", Shuffle = "shuffle",
     Uniform = "uniform", Normal = "normal", Choice = "choice", Randint = "randint",
@@ -197,6 +197,20 @@ impl Builtin {
                 match &args[0] {
                     Ty::Cloud(_) | Ty::Error => Ok(Ty::Vec(3)),
                     _ => Err("`centroid` takes a point cloud".into()),
+                }
+            }
+            TranslateCloud | TransformCloud => {
+                expect_n(self, args, 2)?;
+                let (by, what) = match self {
+                    TranslateCloud => (Ty::Vec(3), "a vec[3]"),
+                    _ => (Ty::Pose3, "a pose3"),
+                };
+                match (&args[0], &args[1]) {
+                    (c @ (Ty::Cloud(_) | Ty::Error), t) if t.fits(&by) => Ok(c.clone()),
+                    _ => Err(format!(
+                        "`{}(c, by)` takes a point cloud and {what}",
+                        self.name()
+                    )),
                 }
             }
             Index => {
@@ -409,6 +423,30 @@ impl Builtin {
                     }
                 }
                 Value::Vec(s.iter().map(|x| x / k).collect())
+            }
+            TranslateCloud => {
+                let d = a[1].floats();
+                let moved: Vec<f64> = a[0]
+                    .floats()
+                    .chunks_exact(3)
+                    .flat_map(|p| [p[0] + d[0], p[1] + d[1], p[2] + d[2]])
+                    .collect();
+                Value::Cloud(moved.into())
+            }
+            // Rotation, then translation, as `transform` does a point: a cloud of normals is
+            // turned with a pose whose position is zero.
+            TransformCloud => {
+                let p = a[1].floats();
+                let q = UnitQuaternion::from_quaternion(Quaternion::new(p[3], p[4], p[5], p[6]));
+                let moved: Vec<f64> = a[0]
+                    .floats()
+                    .chunks_exact(3)
+                    .flat_map(|x| {
+                        let y = q * Vector3::new(x[0], x[1], x[2]);
+                        [y.x + p[0], y.y + p[1], y.z + p[2]]
+                    })
+                    .collect();
+                Value::Cloud(moved.into())
             }
             Len => Value::Num(a[0].list().len() as f64),
             Range => {

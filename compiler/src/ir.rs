@@ -77,6 +77,15 @@ pub struct ObjectType {
 }
 
 impl ObjectType {
+    /// Per float of an object's block, whether it belongs to an observed feature
+    /// ([`Feature::observed`]).
+    pub fn observed_floats(&self) -> Vec<bool> {
+        let mut out = vec![true; self.width];
+        for f in self.features.iter().filter(|f| !f.observed) {
+            out[f.offset..f.offset + f.kind.width()].fill(false);
+        }
+        out
+    }
     /// Looks up a feature by name.
     pub fn feature(&self, name: &str) -> Option<&Feature> {
         self.features.iter().find(|f| f.name == name)
@@ -101,6 +110,11 @@ pub struct Feature {
     pub offset: usize,
     /// Where it is declared.
     pub span: Span,
+    /// Whether learned networks read it. An `unobserved` feature is state the simulator keeps
+    /// and the spec's own predicates, controllers and samplers read, but which a robot's
+    /// sensors would not give (Engrave's relief parameters, whose point cloud is what is
+    /// seen): every network input reads it as 0 and encodes nothing from it.
+    pub observed: bool,
 }
 
 /// Where a feature lives for each object type a variable may have (unions need one per type).
@@ -435,6 +449,9 @@ pub struct RenderHints {
     pub held: Vec<String>,
     /// `regions: [CONST, ...]`: allowed regions, each a `vec[8]` constant of four corners.
     pub regions: Vec<[[f64; 2]; 4]>,
+    /// `side: TYPE`: the state is drawn from the side (x to the right, z up) by the points of
+    /// this type's first cloud feature, instead of from above.
+    pub side: Option<TypeId>,
 }
 
 impl Default for RenderHints {
@@ -446,6 +463,7 @@ impl Default for RenderHints {
             done: Vec::new(),
             held: Vec::new(),
             regions: Vec::new(),
+            side: None,
         }
     }
 }
@@ -458,6 +476,7 @@ pub const RENDER_KEYS: &[&str] = &[
     "done",
     "held",
     "regions",
+    "side",
 ];
 
 /// Settings of predicate invention given by a spec's `learn` block; each overrides the

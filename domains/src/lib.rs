@@ -1,6 +1,7 @@
 //! The domains that ship with ivntr, as `.ivn` specs embedded in the binary, and the native
 //! builtins those specs may call.
 
+pub mod engrave_mesh;
 mod natives;
 pub mod region;
 pub mod spot_arm;
@@ -51,6 +52,12 @@ pub const BUNDLED: &[Bundled] = &[
         file: "climb-transport.ivn",
         source: include_str!("../specs/climb-transport.ivn"),
         summary: "a Spot picks its target and puts it onto the other, climbing stairs to high ones",
+    },
+    Bundled {
+        name: "engrave",
+        file: "engrave.ivn",
+        source: include_str!("../specs/engrave.ivn"),
+        summary: "a gripper turns blocks over, stacks them and engraves matching reliefs, seen as point clouds",
     },
 ];
 

@@ -1,6 +1,7 @@
 //! Native builtins: geometry that is clearer, faster or more robust in Rust than in the
 //! expression language. Each is registered with its signature; the compiler type-checks calls.
 
+use crate::engrave_mesh::{self, Relief};
 use crate::region::ConvexRegion;
 use crate::spot_arm;
 use ivntr_compiler::natives::{NativeSpec, Natives};
@@ -24,6 +25,20 @@ pub fn natives() -> Natives {
         ret: Ty::Cloud(8),
         func: box_cloud,
         doc: "the 8 corners of an axis-aligned cube of edge `size` centred at `c`, as a point cloud",
+    });
+    n.register(NativeSpec {
+        name: "engrave_cloud",
+        params: vec![Ty::Vec(4), Ty::Real],
+        ret: Ty::Cloud(engrave_mesh::POINTS),
+        func: engrave_cloud,
+        doc: "Engrave's block surface sampled face up around its centre: `relief` is x y h σ on the top face, `seed` picks the points",
+    });
+    n.register(NativeSpec {
+        name: "engrave_normals",
+        params: vec![Ty::Vec(4), Ty::Real],
+        ret: Ty::Cloud(engrave_mesh::POINTS),
+        func: engrave_normals,
+        doc: "the unit normals of `engrave_cloud(relief, seed)`'s points, in the same order",
     });
     n.register(NativeSpec {
         name: "spot_fk",
@@ -148,6 +163,41 @@ fn box_cloud(a: &[Value]) -> Result<Value, String> {
         }
     }
     Ok(Value::Cloud(pts.into()))
+}
+
+/// The relief and seed arguments of the Engrave natives.
+fn engrave_args(a: &[Value]) -> Result<(Relief, u64), String> {
+    let r = a[0].floats();
+    let relief = Relief {
+        x: r[0],
+        y: r[1],
+        h: r[2],
+        sigma: r[3],
+    };
+    let seed = a[1].num();
+    // Seeds are drawn in a spec as reals; any integer a double holds exactly is one.
+    if !(seed.is_finite() && (0.0..9.007_199_254_740_992e15).contains(&seed)) {
+        return Err(format!(
+            "seed {seed} is not a non-negative integer below 2^53"
+        ));
+    }
+    Ok((relief, seed.floor() as u64))
+}
+
+fn engrave_cloud(a: &[Value]) -> Result<Value, String> {
+    let (relief, seed) = engrave_args(a)?;
+    let pts = engrave_mesh::cloud(&relief, seed)?;
+    Ok(Value::Cloud(
+        pts.iter().flat_map(|(p, _)| [p.x, p.y, p.z]).collect(),
+    ))
+}
+
+fn engrave_normals(a: &[Value]) -> Result<Value, String> {
+    let (relief, seed) = engrave_args(a)?;
+    let pts = engrave_mesh::cloud(&relief, seed)?;
+    Ok(Value::Cloud(
+        pts.iter().flat_map(|(_, n)| [n.x, n.y, n.z]).collect(),
+    ))
 }
 
 #[cfg(test)]

@@ -82,7 +82,19 @@ pub struct TypeDecl {
     /// The type's name.
     pub name: Ident,
     /// Features in declaration order (this order fixes the feature layout).
-    pub features: Vec<Param>,
+    pub features: Vec<FeatureDecl>,
+}
+
+/// One feature of an object type.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FeatureDecl {
+    /// Its name.
+    pub name: Ident,
+    /// Its kind, written as a type.
+    pub ty: TypeExpr,
+    /// Where `unobserved` was written: the simulator and the spec's own predicates read the
+    /// feature, no learned network does.
+    pub unobserved: Option<Span>,
 }
 
 /// A pure function over the expression language.

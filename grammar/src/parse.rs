@@ -308,7 +308,7 @@ impl Builder {
             Rule::type_decl => {
                 let mut i = p.into_inner();
                 let name = ident(i.next().expect("name"));
-                let features = i.map(|f| self.param(f)).collect::<R<_>>()?;
+                let features = i.map(|f| self.feature(f)).collect::<R<_>>()?;
                 Item::Type(TypeDecl { name, features })
             }
             Rule::fn_decl => {
@@ -430,6 +430,19 @@ impl Builder {
         Ok(Param {
             name,
             ty: self.ty(i.next().expect("ty"))?,
+        })
+    }
+
+    fn feature(&mut self, p: Pair<Rule>) -> R<FeatureDecl> {
+        let mut i = p.into_inner().peekable();
+        let unobserved = i
+            .next_if(|q| q.as_rule() == Rule::kw_unobserved)
+            .map(|q| span_of(&q));
+        let name = ident(i.next().expect("name"));
+        Ok(FeatureDecl {
+            name,
+            ty: self.ty(i.next().expect("ty"))?,
+            unobserved,
         })
     }
 

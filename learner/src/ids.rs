@@ -19,11 +19,16 @@ use ivntr_compiler::types::{FeatureKind, TypeId};
 /// Ids closer than this are equal (ids are integers).
 const SAME: f64 = 0.5;
 
-/// The `id` features of every type of a domain.
+/// The `id` features of every type of a domain, and the floats no network reads.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct IdLayout {
-    /// Per type, the offsets of its id features in its flat features, in declaration order.
+    /// Per type, the offsets of its observed id features in its flat features, in declaration
+    /// order.
     per_type: Vec<Vec<usize>>,
+    /// Per type, the floats of its `unobserved` features
+    /// ([`ivntr_compiler::ir::Feature::observed`]), which read 0 like ids and are compared
+    /// with nothing.
+    unobserved: Vec<Vec<usize>>,
 }
 
 impl IdLayout {
@@ -36,8 +41,20 @@ impl IdLayout {
                 .map(|t| {
                     t.features
                         .iter()
-                        .filter(|f| f.kind == FeatureKind::Id)
+                        .filter(|f| f.kind == FeatureKind::Id && f.observed)
                         .map(|f| f.offset)
+                        .collect()
+                })
+                .collect(),
+            unobserved: domain
+                .types
+                .iter()
+                .map(|t| {
+                    t.observed_floats()
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, seen)| !**seen)
+                        .map(|(i, _)| i)
                         .collect()
                 })
                 .collect(),
@@ -48,11 +65,15 @@ impl IdLayout {
         self.per_type.get(ty).map_or(&[], Vec::as_slice)
     }
 
-    /// Appends an object's flat features `f` (of type `ty`) with its ids read as 0.
+    /// Appends an object's flat features `f` (of type `ty`) with its ids and its unobserved
+    /// features read as 0.
     pub fn flat(&self, ty: TypeId, f: &[f64], out: &mut Vec<f32>) {
         let start = out.len();
         out.extend(f.iter().map(|&x| x as f32));
         for &o in self.of(ty) {
+            out[start + o] = 0.0;
+        }
+        for &o in self.unobserved.get(ty).map_or(&[][..], Vec::as_slice) {
             out[start + o] = 0.0;
         }
     }
@@ -84,16 +105,44 @@ mod tests {
     #[test]
     fn ids_read_zero_and_pairs_say_whether_they_are_equal() {
         // Type 0: [x, id]; type 1: [id, own, y].
+        // Type 1's `y` is unobserved.
         let layout = IdLayout {
             per_type: vec![vec![1], vec![0, 1]],
+            unobserved: vec![vec![], vec![2]],
         };
         let mut out = Vec::new();
         layout.flat(0, &[0.5, 3.0], &mut out);
         assert_eq!(out, [0.5, 0.0]);
         out.clear();
+        layout.flat(1, &[3.0, 7.0, 9.0], &mut out);
+        assert_eq!(out, [0.0, 0.0, 0.0]);
+        out.clear();
         layout.pair(0, &[0.5, 3.0], 1, &[3.0, 7.0, 9.0], &mut out);
         assert_eq!(out, [1.0, 0.0]);
         assert_eq!(layout.pair_width(0, 1), 2);
         assert_eq!(layout.pair_width(0, 2), 0, "an unknown type has no ids");
+    }
+
+    #[test]
+    fn unobserved_features_read_zero_and_unobserved_ids_pair_with_nothing() {
+        let src = "domain u
+            type a { x: real, unobserved h: real, k: id, unobserved j: id, unobserved: real }
+            goal G(o: a) = o.x > o.h && o.k == o.j && o.unobserved > 0
+            tasks { train { a: 1 } test { a: 1 } init { for o: a { o.x = 1 } } goal { achieve G(objects(a)[0]) } }";
+        let out = ivntr_compiler::compile(src, &Default::default());
+        let d = out.domain.expect("compiles");
+        let ty = &d.types[0];
+        let seen: Vec<bool> = ty.features.iter().map(|f| f.observed).collect();
+        assert_eq!(seen, [true, false, true, false, true]);
+        assert_eq!(ty.observed_floats(), [true, false, true, false, true]);
+        let layout = IdLayout::new(&d);
+        let mut out = Vec::new();
+        layout.flat(0, &[1.0, 2.0, 3.0, 4.0, 5.0], &mut out);
+        assert_eq!(
+            out,
+            [1.0, 0.0, 0.0, 0.0, 5.0],
+            "ids and unobserved features read 0"
+        );
+        assert_eq!(layout.pair_width(0, 0), 1, "only the observed id pairs");
     }
 }

@@ -165,6 +165,8 @@ impl Encoder {
             for f in &a.features {
                 if let Some(g) = b.feature(&f.name)
                     && g.kind == f.kind
+                    && f.observed
+                    && g.observed
                     && !matches!(
                         f.kind,
                         FeatureKind::Pose3 | FeatureKind::Pose2 | FeatureKind::Id

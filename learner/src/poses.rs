@@ -101,6 +101,7 @@ impl PoseLayout {
                 .map(|t| {
                     t.features
                         .iter()
+                        .filter(|f| f.observed)
                         .filter_map(|f| match f.kind {
                             FeatureKind::Pose3 => Some(PoseFeature {
                                 offset: f.offset,

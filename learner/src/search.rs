@@ -197,9 +197,20 @@ impl GroupData {
     }
 }
 
+/// Whether a step changed an observed float of object `o` of type `ty`: what the learner may
+/// see of a step (an `unobserved` feature's change shows, if at all, in the observed ones).
+fn observed_change(seen: &[Vec<bool>], ty: usize, before: &[f64], after: &[f64]) -> bool {
+    before
+        .iter()
+        .zip(after)
+        .zip(&seen[ty])
+        .any(|((x, y), &s)| s && x != y)
+}
+
 /// Rows the data allows to be non-zero for a group.
 pub fn allowed_rows(domain: &Domain, t: &Transitions, group: &Group) -> Vec<bool> {
     let m = domain.controllers.len();
+    let seen: Vec<Vec<bool>> = domain.types.iter().map(|t| t.observed_floats()).collect();
     let mut changes_any = vec![false; m];
     let mut changes_group = vec![false; m];
     let mut bindable = vec![false; m];
@@ -207,7 +218,7 @@ pub fn allowed_rows(domain: &Domain, t: &Transitions, group: &Group) -> Vec<bool
         let a = tr.controller;
         bindable[a] |= group.operated(domain, a, &tr.objects).is_some();
         for (&o, (_, ty)) in tr.objects.iter().zip(&domain.controllers[a].args) {
-            if tr.before.object(o) != tr.after.object(o) {
+            if observed_change(&seen, *ty, tr.before.object(o), tr.after.object(o)) {
                 changes_any[a] = true;
                 changes_group[a] |= group.types.contains(ty);
             }
@@ -225,6 +236,7 @@ pub fn changed_features(
     t: &Transitions,
     group: &Group,
 ) -> Vec<BTreeSet<(usize, usize)>> {
+    let seen: Vec<Vec<bool>> = domain.types.iter().map(|t| t.observed_floats()).collect();
     let mut out = vec![BTreeSet::new(); domain.controllers.len()];
     for tr in &t.all {
         let a = tr.controller;
@@ -234,7 +246,7 @@ pub fn changed_features(
             }
             let (b, f) = (tr.before.object(o), tr.after.object(o));
             for (k, (x, y)) in b.iter().zip(f).enumerate() {
-                if x != y {
+                if x != y && seen[*ty][k] {
                     out[a].insert((*ty, k));
                 }
             }

@@ -29,6 +29,36 @@ fn check_passes_on_bundled_domains() {
     }
 }
 
+/// Engrave's point clouds have no network encoder yet: `run` says so (before it draws any
+/// demonstration: `learner::pool::unsupported`), and `eval` plans the domain with its oracle.
+#[test]
+fn engrave_plans_with_its_oracle_and_the_learner_refuses_its_clouds_at_once() {
+    let out = ivntr(&[
+        "eval", "engrave", "--dist", "test", "-n", "3", "--seed", "5",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", text(&out.stderr));
+    assert!(
+        text(&out.stdout).contains("3/3 solved"),
+        "{}",
+        text(&out.stdout)
+    );
+    let dir = tmp("engrave");
+    let out = ivntr(&[
+        "run",
+        "engrave",
+        "--seeds",
+        "0..1",
+        "-o",
+        dir.join("r").to_str().unwrap(),
+    ]);
+    assert_ne!(out.status.code(), Some(0));
+    assert!(
+        text(&out.stderr).contains("cannot read point clouds yet (`block.pcd`"),
+        "{}",
+        text(&out.stderr)
+    );
+}
+
 #[test]
 fn check_reports_errors_with_code_and_exit_1() {
     let fixture =

@@ -149,6 +149,7 @@ impl Lowerer<'_> {
                     kind,
                     offset: width,
                     span: f.name.span,
+                    observed: f.unobserved.is_none(),
                 });
                 width += kind.width();
             }

@@ -12,7 +12,7 @@ use ivntr_grammar::ast;
 
 impl Lowerer<'_> {
     /// A `render` block: types for `legged` and `platform`, a positive size, feature names for
-    /// `done` and `held`, `vec[8]` constants for `regions`.
+    /// `done` and `held`, `vec[8]` constants for `regions`, a type with a cloud for `side`.
     pub(super) fn render_settings(&mut self, s: &ast::Settings) {
         for e in self.unique_entries(s) {
             let names: Vec<String> = match &e.value {
@@ -22,20 +22,7 @@ impl Lowerer<'_> {
             };
             match e.key.name.as_str() {
                 key @ ("legged" | "platform") => {
-                    let [name] = names.as_slice() else {
-                        self.invalid(e, format!("`{key}` must name one type"));
-                        continue;
-                    };
-                    let Some(t) = self.domain.type_id(name) else {
-                        let help =
-                            did_you_mean(name, self.domain.types.iter().map(|t| t.name.as_str()));
-                        let d = self.error(
-                            codes::SETTING,
-                            format!("`{key}`: no type `{name}`"),
-                            e.value_span,
-                            "not a declared type",
-                        );
-                        d.help = help;
+                    let Some((t, name)) = self.one_type(e, key, &names) else {
                         continue;
                     };
                     let poses = self.domain.types[t]
@@ -55,6 +42,23 @@ impl Lowerer<'_> {
                     } else {
                         self.domain.render.platform = Some(t);
                     }
+                }
+                "side" => {
+                    let Some((t, name)) = self.one_type(e, "side", &names) else {
+                        continue;
+                    };
+                    let clouds = self.domain.types[t]
+                        .features
+                        .iter()
+                        .any(|f| matches!(f.kind, FeatureKind::Cloud(_)));
+                    if !clouds {
+                        self.invalid(
+                            e,
+                            format!("type `{name}` has no cloud feature to draw from the side"),
+                        );
+                        continue;
+                    }
+                    self.domain.render.side = Some(t);
                 }
                 "platform_size" => {
                     let size = match &e.value {
@@ -112,6 +116,31 @@ impl Lowerer<'_> {
                 _ => self.unknown_setting("render", &e.key, RENDER_KEYS),
             }
         }
+    }
+
+    /// The one declared type a key names, with its name; a diagnostic otherwise.
+    fn one_type<'n>(
+        &mut self,
+        e: &ast::Setting,
+        key: &str,
+        names: &'n [String],
+    ) -> Option<(usize, &'n str)> {
+        let [name] = names else {
+            self.invalid(e, format!("`{key}` must name one type"));
+            return None;
+        };
+        let Some(t) = self.domain.type_id(name) else {
+            let help = did_you_mean(name, self.domain.types.iter().map(|t| t.name.as_str()));
+            let d = self.error(
+                codes::SETTING,
+                format!("`{key}`: no type `{name}`"),
+                e.value_span,
+                "not a declared type",
+            );
+            d.help = help;
+            return None;
+        };
+        Some((t, name.as_str()))
     }
 
     fn invalid(&mut self, e: &ast::Setting, message: impl Into<String>) {

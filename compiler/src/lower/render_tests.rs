@@ -10,10 +10,10 @@ const FLOOR = [0, 0, 2, 0, 2, 2, 0, 2]
 const ORIGIN = [0, 0]
 type robot { gripper: real, body: pose2, hand: pose2 }
 type parcel { pose: pose2, carried: real, delivered: real }
-type tag { x: real }
+type tag { x: real, scan: cloud[4] }
 goal Delivered(c: parcel) = c.delivered > 0.5
 controller Drop(r: robot, c: parcel, t: tag) {
-  effect { c.delivered = 1 + 0 * r.gripper + 0 * c.carried + 0 * t.x + 0 * r.body.x + 0 * r.hand.x + 0 * c.pose.x }
+  effect { c.delivered = 1 + 0 * r.gripper + 0 * c.carried + 0 * t.x + 0 * r.body.x + 0 * r.hand.x + 0 * c.pose.x + 0 * t.scan[0].x }
   oracle { add Delivered(c) }
 }
 tasks {
@@ -51,6 +51,9 @@ fn render_hints_reach_the_domain() {
         r.regions,
         [[[0.0, 0.0], [2.0, 0.0], [2.0, 2.0], [0.0, 2.0]]]
     );
+    assert_eq!(r.side, None);
+    let side = with("render { side: tag }").domain.unwrap();
+    assert_eq!(side.render.side, side.type_id("tag"));
     // No block: nothing but plain objects.
     let plain = with("").domain.unwrap().render;
     assert_eq!(plain, crate::ir::RenderHints::default());
@@ -73,6 +76,11 @@ fn bad_render_hints_are_errors() {
             "not a constant of four corners",
         ),
         ("render { regions: 3 }", "must name constants"),
+        (
+            "render { side: parcel }",
+            "no cloud feature to draw from the side",
+        ),
+        ("render { side: crate }", "no type `crate`"),
         ("render { scale: 2 }", "unknown render setting `scale`"),
         ("render { done: delivered, done: carried }", "defined twice"),
     ] {

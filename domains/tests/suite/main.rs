@@ -9,6 +9,7 @@ mod bundled;
 mod climb;
 mod climb_measure;
 mod climb_transport;
+mod engrave;
 mod measure_mul;
 mod oracle_samplers;
 mod satellites;

@@ -72,7 +72,7 @@ impl GraphLayout {
             let floats: Vec<usize> = ty
                 .features
                 .iter()
-                .filter(|f| !matches!(f.kind, FeatureKind::Cloud(_)))
+                .filter(|f| f.observed && !matches!(f.kind, FeatureKind::Cloud(_)))
                 .flat_map(|f| f.offset..f.offset + f.kind.width())
                 .collect();
             raw.push((col, floats.clone()));
