@@ -51,7 +51,7 @@ enum Command {
     ///
     /// The tasks are those of `ivntr tasks SPEC --dist D --seed S` (drawn with seed S + 10000).
     Eval(planning::EvalCmd),
-    /// Oracle demonstrations on N train tasks (schema `ivntr.demos/1`).
+    /// Oracle demonstrations on N train tasks (schema `ivntr.demos/2`).
     Demos(planning::DemosCmd),
     /// Invent neural predicates from demonstrations: write the candidate pool (pool.json +
     /// pool.safetensors) and report what each candidate matches among the oracle predicates.

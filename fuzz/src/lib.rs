@@ -219,7 +219,7 @@ pub fn tasks_json(data: &[u8]) {
     }
 }
 
-/// Demonstrations file (`ivntr.demos/1`) for the selected bundled domain: parse and validate.
+/// Demonstrations file (`ivntr.demos/2`, or `/1`) for the selected bundled domain: parse and validate.
 pub fn demos_json(data: &[u8]) {
     let fx = fixtures();
     let Some((d, text)) = select(data, fx.domains.len()) else {

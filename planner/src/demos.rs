@@ -1,9 +1,15 @@
-//! Demonstrations: the versioned JSON schema `ivntr.demos/1` (see `docs/formats.md`).
+//! Demonstrations: the versioned JSON schema `ivntr.demos/2` (see `docs/formats.md`), and
+//! `ivntr.demos/1` on reading.
 //!
 //! A demonstration is a task (objects, goal) with its state sequence and the steps between:
 //! `states[0]` is the initial state, `states[i + 1]` the state after `actions[i]`. States are
 //! flat feature vectors in the documented layout, objects listed in layout order, so a robot
 //! log can be written in the same format without ivntr.
+//!
+//! Version 2 writes the initial state in full and, with each step, only the floats it changed
+//! (runs of consecutive floats, [`Run`]); version 1 wrote every state in full. A step changes
+//! the objects it names, so a state of Engrave's, a 6157-float point cloud and normals per
+//! block, was mostly a copy of the one before: 500 demonstrations made 1.98 GB in version 1.
 //!
 //! Oracle demonstrations are collected here too ([`oracle_demos`], [`collect_oracle`]): tasks
 //! planned with the spec's oracle, each plan executed, the solved ones kept.
@@ -18,8 +24,15 @@ use ivntr_compiler::tasks_json::AtomJson;
 use serde::{Deserialize, Serialize};
 use std::sync::Arc;
 
-/// The schema tag.
-pub const SCHEMA: &str = "ivntr.demos/1";
+/// The schema tag written.
+pub const SCHEMA: &str = "ivntr.demos/2";
+
+/// The first version's tag, still read: every state in full (`states`).
+pub const SCHEMA_V1: &str = "ivntr.demos/1";
+
+/// Unchanged floats between two changed ones up to which both stay in one run: a new run costs
+/// about as many bytes as two repeated floats.
+const RUN_GAP: usize = 2;
 
 /// A demonstrations file.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -59,6 +72,48 @@ pub struct ActionJson {
     pub objects: Vec<String>,
     /// Its parameters.
     pub params: Vec<f64>,
+    /// Version 2: the floats of the state after this step that differ from the state before
+    /// it, in increasing order (required there; absent in version 1).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub changes: Option<Vec<Run>>,
+}
+
+/// Consecutive floats of a state, from float `at` on.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+pub struct Run {
+    /// The first float's index in the flat state.
+    pub at: usize,
+    /// The floats.
+    pub floats: Vec<f64>,
+}
+
+/// The runs that turn `before` into `after` (same length): every float that differs, in runs
+/// that also carry the unchanged floats of gaps up to [`RUN_GAP`].
+pub fn changes(before: &[f64], after: &[f64]) -> Vec<Run> {
+    let mut runs: Vec<Run> = Vec::new();
+    let differs = |i: usize| before[i].to_bits() != after[i].to_bits();
+    let mut i = 0;
+    while i < after.len() {
+        if !differs(i) {
+            i += 1;
+            continue;
+        }
+        let start = i;
+        let mut end = i + 1; // one past the last changed float of this run
+        let mut j = end;
+        while j < after.len() && j - end <= RUN_GAP {
+            if differs(j) {
+                end = j + 1;
+            }
+            j += 1;
+        }
+        runs.push(Run {
+            at: start,
+            floats: after[start..end].to_vec(),
+        });
+        i = end;
+    }
+    runs
 }
 
 /// One demonstration.
@@ -71,8 +126,12 @@ pub struct DemoJson {
     pub objects: Vec<ObjectRef>,
     /// Goal atoms.
     pub goal: Vec<AtomJson>,
-    /// Flat states, one more than actions.
-    pub states: Vec<Vec<f64>>,
+    /// Version 2: the initial flat state (each later one follows from the actions' `changes`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub init: Option<Vec<f64>>,
+    /// Version 1: flat states, one more than actions.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub states: Option<Vec<Vec<f64>>>,
     /// The steps.
     pub actions: Vec<ActionJson>,
 }
@@ -112,11 +171,13 @@ pub fn to_json(domain: &Domain, index: Option<u64>, demo: &Demo) -> DemoJson {
                     .collect(),
             })
             .collect(),
-        states: demo.states.iter().map(|s| s.data.clone()).collect(),
+        init: demo.states.first().map(|s| s.data.clone()),
+        states: None,
         actions: demo
             .actions
             .iter()
-            .map(|a| ActionJson {
+            .zip(demo.states.windows(2))
+            .map(|(a, pair)| ActionJson {
                 controller: domain.controllers[a.controller].name.clone(),
                 objects: a
                     .objects
@@ -124,9 +185,78 @@ pub fn to_json(domain: &Domain, index: Option<u64>, demo: &Demo) -> DemoJson {
                     .map(|&o| objs.names[o as usize].clone())
                     .collect(),
                 params: a.params.clone(),
+                changes: Some(changes(&pair[0].data, &pair[1].data)),
             })
             .collect(),
     }
+}
+
+/// The flat states of a file's demonstration: version 1's `states`, or version 2's `init` with
+/// each action's `changes` applied in turn. Checks shapes, not values.
+fn flat_states(d: &mut DemoJson, v2: bool, width: usize) -> Result<Vec<Vec<f64>>, String> {
+    if !v2 {
+        if d.init.is_some() || d.actions.iter().any(|a| a.changes.is_some()) {
+            return Err(format!(
+                "`init` and `changes` are {SCHEMA}'s; this file says {SCHEMA_V1} (every state in `states`)"
+            ));
+        }
+        let states = d
+            .states
+            .take()
+            .ok_or_else(|| format!("missing field `states` ({SCHEMA_V1})"))?;
+        if states.len() != d.actions.len() + 1 {
+            return Err(format!(
+                "{} states for {} actions; there must be one more state",
+                states.len(),
+                d.actions.len()
+            ));
+        }
+        return Ok(states);
+    }
+    if d.states.is_some() {
+        return Err(format!(
+            "`states` is {SCHEMA_V1}'s; this file says {SCHEMA} (`init` and each action's `changes`)"
+        ));
+    }
+    let init = d
+        .init
+        .take()
+        .ok_or_else(|| format!("missing field `init` ({SCHEMA})"))?;
+    if init.len() != width {
+        return Err(format!(
+            "state 0 has {} floats; the layout has {width}",
+            init.len()
+        ));
+    }
+    let mut states = vec![init];
+    for (i, a) in d.actions.iter().enumerate() {
+        let runs = a
+            .changes
+            .as_ref()
+            .ok_or_else(|| format!("action {i} has no `changes` ({SCHEMA})"))?;
+        let mut next = states[i].clone();
+        let mut from = 0;
+        for r in runs {
+            if r.at < from {
+                return Err(format!(
+                    "action {i}: changes must be in increasing order, without overlap (a run at {} after one ending at {from})",
+                    r.at
+                ));
+            }
+            let end = r.at.checked_add(r.floats.len()).filter(|&e| e <= width);
+            let Some(end) = end else {
+                return Err(format!(
+                    "action {i}: a change of {} floats at {} runs past the layout's {width}",
+                    r.floats.len(),
+                    r.at
+                ));
+            };
+            next[r.at..end].copy_from_slice(&r.floats);
+            from = end;
+        }
+        states.push(next);
+    }
+    Ok(states)
 }
 
 /// Why a demonstrations file was refused.
@@ -152,24 +282,25 @@ pub enum DemoFileError {
 pub fn parse(domain: &Domain, text: &str) -> Result<Vec<Demo>, DemoFileError> {
     let file: DemoFile =
         serde_json::from_str(text).map_err(|e| DemoFileError::Shape(e.to_string()))?;
+    let v2 = file.schema != SCHEMA_V1;
     ivntr_compiler::tasks_json::check_header(
         &file.schema,
-        SCHEMA,
+        if v2 { SCHEMA } else { SCHEMA_V1 },
         &file.domain,
         domain,
         "demonstrations",
     )
     .map_err(DemoFileError::Header)?;
     file.demos
-        .iter()
+        .into_iter()
         .enumerate()
         .map(|(index, d)| {
-            from_json(domain, d).map_err(|reason| DemoFileError::Demo { index, reason })
+            from_json(domain, d, v2).map_err(|reason| DemoFileError::Demo { index, reason })
         })
         .collect()
 }
 
-fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
+fn from_json(domain: &Domain, mut d: DemoJson, v2: bool) -> Result<Demo, String> {
     let mut named = Vec::new();
     for o in &d.objects {
         let t = domain
@@ -186,16 +317,8 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
             "objects must be listed in layout order (by type, in declaration order)".into(),
         );
     }
-    if d.states.len() != d.actions.len() + 1 {
-        return Err(format!(
-            "{} states for {} actions; there must be one more state",
-            d.states.len(),
-            d.actions.len()
-        ));
-    }
-    let states = d
-        .states
-        .iter()
+    let states = flat_states(&mut d, v2, objects.width)?
+        .into_iter()
         .enumerate()
         .map(|(i, s)| {
             if s.len() != objects.width {
@@ -210,7 +333,7 @@ fn from_json(domain: &Domain, d: &DemoJson) -> Result<Demo, String> {
             }
             Ok(State {
                 objects: objects.clone(),
-                data: s.clone(),
+                data: s,
             })
         })
         .collect::<Result<Vec<_>, _>>()?;
@@ -270,7 +393,7 @@ impl Collected {
         self.demos.into_iter().map(|(_, d)| d).collect()
     }
 
-    /// The file form (`ivntr.demos/1`) of demonstrations of `tried` tasks drawn with `seed`.
+    /// The file form (`ivntr.demos/2`) of demonstrations of `tried` tasks drawn with `seed`.
     pub fn to_file(&self, domain: &Domain, seed: Option<u64>, tried: u64) -> DemoFile {
         DemoFile {
             schema: SCHEMA.into(),
@@ -356,4 +479,46 @@ pub fn oracle_demos(domain: &Domain, n: u64, seed: u64) -> Result<Collected, Dem
         &Settings::from_domain(domain, seed),
         &mut |_| {},
     )?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn apply(before: &[f64], runs: &[Run]) -> Vec<f64> {
+        let mut out = before.to_vec();
+        for r in runs {
+            out[r.at..r.at + r.floats.len()].copy_from_slice(&r.floats);
+        }
+        out
+    }
+
+    #[test]
+    fn changes_carry_exactly_the_floats_that_differ() {
+        let before = [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0];
+        let mut after = before;
+        assert!(
+            changes(&before, &after).is_empty(),
+            "an unchanged state has no runs"
+        );
+        after[1] = -1.0;
+        after[3] = -3.0; // a gap of one: the same run
+        after[8] = -8.0; // a gap of four: a run of its own
+        let runs = changes(&before, &after);
+        assert_eq!(runs.len(), 2);
+        assert_eq!(
+            (runs[0].at, runs[0].floats.as_slice()),
+            (1, &[-1.0, 2.0, -3.0][..])
+        );
+        assert_eq!((runs[1].at, runs[1].floats.as_slice()), (8, &[-8.0][..]));
+        assert_eq!(apply(&before, &runs), after);
+        // -0.0 and 0.0 compare equal but are different floats: the state is kept bit for bit.
+        let zero = [0.0];
+        assert_eq!(changes(&zero, &[-0.0]).len(), 1);
+        // The first and the last float.
+        let mut ends = before;
+        ends[0] = 10.0;
+        ends[9] = 19.0;
+        assert_eq!(apply(&before, &changes(&before, &ends)), ends);
+    }
 }

@@ -182,11 +182,47 @@ fn malformed_demonstrations_are_rejected_with_a_reason() {
     let domain = ivntr_compiler::compile(src, &ivntr_domains::natives())
         .domain
         .unwrap();
-    assert_eq!(
-        ivntr_planner::demos::parse(&domain, &text).unwrap().len(),
-        1
-    );
+    let parsed = ivntr_planner::demos::parse(&domain, &text).unwrap();
+    assert_eq!(parsed.len(), 1);
     let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(v["schema"], "ivntr.demos/2");
+    // Version 1, every state in full, reads as the same demonstrations.
+    let mut v1 = v.clone();
+    v1["schema"] = "ivntr.demos/1".into();
+    let d0 = v1["demos"][0].as_object_mut().unwrap();
+    d0.remove("init");
+    d0.insert(
+        "states".into(),
+        parsed[0]
+            .states
+            .iter()
+            .map(|s| s.data.clone())
+            .collect::<Vec<_>>()
+            .into(),
+    );
+    for a in d0["actions"].as_array_mut().unwrap() {
+        a.as_object_mut().unwrap().remove("changes");
+    }
+    assert_eq!(
+        ivntr_planner::demos::parse(&domain, &v1.to_string()).unwrap(),
+        parsed
+    );
+    let mut short = v1.clone();
+    short["demos"][0]["states"].as_array_mut().unwrap().pop();
+    assert!(
+        ivntr_planner::demos::parse(&domain, &short.to_string())
+            .unwrap_err()
+            .to_string()
+            .contains("one more state")
+    );
+    let mut mixed = v1.clone();
+    mixed["demos"][0]["init"] = v["demos"][0]["init"].clone();
+    assert!(
+        ivntr_planner::demos::parse(&domain, &mixed.to_string())
+            .unwrap_err()
+            .to_string()
+            .contains("`init` and `changes` are ivntr.demos/2's")
+    );
     let tamper = |f: &dyn Fn(&mut serde_json::Value)| {
         let mut w = v.clone();
         f(&mut w);
@@ -197,10 +233,18 @@ fn malformed_demonstrations_are_rejected_with_a_reason() {
     assert!(tamper(&|w| w["schema"] = "ivntr.demos/0".into()).contains("schema"));
     assert!(
         tamper(&|w| {
-            w["demos"][0]["states"].as_array_mut().unwrap().pop();
+            w["demos"][0]["actions"][0]
+                .as_object_mut()
+                .unwrap()
+                .remove("changes");
         })
-        .contains("one more state")
+        .contains("action 0 has no `changes`")
     );
+    assert!(
+        tamper(&|w| w["demos"][0]["actions"][0]["changes"][0]["at"] = 1_000_000.into())
+            .contains("runs past the layout")
+    );
+    assert!(tamper(&|w| w["demos"][0]["states"] = serde_json::json!([])).contains("`states` is"));
     assert!(
         tamper(&|w| w["demos"][0]["actions"][0]["controller"] = "Fly".into())
             .contains("unknown controller")
@@ -219,7 +263,7 @@ fn malformed_demonstrations_are_rejected_with_a_reason() {
     );
     assert!(
         tamper(&|w| {
-            w["demos"][0]["states"][0].as_array_mut().unwrap().pop();
+            w["demos"][0]["init"].as_array_mut().unwrap().pop();
         })
         .contains("floats")
     );
@@ -230,6 +274,52 @@ fn malformed_demonstrations_are_rejected_with_a_reason() {
             .to_string()
             .contains("for domain")
     );
+}
+
+/// Engrave's `render { side: block }`: every state from the side, each block as its cloud's
+/// points (one path of 1024 squares) under its name.
+#[test]
+fn render_draws_engrave_blocks_from_the_side() {
+    let dir = std::env::temp_dir().join(format!("ivntr-render-side-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let tasks = dir.join("t.json");
+    let t = tasks.to_str().unwrap();
+    assert!(
+        ivntr(&["tasks", "engrave", "--dist", "train", "-n", "1", "-o", t])
+            .status
+            .success()
+    );
+    let views = dir.join("views");
+    let plans = json(&ivntr(&[
+        "plan",
+        "engrave",
+        "--tasks",
+        t,
+        "--json",
+        "--render",
+        views.to_str().unwrap(),
+    ]));
+    let steps = plans[0]["actions"].as_array().unwrap().len();
+    assert_eq!(std::fs::read_dir(&views).unwrap().count(), steps + 1);
+    let first = std::fs::read_to_string(views.join("task-000-00.svg")).unwrap();
+    let blocks = first.matches(">block").count();
+    assert!((3..=4).contains(&blocks), "train tasks have 3–4 blocks");
+    assert_eq!(
+        first.matches("<path").count(),
+        blocks,
+        "one cloud per block"
+    );
+    assert_eq!(first.matches("h1.5v1.5h-1.5z").count(), 1024 * blocks);
+    for b in 0..blocks {
+        assert!(first.contains(&format!(">block{b}</text>")));
+    }
+    let last = std::fs::read_to_string(views.join(format!("task-000-{steps:02}.svg"))).unwrap();
+    assert!(
+        last.contains("AchieveGoal("),
+        "the caption names the last step"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
