@@ -7,6 +7,7 @@ mod bench_training;
 mod chart;
 mod checkpoint;
 mod cmd;
+mod execute_cmd;
 mod fail;
 mod invent;
 mod learning;
@@ -51,6 +52,10 @@ enum Command {
     ///
     /// The tasks are those of `ivntr tasks SPEC --dist D --seed S` (drawn with seed S + 10000).
     Eval(planning::EvalCmd),
+    /// Execute plans on the simulator or a fake robot whose moves drift, closed loop (observe
+    /// after every action, replan when the observed state diverges from the plan's) or open
+    /// loop (`--open-loop`, the whole plan at once); report the goals reached.
+    Execute(execute_cmd::ExecuteCmd),
     /// Oracle demonstrations on N train tasks (schema `ivntr.demos/2`).
     Demos(planning::DemosCmd),
     /// Invent neural predicates from demonstrations: write the candidate pool (pool.json +
@@ -181,6 +186,7 @@ fn run(cli: Cli) -> Result<(), fail::Failure> {
         Command::Layout(c) => cmd::layout(&c),
         Command::Plan(c) => planning::plan_cmd(&c),
         Command::Eval(c) => planning::eval_cmd(&c),
+        Command::Execute(c) => execute_cmd::execute_cmd(&c),
         Command::Demos(c) => planning::demos_cmd(&c),
         Command::Invent(c) => invent::invent_cmd(&c),
         Command::Pool(c) => match &c.command {

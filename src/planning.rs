@@ -277,7 +277,7 @@ impl PlanArgs {
         }
     }
 
-    fn settings(&self, domain: &Domain, seed: u64) -> Result<Settings, Failure> {
+    pub(crate) fn settings(&self, domain: &Domain, seed: u64) -> Result<Settings, Failure> {
         let mut s = Settings::from_domain(domain, seed);
         if let Some(b) = crate::ablate::budget(self.budget.as_deref())? {
             b.apply(&mut s);

@@ -15,8 +15,11 @@ use crate::model_file::{self, LoadError, ModelFiles};
 use crate::pool::Pool;
 use ivntr_compiler::ir::Domain;
 use ivntr_compiler::state::Task;
+use ivntr_planner::abstraction::SpecAbstraction;
 use ivntr_planner::demos::Demo;
 use ivntr_planner::execute::{oracle_plan_and_execute, plan_and_execute};
+use ivntr_planner::executor::{Executor, Run, closed_loop};
+use ivntr_planner::sampler::OracleSampler;
 use ivntr_planner::sesame::PlanError;
 use ivntr_planner::{Outcome, PlanResult, Settings};
 
@@ -35,6 +38,20 @@ pub trait Approach {
         settings: &Settings,
         index: u64,
     ) -> Result<(PlanResult, bool), PlanError>;
+
+    /// Plans `task` from what `executor` observes and executes the plan action by action,
+    /// replanning from the observed state when it diverges from the plan's, at most `replans`
+    /// times ([`ivntr_planner::executor::closed_loop`]); `None` for an approach that does not
+    /// plan bilevel (the shooting baselines).
+    fn closed_loop(
+        &mut self,
+        _executor: &mut dyn Executor,
+        _task: &Task,
+        _settings: &Settings,
+        _replans: usize,
+    ) -> Option<Result<Run, PlanError>> {
+        None
+    }
 }
 
 /// The spec's own reference abstraction: every predicate it declares, its oracle operators and
@@ -63,6 +80,25 @@ impl Approach for Oracle<'_> {
         index: u64,
     ) -> Result<(PlanResult, bool), PlanError> {
         oracle_plan_and_execute(self.domain, task, settings, index)
+    }
+
+    fn closed_loop(
+        &mut self,
+        executor: &mut dyn Executor,
+        task: &Task,
+        settings: &Settings,
+        replans: usize,
+    ) -> Option<Result<Run, PlanError>> {
+        Some(closed_loop(
+            self.domain,
+            &mut SpecAbstraction::new(self.domain),
+            &SpecAbstraction::oracle_operators(self.domain),
+            &mut OracleSampler::new(self.domain),
+            executor,
+            task,
+            settings,
+            replans,
+        ))
     }
 }
 
@@ -155,6 +191,26 @@ impl Approach for Ivntr<'_> {
             settings,
             index,
         )
+    }
+
+    fn closed_loop(
+        &mut self,
+        executor: &mut dyn Executor,
+        task: &Task,
+        settings: &Settings,
+        replans: usize,
+    ) -> Option<Result<Run, PlanError>> {
+        let m = &self.model;
+        Some(closed_loop(
+            self.domain,
+            &mut LearnedAbstraction::new(self.domain, m),
+            &m.operators,
+            &mut LearnedSampler::new(m),
+            executor,
+            task,
+            settings,
+            replans,
+        ))
     }
 }
 

@@ -12,6 +12,7 @@ pub mod budget;
 pub mod demos;
 pub mod dynamics;
 pub mod execute;
+pub mod executor;
 pub mod fast_downward;
 pub mod ground;
 pub mod heuristic;

@@ -494,3 +494,51 @@ fn a_count_budget_bounds_planning_instead_of_the_clock() {
         assert!(err.contains("nodes:N,samples:M"), "{bad}: {err}");
     }
 }
+
+/// `ivntr execute`: the simulator closed loop reaches what `eval` reaches; the fake robot runs
+/// both loops; bad options are refused with a reason.
+#[test]
+fn execute_runs_closed_and_open_loop_on_the_simulator_and_the_fake_robot() {
+    let dir = std::env::temp_dir().join(format!("ivntr-execute-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let tasks = dir.join("t.json");
+    let t = tasks.to_str().unwrap();
+    assert!(
+        ivntr(&["tasks", "measure-mul", "--dist", "test", "-n", "3", "-o", t])
+            .status
+            .success()
+    );
+    let sim = json(&ivntr(&["execute", "measure-mul", "--tasks", t, "--json"]));
+    assert_eq!(sim["mode"], "closed loop");
+    assert_eq!(sim["solved"], 3, "{sim}");
+    for task in sim["tasks"].as_array().unwrap() {
+        assert_eq!(
+            task["replans"], 0,
+            "nothing diverges in the simulator: {task}"
+        );
+    }
+    for extra in [&[][..], &["--open-loop"][..]] {
+        let mut args = vec![
+            "execute",
+            "measure-mul",
+            "--tasks",
+            t,
+            "--robot",
+            "fake",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let v = json(&ivntr(&args));
+        assert_eq!(v["tasks"].as_array().unwrap().len(), 3);
+        assert!(v["robot"].as_str().unwrap().contains("drift 0.02 m"));
+        // Same seed, same run.
+        assert_eq!(json(&ivntr(&args)), v);
+    }
+    let bad = ivntr(&["execute", "measure-mul", "--tasks", t, "--drift", "2cm"]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("METRES,DEGREES"));
+    let bad = ivntr(&["execute", "measure-mul", "--tasks", t, "--task", "9"]);
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("the file has 3 tasks"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

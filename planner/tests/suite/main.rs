@@ -4,6 +4,7 @@
 
 mod budget;
 mod dynamics;
+mod executor;
 mod heuristics;
 mod refinement;
 mod shooting;

@@ -1,0 +1,342 @@
+//! Executing plans on something that acts: the [`Executor`] interface (observe the current
+//! state, execute one refined action, report what happened), the simulator as one
+//! ([`SimExecutor`]), a simulated robot whose moves land off target ([`DriftingExecutor`]),
+//! and closed-loop execution ([`closed_loop`]): after every action, observe, evaluate the
+//! abstraction on what was observed, compare with the atoms the plan expected there, and on a
+//! mismatch replan from the observed state, within a budget.
+//!
+//! Open-loop execution — the whole refined plan sent at once, as the reference's "trivial"
+//! execution monitor does — is [`open_loop`]. The paper's main real-robot failure is
+//! localisation drift, the robot acting on a state it no longer is in; on a drifting robot the
+//! two can be measured side by side (`ivntr execute --robot fake --drift M,DEG [--open-loop]`).
+
+use crate::abstraction::{Abstraction, LiftedOperator};
+use crate::refine::Action;
+use crate::sampler::Sampler;
+use crate::sesame::{Outcome, PlanError, Settings, plan};
+use ivntr_compiler::abstraction::goal_holds;
+use ivntr_compiler::eval::{Machine, Rng};
+use ivntr_compiler::ir::Domain;
+use ivntr_compiler::simulator::{SimError, step};
+use ivntr_compiler::state::{State, Task};
+use ivntr_compiler::types::FeatureKind;
+use ivntr_compiler::value::ObjId;
+use rand::RngExt;
+
+/// What executing one action did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Executed {
+    /// Whether the controller ran (its guard held); a refused action changes nothing.
+    pub applied: bool,
+}
+
+/// Something that acts in the world of a domain: the simulator, a simulated robot, a robot.
+pub trait Executor {
+    /// The state as observed now.
+    fn observe(&mut self) -> State;
+    /// Executes one refined action.
+    fn execute(&mut self, action: &Action) -> Result<Executed, SimError>;
+}
+
+/// The simulator: each action is one controller step with the execution noise of `rng`.
+pub struct SimExecutor<'d> {
+    machine: Machine<'d>,
+    state: State,
+    rng: Rng,
+}
+
+impl<'d> SimExecutor<'d> {
+    /// A simulator at `state`, drawing its noise from `rng`.
+    pub fn new(domain: &'d Domain, state: State, rng: Rng) -> Self {
+        SimExecutor {
+            machine: Machine::new(domain),
+            state,
+            rng,
+        }
+    }
+}
+
+impl Executor for SimExecutor<'_> {
+    fn observe(&mut self) -> State {
+        self.state.clone()
+    }
+    fn execute(&mut self, a: &Action) -> Result<Executed, SimError> {
+        let s = step(
+            &mut self.machine,
+            &self.state,
+            a.controller,
+            &a.objects,
+            &a.params,
+            &mut self.rng,
+        )?;
+        self.machine.refuel();
+        self.state = s.state;
+        Ok(Executed { applied: s.applied })
+    }
+}
+
+/// How far a move lands off target: each step that moves an object's poses turns them by up to
+/// `degrees` about the vertical and shifts them by `metres` in a random planar direction, as one
+/// rigid motion about the object's first pose, so a body and the hand it carries stay together.
+/// A relative move starts from where the last one landed, so the errors accumulate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Drift {
+    /// The shift per move, metres.
+    pub metres: f64,
+    /// The largest turn per move, degrees (uniform in ±degrees).
+    pub degrees: f64,
+}
+
+/// The simulator with [`Drift`] on every move: a fake robot whose odometry is imperfect and
+/// whose observations are exact (it re-localises), the case closed-loop execution answers.
+pub struct DriftingExecutor<'d> {
+    sim: SimExecutor<'d>,
+    domain: &'d Domain,
+    drift: Drift,
+    rng: Rng,
+}
+
+impl<'d> DriftingExecutor<'d> {
+    /// The simulator `sim` with `drift`, drawn from `rng` (its own stream, so that the plan's
+    /// execution noise is the simulator's whether or not there is drift).
+    pub fn new(domain: &'d Domain, sim: SimExecutor<'d>, drift: Drift, rng: Rng) -> Self {
+        DriftingExecutor {
+            sim,
+            domain,
+            drift,
+            rng,
+        }
+    }
+}
+
+/// The pose features (offset, kind) of object `o` in `state`.
+fn poses(domain: &Domain, state: &State, o: usize) -> Vec<(usize, FeatureKind)> {
+    let base = state.objects.offsets[o];
+    domain.types[state.objects.types[o]]
+        .features
+        .iter()
+        .filter(|f| matches!(f.kind, FeatureKind::Pose2 | FeatureKind::Pose3))
+        .map(|f| (base + f.offset, f.kind))
+        .collect()
+}
+
+impl Executor for DriftingExecutor<'_> {
+    fn observe(&mut self) -> State {
+        self.sim.observe()
+    }
+    fn execute(&mut self, a: &Action) -> Result<Executed, SimError> {
+        let before = self.sim.state.clone();
+        let done = self.sim.execute(a)?;
+        let state = &mut self.sim.state;
+        for o in 0..state.objects.names.len() {
+            let features = poses(self.domain, state, o);
+            let moved = features.iter().any(|&(at, kind)| {
+                state.data[at..at + kind.width()] != before.data[at..at + kind.width()]
+            });
+            if !moved {
+                continue;
+            }
+            use std::f64::consts::PI;
+            let heading = self.rng.random_range(-PI..PI);
+            let turn = self.drift.degrees.to_radians() * self.rng.random_range(-1.0..=1.0);
+            let (dx, dy) = (
+                self.drift.metres * heading.cos(),
+                self.drift.metres * heading.sin(),
+            );
+            let (c, s) = (turn.cos(), turn.sin());
+            let (c0, _) = features[0];
+            let (cx, cy) = (state.data[c0], state.data[c0 + 1]);
+            for &(at, kind) in &features {
+                let (px, py) = (state.data[at] - cx, state.data[at + 1] - cy);
+                state.data[at] = cx + c * px - s * py + dx;
+                state.data[at + 1] = cy + s * px + c * py + dy;
+                match kind {
+                    FeatureKind::Pose2 => {
+                        let t = state.data[at + 2] + turn;
+                        state.data[at + 2] = (t + PI).rem_euclid(2.0 * PI) - PI;
+                    }
+                    _ => {
+                        // The turn about z, (cos t/2, 0, 0, sin t/2), times the orientation.
+                        let (hw, hz) = ((turn / 2.0).cos(), (turn / 2.0).sin());
+                        let q = &mut state.data[at + 3..at + 7];
+                        let (w, x, y, z) = (q[0], q[1], q[2], q[3]);
+                        q.copy_from_slice(&[
+                            hw * w - hz * z,
+                            hw * x - hz * y,
+                            hw * y + hz * x,
+                            hw * z + hz * w,
+                        ]);
+                    }
+                }
+            }
+        }
+        Ok(done)
+    }
+}
+
+/// How an execution ended.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Run {
+    /// Whether the goal holds in the last observed state.
+    pub reached: bool,
+    /// Actions executed.
+    pub steps: usize,
+    /// Plans made after the first (closed loop only).
+    pub replans: usize,
+    /// Why it stopped early, if it did: no plan from an observed state, or the replanning
+    /// budget spent.
+    pub stopped: Option<String>,
+}
+
+/// Executes `actions` as they are (open loop) and checks the goal in the observed end state.
+pub fn open_loop(
+    domain: &Domain,
+    executor: &mut dyn Executor,
+    goal: &[ivntr_compiler::state::GroundAtom],
+    actions: &[Action],
+) -> Result<Run, SimError> {
+    for a in actions {
+        executor.execute(a)?;
+    }
+    let mut machine = Machine::new(domain);
+    let reached = goal_holds(&mut machine, &executor.observe(), goal)?;
+    Ok(Run {
+        reached,
+        steps: actions.len(),
+        replans: 0,
+        stopped: None,
+    })
+}
+
+/// Every ground atom of `abstraction` in `state`, in a fixed order: what the plan expected is
+/// compared with what is observed atom by atom.
+fn atoms(
+    abstraction: &mut dyn Abstraction,
+    state: &State,
+) -> Result<Vec<(usize, Vec<ObjId>)>, SimError> {
+    let mut out = Vec::new();
+    for p in 0..abstraction.len() {
+        let types = abstraction.arg_types(p).to_vec();
+        let pools: Vec<Vec<ObjId>> = types
+            .iter()
+            .map(|&t| {
+                (0..state.objects.names.len())
+                    .filter(|&o| state.objects.types[o] == t)
+                    .map(|o| o as ObjId)
+                    .collect()
+            })
+            .collect();
+        let mut idx = vec![0usize; types.len()];
+        if pools.iter().any(Vec::is_empty) {
+            continue;
+        }
+        loop {
+            let args: Vec<ObjId> = idx.iter().zip(&pools).map(|(&i, p)| p[i]).collect();
+            if abstraction
+                .holds(p, &args, state)
+                .map_err(SimError::Runtime)?
+            {
+                out.push((p, args));
+            }
+            let mut k = 0;
+            while k < idx.len() {
+                idx[k] += 1;
+                if idx[k] < pools[k].len() {
+                    break;
+                }
+                idx[k] = 0;
+                k += 1;
+            }
+            if k == idx.len() {
+                break;
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// Plans `task` from the executor's observed state and executes the plan action by action;
+/// after each, the observed state's atoms must be the ones the plan's state there has, or a new
+/// plan is made from the observed state, at most `replans` times. When no plan can be made from
+/// an observed state (the abstraction calls it a dead end), or the replans are spent, the rest
+/// of the last plan is executed as it stands, as open loop would: the abstraction's verdict on
+/// a state no demonstration reached is not trusted over a plan that may still work. The goal
+/// is checked in the last observed state.
+#[allow(clippy::too_many_arguments)]
+pub fn closed_loop(
+    domain: &Domain,
+    abstraction: &mut dyn Abstraction,
+    operators: &[LiftedOperator],
+    sampler: &mut dyn Sampler,
+    executor: &mut dyn Executor,
+    task: &Task,
+    settings: &Settings,
+    replans: usize,
+) -> Result<Run, PlanError> {
+    let mut run = Run {
+        reached: false,
+        steps: 0,
+        replans: 0,
+        stopped: None,
+    };
+    let mut machine = Machine::new(domain);
+    // The actions of the last plan not executed yet.
+    let mut rest: Vec<Action> = Vec::new();
+    loop {
+        let now = Task {
+            init: executor.observe(),
+            goal: task.goal.clone(),
+        };
+        machine.refuel();
+        if goal_holds(&mut machine, &now.init, &task.goal).map_err(PlanError::from)? {
+            run.reached = true;
+            return Ok(run);
+        }
+        let result = plan(domain, abstraction, operators, sampler, &now, settings)?;
+        if result.outcome != Outcome::Solved {
+            run.stopped = Some(format!(
+                "no plan from an observed state ({:?}); the rest of the plan was executed as it stood",
+                result.outcome
+            ));
+            return finish(domain, executor, &task.goal, &rest, run);
+        }
+        rest.clear();
+        for (i, a) in result.actions.iter().enumerate() {
+            executor.execute(a).map_err(PlanError::from)?;
+            run.steps += 1;
+            let seen = executor.observe();
+            let expected = atoms(abstraction, &result.states[i + 1]).map_err(PlanError::from)?;
+            if atoms(abstraction, &seen).map_err(PlanError::from)? != expected {
+                rest = result.actions[i + 1..].to_vec();
+                break;
+            }
+        }
+        if rest.is_empty() {
+            machine.refuel();
+            run.reached = goal_holds(&mut machine, &executor.observe(), &task.goal)
+                .map_err(PlanError::from)?;
+            return Ok(run);
+        }
+        if run.replans == replans {
+            run.stopped = Some(format!(
+                "diverged after {replans} replans; the rest of the plan was executed as it stood"
+            ));
+            return finish(domain, executor, &task.goal, &rest, run);
+        }
+        run.replans += 1;
+    }
+}
+
+/// Executes `rest` as it stands and checks the goal: the end of a closed loop that cannot plan.
+fn finish(
+    domain: &Domain,
+    executor: &mut dyn Executor,
+    goal: &[ivntr_compiler::state::GroundAtom],
+    rest: &[Action],
+    mut run: Run,
+) -> Result<Run, PlanError> {
+    let tail = open_loop(domain, executor, goal, rest).map_err(PlanError::from)?;
+    run.steps += tail.steps;
+    run.reached = tail.reached;
+    Ok(run)
+}

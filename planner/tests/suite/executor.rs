@@ -1,0 +1,141 @@
+//! Executors: the simulator, the fake robot's drift, and closed-loop execution that observes
+//! after every action and replans when the observed atoms are not the plan's.
+
+use ivntr_compiler::ir::{Dist, Domain};
+use ivntr_compiler::taskgen::generate_one;
+use ivntr_planner::execute::execution_rng;
+use ivntr_planner::executor::{
+    Drift, DriftingExecutor, Executor, SimExecutor, closed_loop, open_loop,
+};
+use ivntr_planner::refine::Action;
+use ivntr_planner::{OracleSampler, Settings, SpecAbstraction};
+
+/// A robot walks onto a mark (Go) and finishes there (Finish needs it within `tol`).
+fn walk(tol: f64) -> Domain {
+    let src = format!(
+        "domain walk
+         type robot {{ at: pose2, done: real }}
+         type mark {{ at: pose2 }}
+         fn near(r: robot, m: mark) -> bool = dist(vec2(r.at.x, r.at.y), vec2(m.at.x, m.at.y)) < {tol}
+         goal Visited(r: robot) = r.done > 0.5
+         oracle Near(r: robot, m: mark) = near(r, m)
+         controller Go(r: robot, m: mark) {{
+           effect {{ r.at = pose2(m.at.x, m.at.y, m.at.theta) }}
+           oracle {{ add Near(r, m) }}
+         }}
+         controller Finish(r: robot, m: mark) {{
+           guard near(r, m)
+           effect {{ r.done = 1 }}
+           oracle {{ pre Near(r, m) add Visited(r) }}
+         }}
+         tasks {{
+           train {{ robot: 1, mark: 1 }} test {{ robot: 1, mark: 1 }}
+           init {{ for m: mark {{ m.at = pose2(2, 1, 0.5) }} for r: robot {{ r.at = pose2(0, 0, 0) }} }}
+           goal {{ for r: robot {{ achieve Visited(r) }} }}
+         }}
+         plan {{ timeout: 5s, samples_per_step: 5, skeletons: 2 }}"
+    );
+    let out = ivntr_compiler::compile(&src, &ivntr_compiler::natives::Natives::new());
+    out.domain
+        .unwrap_or_else(|| panic!("{:?}", out.diagnostics))
+}
+
+fn go(d: &Domain) -> Action {
+    Action {
+        controller: d.controller_id("Go").unwrap(),
+        objects: vec![0, 1],
+        params: vec![],
+    }
+}
+
+#[test]
+fn a_drifting_move_lands_shifted_and_turned_and_leaves_the_rest() {
+    let d = walk(0.1);
+    let task = generate_one(&d, Dist::Train, 0, 0).unwrap();
+    let drift = Drift {
+        metres: 0.05,
+        degrees: 4.0,
+    };
+    let run = |seed: u64| {
+        let sim = SimExecutor::new(&d, task.init.clone(), execution_rng(0, 0));
+        let mut fake = DriftingExecutor::new(&d, sim, drift, execution_rng(seed, 0));
+        fake.execute(&go(&d)).unwrap();
+        fake.observe()
+    };
+    let s = run(1);
+    // robot0: at (x, y, theta), done; mark0: at.
+    let (x, y, theta) = (s.data[0], s.data[1], s.data[2]);
+    let shift = ((x - 2.0).powi(2) + (y - 1.0).powi(2)).sqrt();
+    assert!(
+        (shift - 0.05).abs() < 1e-12,
+        "shifted by exactly the drift: {shift}"
+    );
+    assert!((theta - 0.5).abs() <= 4f64.to_radians() + 1e-12 && theta != 0.5);
+    assert_eq!(&s.data[4..7], &[2.0, 1.0, 0.5], "the mark did not move");
+    assert_eq!(run(1), s, "the same seed drifts the same way");
+    assert_ne!(run(2), s);
+}
+
+#[test]
+fn closed_loop_replans_when_the_observed_atoms_diverge() {
+    let settings = |d: &Domain| Settings::from_domain(d, 0);
+    // No drift: closed loop runs the one plan and reaches the goal, as open loop does.
+    let d = walk(0.1);
+    let task = generate_one(&d, Dist::Test, 0, 0).unwrap();
+    let plan = |d: &Domain, ex: &mut dyn Executor, replans| {
+        closed_loop(
+            d,
+            &mut SpecAbstraction::new(d),
+            &SpecAbstraction::oracle_operators(d),
+            &mut OracleSampler::new(d),
+            ex,
+            &task,
+            &settings(d),
+            replans,
+        )
+        .unwrap()
+    };
+    let mut sim = SimExecutor::new(&d, task.init.clone(), execution_rng(0, 0));
+    let run = plan(&d, &mut sim, 3);
+    assert!(
+        run.reached && run.replans == 0 && run.stopped.is_none(),
+        "{run:?}"
+    );
+    assert_eq!(run.steps, 2);
+    // A drift past the tolerance: every Go lands off the mark, the observed state lacks Near,
+    // and closed loop replans until its budget is spent, then runs the rest of the plan.
+    let drift = Drift {
+        metres: 0.3,
+        degrees: 0.0,
+    };
+    let fake = || {
+        let sim = SimExecutor::new(&d, task.init.clone(), execution_rng(0, 0));
+        let mut r = execution_rng(0, 0);
+        r.set_stream(7);
+        DriftingExecutor::new(&d, sim, drift, r)
+    };
+    let mut ex = fake();
+    let run = plan(&d, &mut ex, 3);
+    assert!(!run.reached, "{run:?}");
+    assert_eq!(run.replans, 3);
+    assert!(
+        run.stopped
+            .as_deref()
+            .unwrap()
+            .contains("diverged after 3 replans")
+    );
+    assert_eq!(
+        run.steps,
+        4 + 1,
+        "a Go per plan, then the last plan's Finish as it stood"
+    );
+    // Open loop reaches no further.
+    let mut ex = fake();
+    let finish = Action {
+        controller: d.controller_id("Finish").unwrap(),
+        objects: vec![0, 1],
+        params: vec![],
+    };
+    let open = open_loop(&d, &mut ex, &task.goal, &[go(&d), finish]).unwrap();
+    assert!(!open.reached && open.steps == 2);
+}
