@@ -121,6 +121,7 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
                     steps: 0,
                     replans: 0,
                     stopped: Some(format!("no plan: {:?}", planned.outcome)),
+                    diverged: Vec::new(),
                 }
             }
         } else {
@@ -136,7 +137,7 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
         };
         if !cmd.json {
             println!(
-                "task {i}: {} after {} steps, {} replans{}",
+                "task {i}: {} after {} steps, {} replans{}{}",
                 if run.reached {
                     "goal reached"
                 } else {
@@ -147,7 +148,12 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
                 run.stopped
                     .as_deref()
                     .map(|s| format!(" ({s})"))
-                    .unwrap_or_default()
+                    .unwrap_or_default(),
+                if run.diverged.is_empty() {
+                    String::new()
+                } else {
+                    format!("; last divergence: {}", run.diverged.join(" "))
+                }
             );
         }
         runs.push((i, run));
@@ -171,7 +177,7 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
             .map(|(i, r)| {
                 serde_json::json!({
                     "task": i, "reached": r.reached, "steps": r.steps,
-                    "replans": r.replans, "stopped": r.stopped,
+                    "replans": r.replans, "stopped": r.stopped, "diverged": r.diverged,
                 })
             })
             .collect();

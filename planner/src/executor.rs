@@ -75,10 +75,11 @@ impl Executor for SimExecutor<'_> {
     }
 }
 
-/// How far a move lands off target: each step that moves an object's poses turns them by up to
-/// `degrees` about the vertical and shifts them by `metres` in a random planar direction, as one
-/// rigid motion about the object's first pose, so a body and the hand it carries stay together.
-/// A relative move starts from where the last one landed, so the errors accumulate.
+/// How far a move lands off target: a step that moves poses turns everything it moved by up to
+/// `degrees` about the vertical and shifts it by `metres` in a random planar direction, as one
+/// rigid motion about the first pose of the first moved argument (the robot, as a spec lists
+/// it), so a body, the hand it carries and a stair in that hand stay together. A relative move
+/// starts from where the last one landed, so the errors accumulate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Drift {
     /// The shift per move, metres.
@@ -125,28 +126,38 @@ impl Executor for DriftingExecutor<'_> {
         self.sim.observe()
     }
     fn execute(&mut self, a: &Action) -> Result<Executed, SimError> {
+        use std::f64::consts::PI;
         let before = self.sim.state.clone();
         let done = self.sim.execute(a)?;
         let state = &mut self.sim.state;
-        for o in 0..state.objects.names.len() {
-            let features = poses(self.domain, state, o);
-            let moved = features.iter().any(|&(at, kind)| {
-                state.data[at..at + kind.width()] != before.data[at..at + kind.width()]
-            });
-            if !moved {
-                continue;
-            }
-            use std::f64::consts::PI;
-            let heading = self.rng.random_range(-PI..PI);
-            let turn = self.drift.degrees.to_radians() * self.rng.random_range(-1.0..=1.0);
-            let (dx, dy) = (
-                self.drift.metres * heading.cos(),
-                self.drift.metres * heading.sin(),
-            );
-            let (c, s) = (turn.cos(), turn.sin());
-            let (c0, _) = features[0];
-            let (cx, cy) = (state.data[c0], state.data[c0 + 1]);
-            for &(at, kind) in &features {
+        let moved: Vec<Vec<(usize, FeatureKind)>> = (0..state.objects.names.len())
+            .map(|o| poses(self.domain, state, o))
+            .filter(|features| {
+                features.iter().any(|&(at, kind)| {
+                    state.data[at..at + kind.width()] != before.data[at..at + kind.width()]
+                })
+            })
+            .collect();
+        let Some(first) = a
+            .objects
+            .iter()
+            .map(|&o| poses(self.domain, state, o as usize))
+            .find(|f| moved.contains(f))
+            .or_else(|| moved.first().cloned())
+        else {
+            return Ok(done);
+        };
+        let heading = self.rng.random_range(-PI..PI);
+        let turn = self.drift.degrees.to_radians() * self.rng.random_range(-1.0..=1.0);
+        let (dx, dy) = (
+            self.drift.metres * heading.cos(),
+            self.drift.metres * heading.sin(),
+        );
+        let (c, s) = (turn.cos(), turn.sin());
+        let (c0, _) = first[0];
+        let (cx, cy) = (state.data[c0], state.data[c0 + 1]);
+        for features in &moved {
+            for &(at, kind) in features {
                 let (px, py) = (state.data[at] - cx, state.data[at + 1] - cy);
                 state.data[at] = cx + c * px - s * py + dx;
                 state.data[at + 1] = cy + s * px + c * py + dy;
@@ -186,6 +197,9 @@ pub struct Run {
     /// Why it stopped early, if it did: no plan from an observed state, or the replanning
     /// budget spent.
     pub stopped: Option<String>,
+    /// At the last divergence (closed loop), the atoms that held against the plan's state
+    /// (`+P(a, b)`) and those that did not (`-P(a, b)`).
+    pub diverged: Vec<String>,
 }
 
 /// Executes `actions` as they are (open loop) and checks the goal in the observed end state.
@@ -205,6 +219,7 @@ pub fn open_loop(
         steps: actions.len(),
         replans: 0,
         stopped: None,
+        diverged: Vec::new(),
     })
 }
 
@@ -278,6 +293,7 @@ pub fn closed_loop(
         steps: 0,
         replans: 0,
         stopped: None,
+        diverged: Vec::new(),
     };
     let mut machine = Machine::new(domain);
     // The actions of the last plan not executed yet.
@@ -306,7 +322,26 @@ pub fn closed_loop(
             run.steps += 1;
             let seen = executor.observe();
             let expected = atoms(abstraction, &result.states[i + 1]).map_err(PlanError::from)?;
-            if atoms(abstraction, &seen).map_err(PlanError::from)? != expected {
+            let observed = atoms(abstraction, &seen).map_err(PlanError::from)?;
+            if observed != expected {
+                let show = |sign: char, (p, args): &(usize, Vec<ObjId>)| {
+                    let names: Vec<&str> = args
+                        .iter()
+                        .map(|&o| seen.objects.names[o as usize].as_str())
+                        .collect();
+                    format!("{sign}{}({})", abstraction.name(*p), names.join(", "))
+                };
+                run.diverged = observed
+                    .iter()
+                    .filter(|a| !expected.contains(a))
+                    .map(|a| show('+', a))
+                    .chain(
+                        expected
+                            .iter()
+                            .filter(|a| !observed.contains(a))
+                            .map(|a| show('-', a)),
+                    )
+                    .collect();
                 rest = result.actions[i + 1..].to_vec();
                 break;
             }
