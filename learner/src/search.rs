@@ -197,7 +197,7 @@ impl GroupData {
     }
 }
 
-/// Whether a step changed an observed float of object `o` of type `ty`: what the learner may
+/// Whether a step changed an observed float of an object of type `ty`: what the learner may
 /// see of a step (an `unobserved` feature's change shows, if at all, in the observed ones).
 fn observed_change(seen: &[Vec<bool>], ty: usize, before: &[f64], after: &[f64]) -> bool {
     before
@@ -218,7 +218,8 @@ pub fn allowed_rows(domain: &Domain, t: &Transitions, group: &Group) -> Vec<bool
         let a = tr.controller;
         bindable[a] |= group.operated(domain, a, &tr.objects).is_some();
         for (&o, (_, ty)) in tr.objects.iter().zip(&domain.controllers[a].args) {
-            if observed_change(&seen, *ty, tr.before.object(o), tr.after.object(o)) {
+            let actual = tr.before.objects.types[o as usize];
+            if observed_change(&seen, actual, tr.before.object(o), tr.after.object(o)) {
                 changes_any[a] = true;
                 changes_group[a] |= group.types.contains(ty);
             }
@@ -245,8 +246,9 @@ pub fn changed_features(
                 continue;
             }
             let (b, f) = (tr.before.object(o), tr.after.object(o));
+            let mask = &seen[tr.before.objects.types[o as usize]];
             for (k, (x, y)) in b.iter().zip(f).enumerate() {
-                if x != y && seen[*ty][k] {
+                if x != y && mask[k] {
                     out[a].insert((*ty, k));
                 }
             }

@@ -317,6 +317,8 @@ pub fn closed_loop(
             return finish(domain, executor, &task.goal, &rest, run);
         }
         rest.clear();
+        // Also at the last action: the goal may not hold in what was observed.
+        let mut diverged = false;
         for (i, a) in result.actions.iter().enumerate() {
             executor.execute(a).map_err(PlanError::from)?;
             run.steps += 1;
@@ -343,10 +345,11 @@ pub fn closed_loop(
                     )
                     .collect();
                 rest = result.actions[i + 1..].to_vec();
+                diverged = true;
                 break;
             }
         }
-        if rest.is_empty() {
+        if !diverged {
             machine.refuel();
             run.reached = goal_holds(&mut machine, &executor.observe(), &task.goal)
                 .map_err(PlanError::from)?;

@@ -139,3 +139,50 @@ fn closed_loop_replans_when_the_observed_atoms_diverge() {
     let open = open_loop(&d, &mut ex, &task.goal, &[go(&d), finish]).unwrap();
     assert!(!open.reached && open.steps == 2);
 }
+
+/// A divergence at the plan's last action is a divergence too: the goal (being at the mark)
+/// does not hold in what was observed, so closed loop plans again rather than stop.
+#[test]
+fn a_divergence_at_the_last_action_is_replanned() {
+    let src = "domain reach
+         type robot { at: pose2 }
+         type mark { at: pose2 }
+         goal At(r: robot, m: mark) = dist(vec2(r.at.x, r.at.y), vec2(m.at.x, m.at.y)) < 0.1
+         controller Go(r: robot, m: mark) {
+           effect { r.at = pose2(m.at.x, m.at.y, m.at.theta) }
+           oracle { add At(r, m) }
+         }
+         tasks {
+           train { robot: 1, mark: 1 } test { robot: 1, mark: 1 }
+           init { for m: mark { m.at = pose2(2, 1, 0.5) } for r: robot { r.at = pose2(0, 0, 0) } }
+           goal { for r: robot { achieve At(r, objects(mark)[0]) } }
+         }
+         plan { timeout: 5s, samples_per_step: 5, skeletons: 2 }";
+    let out = ivntr_compiler::compile(src, &ivntr_compiler::natives::Natives::new());
+    let d = out
+        .domain
+        .unwrap_or_else(|| panic!("{:?}", out.diagnostics));
+    let task = generate_one(&d, Dist::Test, 0, 0).unwrap();
+    let sim = SimExecutor::new(&d, task.init.clone(), execution_rng(0, 0));
+    let mut r = execution_rng(0, 0);
+    r.set_stream(7);
+    let drift = Drift {
+        metres: 0.3,
+        degrees: 0.0,
+    };
+    let mut ex = DriftingExecutor::new(&d, sim, drift, r);
+    let run = closed_loop(
+        &d,
+        &mut SpecAbstraction::new(&d),
+        &SpecAbstraction::oracle_operators(&d),
+        &mut OracleSampler::new(&d),
+        &mut ex,
+        &task,
+        &Settings::from_domain(&d, 0),
+        2,
+    )
+    .unwrap();
+    assert!(!run.reached);
+    assert_eq!((run.replans, run.steps), (2, 3), "{run:?}");
+    assert_eq!(run.diverged, ["-At(robot0, mark0)"]);
+}
