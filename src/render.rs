@@ -110,6 +110,31 @@ fn objects(domain: &Domain, state: &State) -> Vec<Drawn> {
         .collect()
 }
 
+/// An SVG of `w` × `h` pixels, white, with room for a caption line below.
+fn svg_open(w: f64, h: f64) -> String {
+    let mut s = String::new();
+    let _ = writeln!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="11">"#,
+        w,
+        h + 24.0
+    );
+    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    s
+}
+
+/// Ends [`svg_open`]'s SVG with `caption` under a drawing `h` pixels high.
+fn svg_close(mut s: String, h: f64, caption: &str) -> String {
+    let _ = writeln!(
+        s,
+        r#"<text x="8" y="{:.0}">{}</text>"#,
+        h + 16.0,
+        caption.replace('&', "&amp;").replace('<', "&lt;")
+    );
+    s.push_str("</svg>\n");
+    s
+}
+
 /// Pixels per metre of the side view: its objects are small (Engrave's cubes are 0.1 m).
 const SIDE_SCALE: f64 = 500.0;
 
@@ -150,14 +175,7 @@ fn side_svg(domain: &Domain, state: &State, ty: usize, caption: &str) -> String 
     );
     let px = |x: f64| (x - lo[0] + pad) * SIDE_SCALE;
     let pz = |z: f64| (hi[1] + pad - z) * SIDE_SCALE;
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="11">"#,
-        w,
-        h + 24.0
-    );
-    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let mut s = svg_open(w, h);
     // The ground, z = 0.
     let _ = writeln!(
         s,
@@ -185,14 +203,7 @@ fn side_svg(domain: &Domain, state: &State, ty: usize, caption: &str) -> String 
             o.names[*i]
         );
     }
-    let _ = writeln!(
-        s,
-        r#"<text x="8" y="{:.0}">{}</text>"#,
-        h + 16.0,
-        caption.replace('&', "&amp;").replace('<', "&lt;")
-    );
-    s.push_str("</svg>\n");
-    s
+    svg_close(s, h, caption)
 }
 
 /// The SVG of one state, with `caption` under the drawing.
@@ -225,14 +236,7 @@ pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
     // World y grows up, SVG y grows down.
     let px = |x: f64| (x - lo[0] + pad) * SCALE;
     let py = |y: f64| (hi[1] + pad - y) * SCALE;
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{:.0}" height="{:.0}" font-family="sans-serif" font-size="11">"#,
-        w,
-        h + 24.0
-    );
-    let _ = writeln!(s, r#"<rect width="100%" height="100%" fill="white"/>"#);
+    let mut s = svg_open(w, h);
     for r in regions {
         let p: Vec<String> = r
             .iter()
@@ -329,14 +333,7 @@ pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
             d.name
         );
     }
-    let _ = writeln!(
-        s,
-        r#"<text x="8" y="{:.0}">{}</text>"#,
-        h + 16.0,
-        caption.replace('&', "&amp;").replace('<', "&lt;")
-    );
-    s.push_str("</svg>\n");
-    s
+    svg_close(s, h, caption)
 }
 
 /// Writes `DIR/task-III-KK.svg` for the initial state (KK = 00) and the state after each

@@ -43,6 +43,12 @@ fn place(d: &Domain, s: &mut State, b: &str, at: [f64; 3], relief: Relief, seed:
     set_floats(d, s, b, "norm", &norm);
 }
 
+/// block2 moved onto block1, on the pile at (0.3, 0.3): the pile's top is covered.
+fn cover(d: &Domain, s: &mut State) {
+    let at = [0.3, 0.3, TABLE_Z + 2.0 * SIZE];
+    place(d, s, "block2", at, bump(0.05, 0.05), 3, true);
+}
+
 fn bump(x: f64, y: f64) -> Relief {
     Relief {
         x,
@@ -183,15 +189,7 @@ fn engrave_carves_a_bump_and_its_mirror_dent() {
     };
     fails(&r.state, "both already matched, not single");
     let mut covered = s.clone();
-    place(
-        &d,
-        &mut covered,
-        "block2",
-        [0.3, 0.3, TABLE_Z + 2.0 * SIZE],
-        bump(0.05, 0.05),
-        3,
-        true,
-    );
+    cover(&d, &mut covered);
     fails(&covered, "the top is not clear");
     let mut apart_scene = s.clone();
     set(&d, &mut apart_scene, "block1", &[("pose_x", 0.6)]);
@@ -412,14 +410,6 @@ fn achieve_goal_needs_a_matched_face_down_top_on_a_face_up_bottom() {
     set(&d, &mut off, "block1", &[("pose_x", 0.5)]);
     fails(&off, "the top not on the bottom");
     let mut covered = engraved.clone();
-    place(
-        &d,
-        &mut covered,
-        "block2",
-        [0.3, 0.3, TABLE_Z + 2.0 * SIZE],
-        bump(0.05, 0.05),
-        3,
-        true,
-    );
+    cover(&d, &mut covered);
     fails(&covered, "the top not clear");
 }
