@@ -314,9 +314,18 @@ pub fn layout(cmd: &LayoutCmd) -> Result<(), Failure> {
         let types: Vec<serde_json::Value> = domain
             .types
             .iter()
-            .map(
-                |t| serde_json::json!({ "type": t.name, "width": t.width, "columns": t.columns() }),
-            )
+            .map(|t| {
+                let unobserved: Vec<&str> = t
+                    .features
+                    .iter()
+                    .filter(|f| !f.observed)
+                    .map(|f| f.name.as_str())
+                    .collect();
+                serde_json::json!({
+                    "type": t.name, "width": t.width, "columns": t.columns(),
+                    "unobserved": unobserved,
+                })
+            })
             .collect();
         println!(
             "{}",
@@ -333,11 +342,16 @@ pub fn layout(cmd: &LayoutCmd) -> Result<(), Failure> {
         );
         for f in &t.features {
             println!(
-                "  [{:>3}..{:>3})  {:<20} {:?}",
+                "  [{:>3}..{:>3})  {:<20} {:?}{}",
                 f.offset,
                 f.offset + f.kind.width(),
                 f.name,
-                f.kind
+                f.kind,
+                if f.observed {
+                    ""
+                } else {
+                    "  (unobserved: no network reads it)"
+                }
             );
         }
     }

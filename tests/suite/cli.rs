@@ -280,6 +280,23 @@ fn layout_lists_every_column() {
     assert_eq!(v["types"][0]["type"], "satellite");
     assert_eq!(v["types"][0]["width"], 9);
     assert_eq!(v["types"][1]["columns"][0], "id");
+    assert_eq!(v["types"][0]["unobserved"], serde_json::json!([]));
+    let engrave: serde_json::Value =
+        serde_json::from_slice(&ivntr(&["layout", "engrave", "--json"]).stdout).unwrap();
+    assert_eq!(
+        engrave["types"][0]["unobserved"],
+        serde_json::json!(["irr_x", "irr_y", "irr_h", "sigma", "cloud_seed", "faceup"])
+    );
+    let text = String::from_utf8(ivntr(&["layout", "engrave"]).stdout).unwrap();
+    assert!(
+        text.lines()
+            .any(|l| l.contains("faceup") && l.contains("unobserved"))
+    );
+    assert!(
+        !text
+            .lines()
+            .any(|l| l.contains(" pcd ") && l.contains("unobserved"))
+    );
 }
 
 #[test]
