@@ -232,38 +232,12 @@ fn atoms(
     let mut out = Vec::new();
     for p in 0..abstraction.len() {
         let types = abstraction.arg_types(p).to_vec();
-        let pools: Vec<Vec<ObjId>> = types
-            .iter()
-            .map(|&t| {
-                (0..state.objects.names.len())
-                    .filter(|&o| state.objects.types[o] == t)
-                    .map(|o| o as ObjId)
-                    .collect()
-            })
-            .collect();
-        let mut idx = vec![0usize; types.len()];
-        if pools.iter().any(Vec::is_empty) {
-            continue;
-        }
-        loop {
-            let args: Vec<ObjId> = idx.iter().zip(&pools).map(|(&i, p)| p[i]).collect();
+        for args in ivntr_compiler::abstraction::tuples(&types, state) {
             if abstraction
                 .holds(p, &args, state)
                 .map_err(SimError::Runtime)?
             {
                 out.push((p, args));
-            }
-            let mut k = 0;
-            while k < idx.len() {
-                idx[k] += 1;
-                if idx[k] < pools[k].len() {
-                    break;
-                }
-                idx[k] = 0;
-                k += 1;
-            }
-            if k == idx.len() {
-                break;
             }
         }
     }
