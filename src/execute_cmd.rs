@@ -1,13 +1,19 @@
-//! `ivntr execute`: plans executed on an [`Executor`] — the simulator, or a fake robot whose
-//! moves drift — open loop (the whole refined plan sent at once) or closed loop (observe after
-//! every action, replan on divergence). The Spot bridge is not built yet; `--robot` takes the
-//! simulator and the fake robot.
+//! `ivntr execute`: plans executed on an [`Executor`] — the simulator, an in-process robot
+//! whose moves drift, or a robot behind the bridge (the fake robot or a Spot) — open loop (the
+//! whole refined plan sent at once) or closed loop (observe after every action, replan on
+//! divergence). Robots are driven through their robot file (`docs/robot.md`), dry run unless
+//! `--live`.
 
 use crate::fail::Failure;
 use crate::load;
 use ivntr_compiler::tasks_json;
 use ivntr_planner::execute::execution_rng;
-use ivntr_planner::executor::{Drift, DriftingExecutor, Executor, Run, SimExecutor, open_loop};
+use ivntr_planner::executor::{
+    Drift, DriftingExecutor, ExecError, Executor, Run, SimExecutor, open_loop,
+};
+use ivntr_planner::robot::{Bridge, BridgeCommand, ConfirmMode, RobotExecutor, RobotOptions};
+use ivntr_planner::sesame::PlanError;
+use serde_json::json;
 
 /// The options of `ivntr execute`.
 #[derive(clap::Args, Debug)]
@@ -20,13 +26,42 @@ pub struct ExecuteCmd {
     /// Only this task (0-based).
     #[arg(long)]
     pub task: Option<usize>,
-    /// What executes: the simulator, or a fake robot (the simulator with `--drift`).
+    /// What executes: the simulator, the simulator with `--drift` in process, the fake robot
+    /// behind the bridge, or a Spot behind the bridge.
     #[arg(long, value_enum, default_value_t = RobotArg::Sim)]
     pub robot: RobotArg,
-    /// The fake robot's drift per move, `METRES,DEGREES`: each move lands shifted by METRES
-    /// in a random planar direction and turned by up to DEGREES.
+    /// The drift per move of `--robot drift|fake`, `METRES,DEGREES`: each move lands shifted
+    /// by METRES in a random planar direction and turned by up to DEGREES.
     #[arg(long, default_value = "0.02,1", value_name = "METRES,DEGREES")]
     pub drift: String,
+    /// The robot file (default: the bundled domain's, or SPEC with the extension `.robot`).
+    #[arg(long, value_name = "FILE")]
+    pub robot_file: Option<std::path::PathBuf>,
+    /// The Spot's address (`--robot spot`).
+    #[arg(long)]
+    pub host: Option<String>,
+    /// Send motion commands. Without it, a dry run: every command is checked and logged, none
+    /// that moves is sent, and the predicted state is taken as what happened.
+    #[arg(long)]
+    pub live: bool,
+    /// When to ask the operator on a live robot: before every action, at the goal, or never.
+    #[arg(long, value_enum, default_value_t = ConfirmArg::Goal)]
+    pub confirm: ConfirmArg,
+    /// Append every command, observation and event as JSON lines to FILE.
+    #[arg(long, value_name = "FILE")]
+    pub log: Option<std::path::PathBuf>,
+    /// A fault for the fake robot to inject, `KIND@N` (at its N-th command, from 0): drop,
+    /// lease_lost, estop, timeout, grasp_fail, crash. Repeatable.
+    #[arg(long, value_name = "KIND@N")]
+    pub fault: Vec<String>,
+    /// With `--robot fake`: a robot fault ends its task (counted as not reached) and the next
+    /// task starts with a fresh fake robot, instead of ending the command.
+    #[arg(long)]
+    pub keep_going: bool,
+    /// How to start the bridge (default: `python3 -m ivntr_bridge` with the repository's
+    /// `bridge/` on PYTHONPATH).
+    #[arg(long, value_name = "COMMAND")]
+    pub bridge: Option<String>,
     /// Send the whole refined plan at once, as the reference does, instead of observing
     /// after every action and replanning when the observed state diverges.
     #[arg(long)]
@@ -49,9 +84,86 @@ pub struct ExecuteCmd {
 pub enum RobotArg {
     /// The simulator, with its own execution noise.
     Sim,
-    /// The simulator, each move drifting by `--drift`: a robot with imperfect odometry and
-    /// exact observations.
+    /// The simulator, each move drifting by `--drift`, in process: a robot with imperfect
+    /// odometry and exact observations.
+    Drift,
+    /// The fake robot behind the bridge: the robot file's skills, drift, injectable faults.
     Fake,
+    /// A Boston Dynamics Spot behind the bridge (`--host`).
+    Spot,
+}
+
+/// `--confirm`
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ConfirmArg {
+    /// Before every action that moves the robot, and at the goal.
+    Each,
+    /// At the goal only.
+    Goal,
+    /// Never.
+    Never,
+}
+
+/// `KIND@N` of `--fault`.
+fn fault(text: &str) -> Result<serde_json::Value, Failure> {
+    const KINDS: &[&str] = &[
+        "drop",
+        "lease_lost",
+        "estop",
+        "timeout",
+        "grasp_fail",
+        "crash",
+    ];
+    let bad = || {
+        Failure::user(format!(
+            "--fault `{text}`: expected KIND@N with KIND one of {} and N a command index",
+            KINDS.join(", ")
+        ))
+    };
+    let (kind, at) = text.split_once('@').ok_or_else(bad)?;
+    let at: u64 = at.trim().parse().map_err(|_| bad())?;
+    if !KINDS.contains(&kind) {
+        return Err(bad());
+    }
+    Ok(json!({ "kind": kind, "at": at }))
+}
+
+/// How to start the bridge: `--bridge`, else `python3 -m ivntr_bridge` with this repository's
+/// `bridge/` on PYTHONPATH.
+fn bridge_command(given: Option<&str>) -> Result<BridgeCommand, Failure> {
+    if let Some(text) = given {
+        let mut words = text.split_whitespace().map(str::to_string);
+        let program = words
+            .next()
+            .ok_or_else(|| Failure::user("--bridge is empty"))?;
+        return Ok(BridgeCommand {
+            program,
+            args: words.collect(),
+            env: Vec::new(),
+        });
+    }
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("bridge");
+    let path = match std::env::var("PYTHONPATH") {
+        Ok(p) if !p.is_empty() => format!("{}:{p}", dir.display()),
+        _ => dir.display().to_string(),
+    };
+    Ok(BridgeCommand {
+        program: "python3".into(),
+        args: vec!["-m".into(), "ivntr_bridge".into()],
+        env: vec![("PYTHONPATH".into(), path)],
+    })
+}
+
+/// Asks on the terminal; anything but `y`/`yes` is no, and so is a closed stdin.
+fn ask_stdin(question: &str) -> bool {
+    use std::io::Write;
+    eprint!("{question} ");
+    let _ = std::io::stderr().flush();
+    let mut line = String::new();
+    match std::io::stdin().read_line(&mut line) {
+        Ok(n) if n > 0 => matches!(line.trim().to_ascii_lowercase().as_str(), "y" | "yes"),
+        _ => false,
+    }
 }
 
 fn drift(text: &str) -> Result<Drift, Failure> {
@@ -78,6 +190,43 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
     let src = load::source(&cmd.spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let drift = drift(&cmd.drift)?;
+    let faults = cmd
+        .fault
+        .iter()
+        .map(|f| fault(f))
+        .collect::<Result<Vec<_>, _>>()?;
+    let bridged = matches!(cmd.robot, RobotArg::Fake | RobotArg::Spot);
+    if !faults.is_empty() && cmd.robot != RobotArg::Fake {
+        return Err(Failure::user("--fault is for --robot fake"));
+    }
+    if cmd.keep_going && cmd.robot != RobotArg::Fake {
+        return Err(Failure::user(
+            "--keep-going is for --robot fake: a real robot stops at its first fault",
+        ));
+    }
+    let robot = if bridged {
+        Some(load::robot(&cmd.spec, cmd.robot_file.as_deref(), &domain)?.1)
+    } else {
+        None
+    };
+    let host = match (cmd.robot, &cmd.host) {
+        (RobotArg::Spot, Some(h)) => Some(h.clone()),
+        (RobotArg::Spot, None) => {
+            return Err(Failure::user("--robot spot needs --host ADDRESS"));
+        }
+        _ => None,
+    };
+    let bridge_cmd = bridge_command(cmd.bridge.as_deref())?;
+    let mut log = match &cmd.log {
+        Some(p) => Some(
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)
+                .map_err(|e| Failure::user(format!("--log `{}`: {e}", p.display())))?,
+        ),
+        None => None,
+    };
     let text = load::read_text(&cmd.tasks)?;
     let tasks = tasks_json::parse(&domain, &text)
         .map_err(|e| Failure::user(format!("`{}`: {e}", cmd.tasks.display())))?;
@@ -86,6 +235,12 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
         Some(i) => {
             return Err(Failure::user(format!(
                 "--task {i}: the file has {} tasks",
+                tasks.len()
+            )));
+        }
+        None if cmd.robot == RobotArg::Spot && tasks.len() > 1 => {
+            return Err(Failure::user(format!(
+                "the file has {} tasks; a Spot executes one at a time: pick it with --task",
                 tasks.len()
             )));
         }
@@ -104,17 +259,67 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
         let mut drift_rng = execution_rng(cmd.seed, i as u64);
         // Its own stream: the plan's execution noise is the same with and without drift.
         drift_rng.set_stream(ivntr_planner::execute::EXECUTION_STREAM - 1);
-        let mut executor: Box<dyn Executor + '_> = match cmd.robot {
-            RobotArg::Sim => Box::new(sim),
-            RobotArg::Fake => Box::new(DriftingExecutor::new(&domain, sim, drift, drift_rng)),
+        let mut robot_ex = None;
+        let mut executor: Box<dyn Executor + '_> = match (cmd.robot, &robot) {
+            (RobotArg::Sim, _) => Box::new(sim),
+            (RobotArg::Drift, _) => Box::new(DriftingExecutor::new(&domain, sim, drift, drift_rng)),
+            (_, Some(r)) => {
+                let task_log = match &mut log {
+                    Some(f) => Some(
+                        f.try_clone()
+                            .map_err(|e| Failure::user(format!("--log: {e}")))?,
+                    ),
+                    None => None,
+                };
+                let bridge = Bridge::spawn(&bridge_cmd, task_log).map_err(robot_failure)?;
+                let (kind, config) = if cmd.robot == RobotArg::Fake {
+                    let world = ivntr_planner::robot::executor::fake_world(&domain, r, &task.init)
+                        .map_err(robot_failure)?;
+                    let config = json!({
+                        "seed": cmd.seed.wrapping_mul(1_000_003).wrapping_add(i as u64),
+                        "drift_m": drift.metres, "drift_deg": drift.degrees,
+                        "faults": faults, "world": world,
+                    });
+                    ("fake", config)
+                } else {
+                    ("spot", json!({ "host": host }))
+                };
+                let options = RobotOptions {
+                    live: cmd.live,
+                    confirm: match cmd.confirm {
+                        ConfirmArg::Each => ConfirmMode::Each,
+                        ConfirmArg::Goal => ConfirmMode::Goal,
+                        ConfirmArg::Never => ConfirmMode::Never,
+                    },
+                    ask: Box::new(ask_stdin),
+                };
+                let ex = RobotExecutor::connect(
+                    &domain,
+                    r,
+                    bridge,
+                    kind,
+                    config,
+                    task.init.clone(),
+                    execution_rng(cmd.seed, i as u64),
+                    options,
+                )
+                .map_err(robot_failure)?;
+                robot_ex = Some(ex);
+                Box::new(Borrowed(robot_ex.as_mut().expect("just set")))
+            }
+            (_, None) => unreachable!("a bridged robot has its robot file"),
         };
         let run = if cmd.open_loop {
             let (planned, _) = approach
                 .solve(task, &settings, i as u64)
                 .map_err(|e| crate::planning::plan_failure(&src, e))?;
             if planned.outcome == ivntr_planner::Outcome::Solved {
-                open_loop(&domain, executor.as_mut(), &task.goal, &planned.actions)
-                    .map_err(|e| Failure::user(format!("task {i}: {e}")))?
+                match open_loop(&domain, executor.as_mut(), &task.goal, &planned.actions) {
+                    Ok(run) => run,
+                    Err(ExecError::Robot(f)) if cmd.keep_going => faulted(f),
+                    Err(ExecError::Robot(f)) => return Err(robot_failure(f)),
+                    Err(e) => return Err(Failure::user(format!("task {i}: {e}"))),
+                }
             } else {
                 Run {
                     reached: false,
@@ -125,16 +330,30 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
                 }
             }
         } else {
-            approach
+            let closed = approach
                 .closed_loop(executor.as_mut(), task, &settings, cmd.replans)
                 .ok_or_else(|| {
                     Failure::user(format!(
                         "--approach {} does not plan bilevel; execute it with --open-loop",
                         approach.name()
                     ))
-                })?
-                .map_err(|e| crate::planning::plan_failure(&src, e))?
+                })?;
+            match closed {
+                Ok(run) => run,
+                Err(PlanError::Robot(f)) if cmd.keep_going => faulted(f),
+                Err(PlanError::Robot(f)) => return Err(robot_failure(f)),
+                Err(e) => return Err(crate::planning::plan_failure(&src, e)),
+            }
         };
+        drop(executor);
+        let mut run = run;
+        if let Some(ex) = &mut robot_ex {
+            if run.reached && !ex.confirm_goal() {
+                run.reached = false;
+                run.stopped = Some("the operator did not confirm the goal".into());
+            }
+            ex.close();
+        }
         if !cmd.json {
             println!(
                 "task {i}: {} after {} steps, {} replans{}{}",
@@ -164,12 +383,22 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
     } else {
         "closed loop"
     };
+    let dry = if bridged && !cmd.live {
+        ", dry run"
+    } else {
+        ""
+    };
     let robot = match cmd.robot {
         RobotArg::Sim => "simulator".to_string(),
-        RobotArg::Fake => format!(
-            "fake robot, drift {} m and {}° per move",
+        RobotArg::Drift => format!(
+            "simulator with drift {} m and {}° per move",
             drift.metres, drift.degrees
         ),
+        RobotArg::Fake => format!(
+            "fake robot, drift {} m and {}° per move{dry}",
+            drift.metres, drift.degrees
+        ),
+        RobotArg::Spot => format!("Spot at {}{dry}", host.as_deref().unwrap_or("")),
     };
     if cmd.json {
         let tasks: Vec<serde_json::Value> = runs
@@ -197,4 +426,38 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// A robot fault as the command's failure: what stopped, and that the robot was stopped.
+fn robot_failure(f: ivntr_planner::robot::RobotFault) -> Failure {
+    Failure::user(format!(
+        "{f}\nthe robot side was told to stop safely (power off, lease returned) and execution ended"
+    ))
+}
+
+/// A borrowed executor as a boxed one, so the robot executor stays reachable after the run
+/// (for the goal confirmation and the shutdown).
+struct Borrowed<'a, 'd>(&'a mut RobotExecutor<'d>);
+
+impl Executor for Borrowed<'_, '_> {
+    fn observe(&mut self) -> Result<ivntr_compiler::state::State, ExecError> {
+        self.0.observe()
+    }
+    fn execute(
+        &mut self,
+        a: &ivntr_planner::refine::Action,
+    ) -> Result<ivntr_planner::executor::Executed, ExecError> {
+        self.0.execute(a)
+    }
+}
+
+/// A task a fault ended, with `--keep-going`.
+fn faulted(f: ivntr_planner::robot::RobotFault) -> Run {
+    Run {
+        reached: false,
+        steps: 0,
+        replans: 0,
+        stopped: Some(f.to_string()),
+        diverged: Vec::new(),
+    }
 }

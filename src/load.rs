@@ -130,3 +130,59 @@ pub fn domain_quiet_warnings(src: &Source) -> Result<Domain, Failure> {
     }
     Ok(d)
 }
+
+/// The robot file for SPEC: `--robot-file` when given; else the bundled domain's own; else the
+/// spec's path with the extension `.robot`. Compiled against `domain`; errors are rendered.
+pub fn robot(
+    spec: &str,
+    file: Option<&Path>,
+    domain: &Domain,
+) -> Result<(Source, ivntr_compiler::robot::Robot), Failure> {
+    let src = match file {
+        Some(p) => Source {
+            file: p.display().to_string(),
+            text: read_text(p)?,
+        },
+        None => match ivntr_domains::find(spec).filter(|_| !Path::new(spec).is_file()) {
+            Some(b) => match b.robot {
+                Some(text) => Source {
+                    file: format!("robots/{}.robot", b.name),
+                    text: text.to_string(),
+                },
+                None => {
+                    return Err(Failure::user(format!(
+                        "the bundled domain `{spec}` has no robot file; give one with --robot-file"
+                    )));
+                }
+            },
+            None => {
+                let p = Path::new(spec).with_extension("robot");
+                if !p.is_file() {
+                    return Err(Failure::user(format!(
+                        "no robot file: `{}` does not exist; give one with --robot-file (docs/robot.md)",
+                        p.display()
+                    )));
+                }
+                Source {
+                    file: p.display().to_string(),
+                    text: read_text(&p)?,
+                }
+            }
+        },
+    };
+    let compiled = ivntr_compiler::robot::compile_robot(&src.text, domain);
+    let (errors, warnings): (Vec<_>, Vec<_>) =
+        compiled.diagnostics.into_iter().partition(|d| d.is_error());
+    if !warnings.is_empty() {
+        eprint!("{}", render(&warnings, &src.file, &src.text, style()));
+    }
+    match compiled.robot {
+        Some(r) if errors.is_empty() => Ok((src, r)),
+        _ => Err(Failure::rendered(render(
+            &errors,
+            &src.file,
+            &src.text,
+            style(),
+        ))),
+    }
+}

@@ -16,6 +16,7 @@ pub mod ir;
 mod lower;
 pub mod natives;
 pub mod pddl;
+pub mod robot;
 pub mod sampler;
 pub mod simulator;
 pub mod state;

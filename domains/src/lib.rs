@@ -19,6 +19,8 @@ pub struct Bundled {
     pub source: &'static str,
     /// One line about it.
     pub summary: &'static str,
+    /// Its robot file (`domains/robots/NAME.robot`), for the domains a Spot executes.
+    pub robot: Option<&'static str>,
 }
 
 /// Every bundled domain.
@@ -28,36 +30,42 @@ pub const BUNDLED: &[Bundled] = &[
         file: "satellites.ivn",
         source: include_str!("../specs/satellites.ivn"),
         summary: "satellites calibrate, spray and read objects with three instruments",
+        robot: None,
     },
     Bundled {
         name: "blocks",
         file: "blocks.ivn",
         source: include_str!("../specs/blocks.ivn"),
         summary: "a gripper packs pairs of cubes into two-level towers",
+        robot: None,
     },
     Bundled {
         name: "measure-mul",
         file: "measure-mul.ivn",
         source: include_str!("../specs/measure-mul.ivn"),
         summary: "a Spot calibrates its hand camera on one target, then measures every target",
+        robot: Some(include_str!("../robots/measure-mul.robot")),
     },
     Bundled {
         name: "climb-measure",
         file: "climb-measure.ivn",
         source: include_str!("../specs/climb-measure.ivn"),
         summary: "a Spot measures low targets from the ground and high ones from a stair it carries there",
+        robot: Some(include_str!("../robots/climb-measure.robot")),
     },
     Bundled {
         name: "climb-transport",
         file: "climb-transport.ivn",
         source: include_str!("../specs/climb-transport.ivn"),
         summary: "a Spot picks its target and puts it onto the other, climbing stairs to high ones",
+        robot: Some(include_str!("../robots/climb-transport.robot")),
     },
     Bundled {
         name: "engrave",
         file: "engrave.ivn",
         source: include_str!("../specs/engrave.ivn"),
         summary: "a gripper turns blocks over, stacks them and engraves matching reliefs, seen as point clouds",
+        robot: None,
     },
 ];
 

@@ -601,3 +601,59 @@ pub enum SettingValue {
     /// A list of names, `[a, b]`.
     Names(Vec<String>),
 }
+
+/// A robot file: `robot NAME for DOMAIN`, then what the robot observes, its safety limits and
+/// the skills each controller of the domain becomes.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotFile {
+    /// The robot's name.
+    pub name: Ident,
+    /// The domain it is for.
+    pub domain: Ident,
+    /// `observe { key: type.feature, ... }` entries, in order, over every `observe` block.
+    pub observe: Vec<ObserveItem>,
+    /// `safety { key: value, ... }` entries, in order, over every `safety` block.
+    pub safety: Vec<Setting>,
+    /// `Controller(a, b) => skill(a), ...` lines, in order, over every `skills` block.
+    pub skills: Vec<SkillMap>,
+    /// Where the `skills` blocks are (empty when there is none).
+    pub skills_spans: Vec<Span>,
+}
+
+/// `key: type.feature` (or `key: feature`): which feature of the state an observed quantity
+/// overwrites.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ObserveItem {
+    /// What the robot reports (`body`, `hand`, `gripper`, `held`).
+    pub key: Ident,
+    /// The type, or the feature when no type is written.
+    pub first: Ident,
+    /// The feature, after the `.`.
+    pub feature: Option<Ident>,
+    /// The whole entry.
+    pub span: Span,
+}
+
+/// `Controller(a, b) => skill(a), skill(a, b)`
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkillMap {
+    /// The controller.
+    pub controller: Ident,
+    /// Names for its arguments, in order.
+    pub params: Vec<Ident>,
+    /// The skills, in the order they are sent.
+    pub skills: Vec<SkillCall>,
+    /// The whole line.
+    pub span: Span,
+}
+
+/// `skill(a, b)`
+#[derive(Clone, Debug, PartialEq)]
+pub struct SkillCall {
+    /// The skill's name.
+    pub name: Ident,
+    /// Its arguments, names of the controller's arguments.
+    pub args: Vec<Ident>,
+    /// The whole call.
+    pub span: Span,
+}

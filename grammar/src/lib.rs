@@ -7,4 +7,4 @@
 pub mod ast;
 mod parse;
 
-pub use parse::{MAX_DEPTH, MAX_SOURCE_BYTES, SyntaxError, parse};
+pub use parse::{MAX_DEPTH, MAX_SOURCE_BYTES, SyntaxError, parse, parse_robot};

@@ -69,6 +69,91 @@ fn parse_here(source: &str) -> Result<Spec, SyntaxError> {
     Builder::default().spec(spec)
 }
 
+/// Parses a robot file (`robot NAME for DOMAIN` and its `observe`, `safety` and `skills`
+/// blocks), with the same limits as [`parse`]. Robot files have no expressions, so they need
+/// no parsing thread of their own.
+pub fn parse_robot(source: &str) -> Result<RobotFile, SyntaxError> {
+    if source.len() > MAX_SOURCE_BYTES {
+        return Err(SyntaxError {
+            span: Span::new(0, 0),
+            message: format!(
+                "the robot file is {} bytes; files larger than {} bytes are rejected",
+                source.len(),
+                MAX_SOURCE_BYTES
+            ),
+            label: "file starts here".into(),
+        });
+    }
+    check_bracket_depth(source)?;
+    let mut pairs = IvnParser::parse(Rule::robot_file, source).map_err(|e| from_pest(source, e))?;
+    let file = pairs
+        .next()
+        .expect("the robot_file rule always yields one pair");
+    let mut inner = file.into_inner();
+    let mut header = inner.next().expect("header").into_inner();
+    let name = ident(header.next().expect("name"));
+    let domain = ident(header.next().expect("domain"));
+    let mut out = RobotFile {
+        name,
+        domain,
+        observe: Vec::new(),
+        safety: Vec::new(),
+        skills: Vec::new(),
+        skills_spans: Vec::new(),
+    };
+    for block in inner {
+        match block.as_rule() {
+            Rule::observe_block => {
+                for item in block.into_inner() {
+                    let span = span_of(&item);
+                    let mut i = item.into_inner();
+                    out.observe.push(ObserveItem {
+                        key: ident(i.next().expect("key")),
+                        first: ident(i.next().expect("type or feature")),
+                        feature: i.next().map(ident),
+                        span,
+                    });
+                }
+            }
+            Rule::safety_block => out.safety.extend(block.into_inner().map(setting)),
+            Rule::skills_block => {
+                out.skills_spans.push(span_of(&block));
+                for line in block.into_inner() {
+                    let span = span_of(&line);
+                    let mut i = line.into_inner();
+                    let controller = ident(i.next().expect("controller"));
+                    let mut params = Vec::new();
+                    let mut skills = Vec::new();
+                    for q in i {
+                        match q.as_rule() {
+                            Rule::ident => params.push(ident(q)),
+                            _ => {
+                                let span = span_of(&q);
+                                let mut si = q.into_inner();
+                                let name = ident(si.next().expect("skill"));
+                                skills.push(SkillCall {
+                                    name,
+                                    args: si.map(ident).collect(),
+                                    span,
+                                });
+                            }
+                        }
+                    }
+                    out.skills.push(SkillMap {
+                        controller,
+                        params,
+                        skills,
+                        span,
+                    });
+                }
+            }
+            Rule::EOI => {}
+            r => unreachable!("robot file rule {r:?}"),
+        }
+    }
+    Ok(out)
+}
+
 fn internal_error() -> SyntaxError {
     SyntaxError {
         span: Span::new(0, 0),
@@ -176,6 +261,13 @@ fn describe(rule: Rule) -> Option<&'static str> {
         Rule::controller => "`controller`",
         Rule::tasks => "`tasks`",
         Rule::settings | Rule::settings_kind => "`plan`, `learn` or `render`",
+        Rule::robot_header => "`robot NAME for DOMAIN`",
+        Rule::observe_block => "`observe`",
+        Rule::safety_block => "`safety`",
+        Rule::skills_block => "`skills`",
+        Rule::observe_item => "an entry `key: type.feature`",
+        Rule::skill_map => "a line `Controller(a, b) => skill(a), ...`",
+        Rule::skill => "a skill `name(a, ...)`",
         Rule::ident => "a name",
         Rule::integer => "an integer",
         Rule::number => "a number",
@@ -366,38 +458,7 @@ impl Builder {
             Rule::settings => {
                 let mut i = p.into_inner();
                 let kind = ident(i.next().expect("kind"));
-                let mut entries = Vec::new();
-                for s in i {
-                    let mut si = s.into_inner();
-                    let key = ident(si.next().expect("key"));
-                    let v = si
-                        .next()
-                        .expect("value")
-                        .into_inner()
-                        .next()
-                        .expect("value");
-                    let value_span = span_of(&v);
-                    let text = v.as_str();
-                    let value = match v.as_rule() {
-                        Rule::duration => {
-                            let (num, scale) = match text.strip_suffix("ms") {
-                                Some(n) => (n, 1e-3),
-                                None => (text.trim_end_matches('s'), 1.0),
-                            };
-                            SettingValue::Seconds(num.parse::<f64>().unwrap_or(f64::NAN) * scale)
-                        }
-                        Rule::number => SettingValue::Number(text.parse().unwrap_or(f64::NAN)),
-                        Rule::name_list => SettingValue::Names(
-                            v.into_inner().map(|n| n.as_str().to_string()).collect(),
-                        ),
-                        _ => SettingValue::Name(text.to_string()),
-                    };
-                    entries.push(Setting {
-                        key,
-                        value,
-                        value_span,
-                    });
-                }
+                let entries = i.map(setting).collect();
                 Item::Settings(Settings { kind, entries })
             }
             r => unreachable!("item rule {r:?}"),
@@ -951,6 +1012,39 @@ fn atoms(p: Pair<Rule>) -> Vec<Atom> {
         .flat_map(|a| a.into_inner())
         .map(atom)
         .collect()
+}
+
+/// `key: value` in a settings or `safety` block.
+fn setting(s: Pair<Rule>) -> Setting {
+    let mut si = s.into_inner();
+    let key = ident(si.next().expect("key"));
+    let v = si
+        .next()
+        .expect("value")
+        .into_inner()
+        .next()
+        .expect("value");
+    let value_span = span_of(&v);
+    let text = v.as_str();
+    let value = match v.as_rule() {
+        Rule::duration => {
+            let (num, scale) = match text.strip_suffix("ms") {
+                Some(n) => (n, 1e-3),
+                None => (text.trim_end_matches('s'), 1.0),
+            };
+            SettingValue::Seconds(num.parse::<f64>().unwrap_or(f64::NAN) * scale)
+        }
+        Rule::number => SettingValue::Number(text.parse().unwrap_or(f64::NAN)),
+        Rule::name_list => {
+            SettingValue::Names(v.into_inner().map(|n| n.as_str().to_string()).collect())
+        }
+        _ => SettingValue::Name(text.to_string()),
+    };
+    Setting {
+        key,
+        value,
+        value_span,
+    }
 }
 
 fn atom(a: Pair<Rule>) -> Atom {

@@ -30,12 +30,34 @@ pub struct Executed {
     pub applied: bool,
 }
 
+/// Why executing stopped: the simulator failed, or the robot side faulted (e-stop, lost
+/// lease or connection, a command refused by the safety limits or the operator). A fault is
+/// never retried: execution stops, and the robot side has already been brought to a safe stop.
+#[derive(Debug, thiserror::Error)]
+pub enum ExecError {
+    /// A step failed to simulate.
+    #[error("{0}")]
+    Sim(#[from] SimError),
+    /// The robot side faulted.
+    #[error("{0}")]
+    Robot(#[from] crate::robot::RobotFault),
+}
+
+impl From<ExecError> for PlanError {
+    fn from(e: ExecError) -> Self {
+        match e {
+            ExecError::Sim(s) => PlanError::Sim(s),
+            ExecError::Robot(r) => PlanError::Robot(r),
+        }
+    }
+}
+
 /// Something that acts in the world of a domain: the simulator, a simulated robot, a robot.
 pub trait Executor {
     /// The state as observed now.
-    fn observe(&mut self) -> State;
+    fn observe(&mut self) -> Result<State, ExecError>;
     /// Executes one refined action.
-    fn execute(&mut self, action: &Action) -> Result<Executed, SimError>;
+    fn execute(&mut self, action: &Action) -> Result<Executed, ExecError>;
 }
 
 /// The simulator: each action is one controller step with the execution noise of `rng`.
@@ -57,10 +79,10 @@ impl<'d> SimExecutor<'d> {
 }
 
 impl Executor for SimExecutor<'_> {
-    fn observe(&mut self) -> State {
-        self.state.clone()
+    fn observe(&mut self) -> Result<State, ExecError> {
+        Ok(self.state.clone())
     }
-    fn execute(&mut self, a: &Action) -> Result<Executed, SimError> {
+    fn execute(&mut self, a: &Action) -> Result<Executed, ExecError> {
         let s = step(
             &mut self.machine,
             &self.state,
@@ -122,10 +144,10 @@ fn poses(domain: &Domain, state: &State, o: usize) -> Vec<(usize, FeatureKind)> 
 }
 
 impl Executor for DriftingExecutor<'_> {
-    fn observe(&mut self) -> State {
+    fn observe(&mut self) -> Result<State, ExecError> {
         self.sim.observe()
     }
-    fn execute(&mut self, a: &Action) -> Result<Executed, SimError> {
+    fn execute(&mut self, a: &Action) -> Result<Executed, ExecError> {
         use std::f64::consts::PI;
         let before = self.sim.state.clone();
         let done = self.sim.execute(a)?;
@@ -208,12 +230,13 @@ pub fn open_loop(
     executor: &mut dyn Executor,
     goal: &[ivntr_compiler::state::GroundAtom],
     actions: &[Action],
-) -> Result<Run, SimError> {
+) -> Result<Run, ExecError> {
     for a in actions {
         executor.execute(a)?;
     }
     let mut machine = Machine::new(domain);
-    let reached = goal_holds(&mut machine, &executor.observe(), goal)?;
+    let reached =
+        goal_holds(&mut machine, &executor.observe()?, goal).map_err(SimError::Runtime)?;
     Ok(Run {
         reached,
         steps: actions.len(),
@@ -272,9 +295,11 @@ pub fn closed_loop(
     let mut machine = Machine::new(domain);
     // The actions of the last plan not executed yet.
     let mut rest: Vec<Action> = Vec::new();
+    // Actions the robot refused to execute so far.
+    let mut refused = 0usize;
     loop {
         let now = Task {
-            init: executor.observe(),
+            init: executor.observe()?,
             goal: task.goal.clone(),
         };
         machine.refuel();
@@ -282,7 +307,11 @@ pub fn closed_loop(
             run.reached = true;
             return Ok(run);
         }
-        let result = plan(domain, abstraction, operators, sampler, &now, settings)?;
+        // After a refusal the plan is drawn again with another seed, so that a sampler offers
+        // other continuous parameters from the same state.
+        let mut drawn = settings.clone();
+        drawn.seed = settings.seed.wrapping_add(refused as u64);
+        let result = plan(domain, abstraction, operators, sampler, &now, &drawn)?;
         if result.outcome != Outcome::Solved {
             run.stopped = Some(format!(
                 "no plan from an observed state ({:?}); the rest of the plan was executed as it stood",
@@ -294,9 +323,23 @@ pub fn closed_loop(
         // Also at the last action: the goal may not hold in what was observed.
         let mut diverged = false;
         for (i, a) in result.actions.iter().enumerate() {
-            executor.execute(a).map_err(PlanError::from)?;
+            match executor.execute(a) {
+                Ok(_) => {}
+                // Refused before anything was sent (a target outside the robot's safety
+                // limits): the robot is where it was, so another plan may be tried.
+                Err(ExecError::Robot(f)) if f.code == crate::robot::wire::REFUSED => {
+                    if run.replans == replans {
+                        return Err(PlanError::Robot(f));
+                    }
+                    run.diverged = vec![format!("refused: {}", f.message)];
+                    refused += 1;
+                    diverged = true;
+                    break;
+                }
+                Err(e) => return Err(e.into()),
+            }
             run.steps += 1;
-            let seen = executor.observe();
+            let seen = executor.observe()?;
             let expected = atoms(abstraction, &result.states[i + 1]).map_err(PlanError::from)?;
             let observed = atoms(abstraction, &seen).map_err(PlanError::from)?;
             if observed != expected {
@@ -325,7 +368,7 @@ pub fn closed_loop(
         }
         if !diverged {
             machine.refuel();
-            run.reached = goal_holds(&mut machine, &executor.observe(), &task.goal)
+            run.reached = goal_holds(&mut machine, &executor.observe()?, &task.goal)
                 .map_err(PlanError::from)?;
             return Ok(run);
         }

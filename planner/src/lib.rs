@@ -20,6 +20,7 @@ pub mod lmcut;
 pub mod projection;
 pub mod protocol;
 pub mod refine;
+pub mod robot;
 pub mod sampler;
 pub mod search;
 pub mod sesame;

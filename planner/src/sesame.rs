@@ -181,6 +181,9 @@ pub enum PlanError {
     /// goal's predicates).
     #[error("{0}")]
     Goal(String),
+    /// The robot side faulted while executing (closed loop on a robot).
+    #[error("{0}")]
+    Robot(crate::robot::RobotFault),
 }
 
 /// Plans for `task` with an abstraction, its operators and a sampler.

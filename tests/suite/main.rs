@@ -21,4 +21,6 @@ mod learned_e2e;
 mod limits;
 mod no_lost_work;
 mod planning_cli;
+mod robot_cli;
+mod robot_diagnostics;
 mod shard_cli;

@@ -498,7 +498,7 @@ fn a_count_budget_bounds_planning_instead_of_the_clock() {
 /// `ivntr execute`: the simulator closed loop reaches what `eval` reaches; the fake robot runs
 /// both loops; bad options are refused with a reason.
 #[test]
-fn execute_runs_closed_and_open_loop_on_the_simulator_and_the_fake_robot() {
+fn execute_runs_closed_and_open_loop_on_the_simulator_and_the_drifting_robot() {
     let dir = std::env::temp_dir().join(format!("ivntr-execute-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
@@ -525,7 +525,7 @@ fn execute_runs_closed_and_open_loop_on_the_simulator_and_the_fake_robot() {
             "--tasks",
             t,
             "--robot",
-            "fake",
+            "drift",
             "--json",
         ];
         args.extend_from_slice(extra);

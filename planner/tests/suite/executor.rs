@@ -60,7 +60,7 @@ fn a_drifting_move_lands_shifted_and_turned_and_leaves_the_rest() {
         let sim = SimExecutor::new(&d, task.init.clone(), execution_rng(0, 0));
         let mut fake = DriftingExecutor::new(&d, sim, drift, execution_rng(seed, 0));
         fake.execute(&go(&d)).unwrap();
-        fake.observe()
+        fake.observe().unwrap()
     };
     let s = run(1);
     // robot0: at (x, y, theta), done; mark0: at.
