@@ -40,13 +40,20 @@ pub struct ExecuteCmd {
     /// The Spot's address (`--robot spot`).
     #[arg(long)]
     pub host: Option<String>,
+    /// A JSON object merged into the Spot's `hello` configuration: `frame` (`vision` or
+    /// `odom`), `map_from_frame` (the pose of that frame in the map), `connect_timeout_s`
+    /// (docs/robot.md § Running on your Spot).
+    #[arg(long, value_name = "FILE")]
+    pub robot_config: Option<std::path::PathBuf>,
     /// Send motion commands. Without it, a dry run: every command is checked and logged, none
     /// that moves is sent, and the predicted state is taken as what happened.
     #[arg(long)]
     pub live: bool,
-    /// When to ask the operator on a live robot: before every action, at the goal, or never.
-    #[arg(long, value_enum, default_value_t = ConfirmArg::Goal)]
-    pub confirm: ConfirmArg,
+    /// When to ask the operator on a live robot: before every action, at the goal, or never
+    /// (default: `goal` on a Spot, as the reference asks a person to confirm "done"; `never` on
+    /// the fake robot).
+    #[arg(long, value_enum)]
+    pub confirm: Option<ConfirmArg>,
     /// Append every command, observation and event as JSON lines to FILE.
     #[arg(long, value_name = "FILE")]
     pub log: Option<std::path::PathBuf>,
@@ -217,6 +224,22 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
         _ => None,
     };
     let bridge_cmd = bridge_command(cmd.bridge.as_deref())?;
+    let spot_config: serde_json::Map<String, serde_json::Value> = match &cmd.robot_config {
+        Some(p) if cmd.robot == RobotArg::Spot => {
+            let text = load::read_text(p)?;
+            match serde_json::from_str(&text) {
+                Ok(serde_json::Value::Object(m)) => m,
+                _ => {
+                    return Err(Failure::user(format!(
+                        "--robot-config `{}`: expected a JSON object",
+                        p.display()
+                    )));
+                }
+            }
+        }
+        Some(_) => return Err(Failure::user("--robot-config is for --robot spot")),
+        None => serde_json::Map::new(),
+    };
     let mut log = match &cmd.log {
         Some(p) => Some(
             std::fs::OpenOptions::new()
@@ -282,14 +305,20 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
                     });
                     ("fake", config)
                 } else {
-                    ("spot", json!({ "host": host }))
+                    let mut config = json!({ "host": host });
+                    for (k, v) in &spot_config {
+                        config[k] = v.clone();
+                    }
+                    ("spot", config)
                 };
                 let options = RobotOptions {
                     live: cmd.live,
                     confirm: match cmd.confirm {
-                        ConfirmArg::Each => ConfirmMode::Each,
-                        ConfirmArg::Goal => ConfirmMode::Goal,
-                        ConfirmArg::Never => ConfirmMode::Never,
+                        Some(ConfirmArg::Each) => ConfirmMode::Each,
+                        Some(ConfirmArg::Goal) => ConfirmMode::Goal,
+                        Some(ConfirmArg::Never) => ConfirmMode::Never,
+                        None if cmd.robot == RobotArg::Spot => ConfirmMode::Goal,
+                        None => ConfirmMode::Never,
                     },
                     ask: Box::new(ask_stdin),
                 };

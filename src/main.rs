@@ -52,9 +52,10 @@ enum Command {
     ///
     /// The tasks are those of `ivntr tasks SPEC --dist D --seed S` (drawn with seed S + 10000).
     Eval(planning::EvalCmd),
-    /// Execute plans on the simulator or a fake robot whose moves drift, closed loop (observe
-    /// after every action, replan when the observed state diverges from the plan's) or open
-    /// loop (`--open-loop`, the whole plan at once); report the goals reached.
+    /// Execute plans on the simulator, a fake robot or a Spot (through the bridge and the
+    /// domain's robot file; dry run unless `--live`), closed loop (observe after every action,
+    /// replan when the observed state diverges from the plan's) or open loop (`--open-loop`,
+    /// the whole plan at once); report the goals reached.
     Execute(execute_cmd::ExecuteCmd),
     /// Oracle demonstrations on N train tasks (schema `ivntr.demos/2`).
     Demos(planning::DemosCmd),

@@ -76,7 +76,8 @@ class Bridge:
     def __init__(self, tmp_path: Path, env: dict | None = None) -> None:
         self.record_path = tmp_path / "record.jsonl"
         full_env = dict(os.environ)
-        full_env.update({"PYTHONPATH": str(BRIDGE_DIR), "IVNTR_BRIDGE_RECORD": str(self.record_path)})
+        full_env.update({"PYTHONPATH": str(BRIDGE_DIR), "IVNTR_BRIDGE_RECORD": str(self.record_path),
+                         "PYTHONFAULTHANDLER": "1"})
         full_env.update(env or {})
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "ivntr_bridge"],
@@ -120,7 +121,13 @@ class Bridge:
         self.proc.send_signal(sig)
 
     def wait(self, timeout: float = 10.0) -> int:
-        return self.proc.wait(timeout=timeout)
+        """The exit status; on a timeout, abort the bridge and fail with its stack dump."""
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.send_signal(signal.SIGABRT)  # PYTHONFAULTHANDLER: dumps every thread's stack
+            self.proc.wait()
+            pytest.fail(f"bridge did not exit within {timeout} s; stderr:\n{self.stderr()}")
 
     def stderr(self) -> str:
         assert self.proc.stderr is not None

@@ -124,74 +124,70 @@ impl Bridge {
         if sent.is_err() {
             return Err(self.exited("while a request was sent"));
         }
-        let until = Instant::now() + deadline;
-        loop {
-            let left = until.saturating_duration_since(Instant::now());
-            match self.lines.recv_timeout(left) {
-                Ok(Ok(text)) => {
-                    let value: Value = match serde_json::from_str(&text) {
-                        Ok(v) => v,
-                        Err(_) => {
-                            self.note("unparsed", Value::String(text.clone()));
-                            self.kill();
-                            return Err(RobotFault::new(
-                                "bridge_protocol",
-                                format!("the bridge wrote a line that is not JSON: {text:.200}"),
-                            ));
-                        }
-                    };
-                    self.note("response", value.clone());
-                    let Value::Object(m) = value else {
+        match self.lines.recv_timeout(deadline) {
+            Ok(Ok(text)) => {
+                let value: Value = match serde_json::from_str(&text) {
+                    Ok(v) => v,
+                    Err(_) => {
+                        self.note("unparsed", Value::String(text.clone()));
                         self.kill();
                         return Err(RobotFault::new(
                             "bridge_protocol",
-                            "the bridge answered with something other than a JSON object",
-                        ));
-                    };
-                    if m.get("id").and_then(Value::as_u64) != Some(id) {
-                        self.kill();
-                        return Err(RobotFault::new(
-                            "bridge_protocol",
-                            format!(
-                                "the bridge answered request {id} with id {}",
-                                m.get("id").cloned().unwrap_or(Value::Null)
-                            ),
+                            format!("the bridge wrote a line that is not JSON: {text:.200}"),
                         ));
                     }
-                    if m.get("ok").and_then(Value::as_bool) == Some(true) {
-                        return Ok(m);
-                    }
-                    let err = m.get("error");
-                    let field = |k: &str| {
-                        err.and_then(|e| e.get(k))
-                            .and_then(Value::as_str)
-                            .unwrap_or("")
-                            .to_string()
-                    };
-                    let code = field("code");
-                    return Err(RobotFault {
-                        code: if code.is_empty() {
-                            "bridge_protocol".into()
-                        } else {
-                            code
-                        },
-                        message: field("message"),
-                    });
-                }
-                Ok(Err(_)) | Err(RecvTimeoutError::Disconnected) => {
-                    return Err(self.exited(&format!("before answering `{op}`")));
-                }
-                Err(RecvTimeoutError::Timeout) => {
-                    self.note("timeout", json!({ "op": op, "id": id }));
+                };
+                self.note("response", value.clone());
+                let Value::Object(m) = value else {
                     self.kill();
                     return Err(RobotFault::new(
-                        "bridge_timeout",
+                        "bridge_protocol",
+                        "the bridge answered with something other than a JSON object",
+                    ));
+                };
+                if m.get("id").and_then(Value::as_u64) != Some(id) {
+                    self.kill();
+                    return Err(RobotFault::new(
+                        "bridge_protocol",
                         format!(
-                            "the bridge did not answer `{op}` within {:.1} s; it was killed",
-                            deadline.as_secs_f64()
+                            "the bridge answered request {id} with id {}",
+                            m.get("id").cloned().unwrap_or(Value::Null)
                         ),
                     ));
                 }
+                if m.get("ok").and_then(Value::as_bool) == Some(true) {
+                    return Ok(m);
+                }
+                let err = m.get("error");
+                let field = |k: &str| {
+                    err.and_then(|e| e.get(k))
+                        .and_then(Value::as_str)
+                        .unwrap_or("")
+                        .to_string()
+                };
+                let code = field("code");
+                Err(RobotFault {
+                    code: if code.is_empty() {
+                        "bridge_protocol".into()
+                    } else {
+                        code
+                    },
+                    message: field("message"),
+                })
+            }
+            Ok(Err(_)) | Err(RecvTimeoutError::Disconnected) => {
+                Err(self.exited(&format!("before answering `{op}`")))
+            }
+            Err(RecvTimeoutError::Timeout) => {
+                self.note("timeout", json!({ "op": op, "id": id }));
+                self.kill();
+                Err(RobotFault::new(
+                    "bridge_timeout",
+                    format!(
+                        "the bridge did not answer `{op}` within {:.1} s; it was stopped",
+                        deadline.as_secs_f64()
+                    ),
+                ))
             }
         }
     }
