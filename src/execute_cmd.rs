@@ -65,6 +65,10 @@ pub struct ExecuteCmd {
     /// task starts with a fresh fake robot, instead of ending the command.
     #[arg(long)]
     pub keep_going: bool,
+    /// With `--robot fake|spot`: write `DIR/execute-task-III.svg` per task, the last observed
+    /// state with every commanded body position beside where the robot was observed after it.
+    #[arg(long, value_name = "DIR")]
+    pub render: Option<std::path::PathBuf>,
     /// How to start the bridge (default: `python3 -m ivntr_bridge` with the repository's
     /// `bridge/` on PYTHONPATH).
     #[arg(long, value_name = "COMMAND")]
@@ -203,6 +207,11 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
         .map(|f| fault(f))
         .collect::<Result<Vec<_>, _>>()?;
     let bridged = matches!(cmd.robot, RobotArg::Fake | RobotArg::Spot);
+    if cmd.render.is_some() && !bridged {
+        return Err(Failure::user(
+            "--render draws a robot's commanded and observed poses: use --robot fake|spot (or `ivntr plan --render` for the simulator)",
+        ));
+    }
     if !faults.is_empty() && cmd.robot != RobotArg::Fake {
         return Err(Failure::user("--fault is for --robot fake"));
     }
@@ -382,6 +391,9 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
                 run.stopped = Some("the operator did not confirm the goal".into());
             }
             ex.close();
+            if let Some(dir) = &cmd.render {
+                render_tracks(&domain, dir, i, ex)?;
+            }
         }
         if !cmd.json {
             println!(
@@ -489,4 +501,42 @@ fn faulted(f: ivntr_planner::robot::RobotFault) -> Run {
         stopped: Some(f.to_string()),
         diverged: Vec::new(),
     }
+}
+
+/// `DIR/execute-task-III.svg`: the last observed state, each commanded body position beside
+/// the observed one, and the mean distance between them in the caption.
+fn render_tracks(
+    domain: &ivntr_compiler::ir::Domain,
+    dir: &std::path::Path,
+    index: usize,
+    ex: &mut RobotExecutor<'_>,
+) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::user(format!("cannot create `{}`: {e}", dir.display())))?;
+    let tracks: Vec<crate::render::TrackXy> = ex
+        .tracks
+        .iter()
+        .map(|t| {
+            (
+                [t.commanded[0], t.commanded[1]],
+                [t.observed[0], t.observed[1]],
+            )
+        })
+        .collect();
+    let off: Vec<f64> = tracks
+        .iter()
+        .map(|(c, o)| ((c[0] - o[0]).powi(2) + (c[1] - o[1]).powi(2)).sqrt())
+        .collect();
+    let mean = off.iter().sum::<f64>() / off.len().max(1) as f64;
+    let caption = format!(
+        "task {index}: {} walks, commanded (blue ×) and observed (orange •) body positions, {:.3} m apart on average",
+        tracks.len(),
+        mean
+    );
+    let state = ex.observe().map_err(|e| Failure::user(e.to_string()))?;
+    let path = dir.join(format!("execute-task-{index:03}.svg"));
+    crate::fail::write_atomic(
+        &path,
+        crate::render::svg_tracks(domain, &state, &caption, &tracks).as_bytes(),
+    )
 }

@@ -208,6 +208,16 @@ fn side_svg(domain: &Domain, state: &State, ty: usize, caption: &str) -> String 
 
 /// The SVG of one state, with `caption` under the drawing.
 pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
+    svg_tracks(domain, state, caption, &[])
+}
+
+/// A commanded body position and the one observed after it, `[x, y]` each.
+pub type TrackXy = ([f64; 2], [f64; 2]);
+
+/// The top view of `state` with the robot's walks over it: each commanded body position (a
+/// blue cross) joined to where the robot was observed afterwards (an orange dot), and the
+/// observed path. Side views ignore the tracks.
+pub fn svg_tracks(domain: &Domain, state: &State, caption: &str, tracks: &[TrackXy]) -> String {
     if let Some(ty) = domain.render.side {
         return side_svg(domain, state, ty, caption);
     }
@@ -218,7 +228,8 @@ pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
         .iter()
         .flatten()
         .copied()
-        .chain(drawn.iter().map(|d| [d.pose.x, d.pose.y]));
+        .chain(drawn.iter().map(|d| [d.pose.x, d.pose.y]))
+        .chain(tracks.iter().flat_map(|(c, o)| [*c, *o]));
     for p in pts {
         for k in 0..2 {
             lo[k] = lo[k].min(p[k]);
@@ -331,6 +342,36 @@ pub fn svg(domain: &Domain, state: &State, caption: &str) -> String {
             px(d.pose.x) + 9.0,
             py(d.pose.y) - 9.0,
             d.name
+        );
+    }
+    if tracks.len() > 1 {
+        let path: Vec<String> = tracks
+            .iter()
+            .map(|(_, o)| format!("{:.1},{:.1}", px(o[0]), py(o[1])))
+            .collect();
+        let _ = writeln!(
+            s,
+            r##"<polyline points="{}" fill="none" stroke="#e08a00" stroke-width="1" stroke-opacity="0.6"/>"##,
+            path.join(" ")
+        );
+    }
+    for (c, o) in tracks {
+        let (cx, cy) = (px(c[0]), py(c[1]));
+        let _ = writeln!(
+            s,
+            r##"<line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#1f5fbf" stroke-width="1.5"/><line x1="{:.1}" y1="{:.1}" x2="{:.1}" y2="{:.1}" stroke="#1f5fbf" stroke-width="1.5"/><line x1="{cx:.1}" y1="{cy:.1}" x2="{:.1}" y2="{:.1}" stroke="#555" stroke-width="1"/><circle cx="{:.1}" cy="{:.1}" r="3" fill="#e08a00"/>"##,
+            cx - 5.0,
+            cy - 5.0,
+            cx + 5.0,
+            cy + 5.0,
+            cx - 5.0,
+            cy + 5.0,
+            cx + 5.0,
+            cy - 5.0,
+            px(o[0]),
+            py(o[1]),
+            px(o[0]),
+            py(o[1]),
         );
     }
     svg_close(s, h, caption)

@@ -148,6 +148,15 @@ fn the_fake_robot_executes_closed_loop_and_returns_the_lease() {
     // Same seed, same run.
     let (again, _) = ivntr(&args, &d.join("record2.jsonl"), "");
     assert_eq!(again.stdout, out.stdout);
+    // `--render`: commanded against observed body positions, one drawing per task.
+    let views = d.join("views");
+    let mut with_render = args.to_vec();
+    with_render.extend_from_slice(&["--task", "0", "--render", views.to_str().unwrap()]);
+    let (out, _) = ivntr(&with_render, &d.join("record3.jsonl"), "");
+    assert!(out.status.success());
+    let svg = std::fs::read_to_string(views.join("execute-task-000.svg")).unwrap();
+    assert!(svg.contains("walks, commanded"), "{svg}");
+    assert!(svg.contains("<polyline"));
     let _ = std::fs::remove_dir_all(&d);
 }
 

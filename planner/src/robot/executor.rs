@@ -70,6 +70,20 @@ pub struct RobotExecutor<'d> {
     faulted: bool,
     /// Commands sent (not counting dry ones).
     pub sent: usize,
+    /// Every walk: where the body was sent and where it was observed after the action.
+    pub tracks: Vec<Track>,
+}
+
+/// One walk of the body: the commanded pose and the pose observed after the action (the same
+/// in a dry run), map frame.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track {
+    /// The action, `Controller(a, b)`.
+    pub action: String,
+    /// Where `navigate` sent the body.
+    pub commanded: [f64; 7],
+    /// Where the robot reported its body afterwards.
+    pub observed: [f64; 7],
 }
 
 impl<'d> RobotExecutor<'d> {
@@ -103,6 +117,7 @@ impl<'d> RobotExecutor<'d> {
             options,
             faulted: false,
             sent: 0,
+            tracks: Vec::new(),
         };
         let seen = ex.observe_robot()?;
         ex.merge(&seen);
@@ -432,10 +447,23 @@ impl Executor for RobotExecutor<'_> {
                 return Err(ExecError::Robot(e));
             }
         };
+        let commanded = commands
+            .iter()
+            .filter(|c| c.get("skill").and_then(Value::as_str) == Some("navigate"))
+            .filter_map(|c| c.get("pose").and_then(super::wire::pose))
+            .last();
+        let body_at = self.offset(self.me, self.robot.body);
         if !self.options.live {
             self.bridge
                 .note("dry_run", json!({ "action": what, "commands": commands }));
             self.state = predicted.state;
+            if let Some(c) = commanded {
+                self.tracks.push(Track {
+                    action: what,
+                    commanded: c,
+                    observed: Self::read7(&self.state, body_at),
+                });
+            }
             return Ok(Executed { applied: true });
         }
         let moves = self.robot.skills[a.controller].iter().any(Skill::moves);
@@ -464,6 +492,13 @@ impl Executor for RobotExecutor<'_> {
         let before = std::mem::replace(&mut self.state, predicted_state);
         let seen = self.observe_robot().map_err(ExecError::Robot)?;
         self.merge(&seen);
+        if let Some(c) = commanded {
+            self.tracks.push(Track {
+                action: what,
+                commanded: c,
+                observed: seen.body,
+            });
+        }
         // A grasp that did not take leaves its object as it was, not where the prediction
         // carried it (in the hand).
         for skill in &self.robot.skills[a.controller] {

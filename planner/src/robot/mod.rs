@@ -15,5 +15,5 @@ pub mod safety;
 pub mod wire;
 
 pub use bridge::{Bridge, BridgeCommand};
-pub use executor::{Confirm, ConfirmMode, RobotExecutor, RobotOptions};
+pub use executor::{Confirm, ConfirmMode, RobotExecutor, RobotOptions, Track};
 pub use wire::RobotFault;
