@@ -31,8 +31,10 @@ pub struct Executed {
 }
 
 /// Why executing stopped: the simulator failed, or the robot side faulted (e-stop, lost
-/// lease or connection, a command refused by the safety limits or the operator). A fault is
-/// never retried: execution stops, and the robot side has already been brought to a safe stop.
+/// lease or connection, the operator declining). A fault is never retried: execution stops,
+/// and the robot side has already been brought to a safe stop. The one exception is a command
+/// the safety limits refused before anything was sent (`robot::wire::REFUSED`): the robot has
+/// not moved, and the closed loop may plan again.
 #[derive(Debug, thiserror::Error)]
 pub enum ExecError {
     /// A step failed to simulate.

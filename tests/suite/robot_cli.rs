@@ -318,6 +318,62 @@ fn a_failed_grasp_is_replanned_in_closed_loop_and_fails_open_loop() {
 }
 
 #[test]
+fn a_walk_outside_the_map_is_refused_and_never_sent() {
+    if !python_available() {
+        return;
+    }
+    let d = dir("region");
+    let t = tasks(&d, 1);
+    // A map of one small square far from every task: every walk is outside it.
+    let spec = d.join("cm.ivn");
+    let text = ivntr_domains::find("climb-measure")
+        .unwrap()
+        .source
+        .to_string()
+        + "\nconst NOWHERE = [100, 100, 101, 100, 101, 101, 100, 101]\n";
+    std::fs::write(&spec, text).unwrap();
+    let robot = d.join("cm.robot");
+    std::fs::write(
+        &robot,
+        ivntr_domains::find("climb-measure")
+            .unwrap()
+            .robot
+            .unwrap()
+            .replace("regions: [HULL_A, HULL_B]", "regions: [NOWHERE]"),
+    )
+    .unwrap();
+    let record = d.join("record.jsonl");
+    let (out, _) = ivntr(
+        &[
+            "execute",
+            spec.to_str().unwrap(),
+            "--tasks",
+            &t,
+            "--robot",
+            "fake",
+            "--live",
+            "--replans",
+            "2",
+        ],
+        &record,
+        "",
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("unsafe") && err.contains("outside the map"),
+        "{err}"
+    );
+    let n: Vec<String> = names(&calls(&record))
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    assert!(!n.contains(&"command".to_string()), "{n:?}");
+    assert!(n.contains(&"return_lease".to_string()), "{n:?}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
 fn declining_an_action_stops_before_it_moves() {
     if !python_available() {
         return;

@@ -449,9 +449,9 @@ impl Executor for RobotExecutor<'_> {
         };
         let commanded = commands
             .iter()
+            .rev()
             .filter(|c| c.get("skill").and_then(Value::as_str) == Some("navigate"))
-            .filter_map(|c| c.get("pose").and_then(super::wire::pose))
-            .last();
+            .find_map(|c| c.get("pose").and_then(super::wire::pose));
         let body_at = self.offset(self.me, self.robot.body);
         if !self.options.live {
             self.bridge
