@@ -19,6 +19,10 @@ pub struct CheckCmd {
     /// preconditions disagree with what its controller does (exit 1 when one does).
     #[arg(long)]
     pub dynamics: bool,
+    /// Also check this robot file against the spec (by default the bundled domain's, or SPEC
+    /// with the extension `.robot` when it exists).
+    #[arg(long, value_name = "FILE")]
+    pub robot_file: Option<std::path::PathBuf>,
     /// With --dynamics: train and test tasks to draw (each).
     #[arg(long, default_value_t = 10, requires = "dynamics")]
     pub tasks: u64,
@@ -148,6 +152,20 @@ pub fn check(cmd: &CheckCmd) -> Result<(), Failure> {
                     if warnings == 1 { "" } else { "s" },
                     elapsed.as_secs_f64() * 1e3
                 );
+            }
+            // The robot file beside the spec (or the bundled one), checked against it.
+            if let Some(rsrc) = load::robot_source(spec, cmd.robot_file.as_deref())? {
+                let (_, robot) = load::robot(spec, cmd.robot_file.as_deref(), &d)?;
+                if !json {
+                    println!(
+                        "ok: robot {} ({}) — {} controllers mapped to {} skills, {} map regions",
+                        robot.name,
+                        rsrc.file,
+                        robot.skills.len(),
+                        robot.skills.iter().map(Vec::len).sum::<usize>(),
+                        robot.safety.regions.len()
+                    );
+                }
             }
             let Some(r) = report else { return Ok(()) };
             if !json {

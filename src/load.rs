@@ -131,44 +131,43 @@ pub fn domain_quiet_warnings(src: &Source) -> Result<Domain, Failure> {
     Ok(d)
 }
 
-/// The robot file for SPEC: `--robot-file` when given; else the bundled domain's own; else the
-/// spec's path with the extension `.robot`. Compiled against `domain`; errors are rendered.
+/// The robot file for SPEC, if there is one: `file` when given; else the bundled domain's own;
+/// else the spec's path with the extension `.robot`, when that file exists.
+pub fn robot_source(spec: &str, file: Option<&Path>) -> Result<Option<Source>, Failure> {
+    if let Some(p) = file {
+        return Ok(Some(Source {
+            file: p.display().to_string(),
+            text: read_text(p)?,
+        }));
+    }
+    if let Some(b) = ivntr_domains::find(spec).filter(|_| !Path::new(spec).is_file()) {
+        return Ok(b.robot.map(|text| Source {
+            file: format!("robots/{}.robot", b.name),
+            text: text.to_string(),
+        }));
+    }
+    let p = Path::new(spec).with_extension("robot");
+    if !p.is_file() {
+        return Ok(None);
+    }
+    Ok(Some(Source {
+        file: p.display().to_string(),
+        text: read_text(&p)?,
+    }))
+}
+
+/// The robot file for SPEC ([`robot_source`]), compiled against `domain`; a missing file and
+/// errors are failures (rendered), warnings are printed.
 pub fn robot(
     spec: &str,
     file: Option<&Path>,
     domain: &Domain,
 ) -> Result<(Source, ivntr_compiler::robot::Robot), Failure> {
-    let src = match file {
-        Some(p) => Source {
-            file: p.display().to_string(),
-            text: read_text(p)?,
-        },
-        None => match ivntr_domains::find(spec).filter(|_| !Path::new(spec).is_file()) {
-            Some(b) => match b.robot {
-                Some(text) => Source {
-                    file: format!("robots/{}.robot", b.name),
-                    text: text.to_string(),
-                },
-                None => {
-                    return Err(Failure::user(format!(
-                        "the bundled domain `{spec}` has no robot file; give one with --robot-file"
-                    )));
-                }
-            },
-            None => {
-                let p = Path::new(spec).with_extension("robot");
-                if !p.is_file() {
-                    return Err(Failure::user(format!(
-                        "no robot file: `{}` does not exist; give one with --robot-file (docs/robot.md)",
-                        p.display()
-                    )));
-                }
-                Source {
-                    file: p.display().to_string(),
-                    text: read_text(&p)?,
-                }
-            }
-        },
+    let Some(src) = robot_source(spec, file)? else {
+        return Err(Failure::user(format!(
+            "`{spec}` has no robot file (`{}` does not exist); give one with --robot-file (docs/robot.md)",
+            Path::new(spec).with_extension("robot").display()
+        )));
     };
     let compiled = ivntr_compiler::robot::compile_robot(&src.text, domain);
     let (errors, warnings): (Vec<_>, Vec<_>) =

@@ -491,5 +491,18 @@ fn a_bad_robot_file_is_reported_with_its_code() {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("robot::unmapped_controller"), "{err}");
+    // `ivntr check` checks the robot file too: the bundled one, or the one given.
+    let ok = super::support::run_ok(&["check", "climb-measure"]);
+    assert!(
+        String::from_utf8_lossy(&ok.stdout).contains("ok: robot spot (robots/climb-measure.robot)")
+    );
+    let bad = super::support::run(&[
+        "check",
+        "climb-measure",
+        "--robot-file",
+        p.to_str().unwrap(),
+    ]);
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("robot::unmapped_controller"));
     let _ = std::fs::remove_dir_all(&d);
 }
