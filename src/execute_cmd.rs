@@ -279,7 +279,11 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
         None => (0..tasks.len()).collect(),
     };
     let mut approach = cmd.args.approach(&src, &domain)?;
-    let settings = cmd.args.settings(&domain, cmd.seed)?;
+    let mut settings = cmd.args.settings(&domain, cmd.seed)?;
+    // Plans for a robot keep its body inside the map: its safety check would refuse the rest.
+    if let Some(r) = &robot {
+        settings.stay_in = ivntr_planner::robot::safety::StayIn::of(r);
+    }
     let mut runs: Vec<(usize, Run)> = Vec::new();
     for &i in &chosen {
         let task = &tasks[i];

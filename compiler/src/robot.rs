@@ -620,14 +620,7 @@ impl Checker<'_> {
             return None;
         }
         let mut pts: Vec<[f64; 2]> = c.chunks_exact(2).map(|p| [p[0], p[1]]).collect();
-        let n = pts.len() as f64;
-        let cx = pts.iter().map(|p| p[0]).sum::<f64>() / n;
-        let cy = pts.iter().map(|p| p[1]).sum::<f64>() / n;
-        pts.sort_by(|a, b| {
-            (a[1] - cy)
-                .atan2(a[0] - cx)
-                .total_cmp(&(b[1] - cy).atan2(b[0] - cx))
-        });
+        counter_clockwise(&mut pts);
         Some(pts)
     }
 
@@ -819,6 +812,19 @@ impl Checker<'_> {
 
 fn identity() -> Value {
     Value::Pose3([0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+}
+
+/// Sorts the corners of a convex polygon counter-clockwise about their centre, whatever order
+/// a spec's constant lists them in.
+pub(crate) fn counter_clockwise(pts: &mut [[f64; 2]]) {
+    let n = pts.len() as f64;
+    let cx = pts.iter().map(|p| p[0]).sum::<f64>() / n;
+    let cy = pts.iter().map(|p| p[1]).sum::<f64>() / n;
+    pts.sort_by(|a, b| {
+        (a[1] - cy)
+            .atan2(a[0] - cx)
+            .total_cmp(&(b[1] - cy).atan2(b[0] - cx))
+    });
 }
 
 /// Whether `p` lies at least `margin` inside the convex polygon `corners` (counter-clockwise).

@@ -63,6 +63,8 @@ pub struct Refiner<'a, 'd> {
     pub failures: std::collections::BTreeMap<(String, String), u64>,
     /// Object names, to name steps in `failures`.
     pub names: Vec<String>,
+    /// Where a robot's body may stand (planning for a robot), checked after every step.
+    pub stay_in: Option<crate::robot::safety::StayIn>,
 }
 
 /// The expected atoms after each step: `N_1 … N_T`, regressed from the goal.
@@ -155,6 +157,12 @@ impl Refiner<'_, '_> {
                             "guard false".into()
                         } else if r.state.data == state.data {
                             "state unchanged".into()
+                        } else if self
+                            .stay_in
+                            .as_ref()
+                            .is_some_and(|k| !k.allows(state, &r.state))
+                        {
+                            "the body would stand outside the robot's map".into()
                         } else if !self.expected_hold(task, &expected[cur], &r.state)? {
                             "expected atoms do not hold".into()
                         } else {

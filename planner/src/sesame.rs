@@ -57,6 +57,9 @@ pub struct Settings {
     pub seed: u64,
     /// Where skeletons come from.
     pub task_planner: TaskPlanner,
+    /// On a robot: where its body may stand; refinement refuses steps that leave it
+    /// (`None` in the simulator, which does not check the map).
+    pub stay_in: Option<crate::robot::safety::StayIn>,
 }
 
 impl Settings {
@@ -76,6 +79,7 @@ impl Settings {
                 heuristic: HeuristicKind::LmCut,
                 algorithm: Algorithm::Astar,
             },
+            stay_in: None,
         }
     }
 }
@@ -226,6 +230,7 @@ pub fn plan(
         max_samples: settings.max_samples,
         failures: Default::default(),
         names: task.init.objects.names.clone(),
+        stay_in: settings.stay_in.clone(),
     };
     let objects = &task.init.objects;
     // A skeleton's share of samples in round r: `samples_per_step` per step, times 4^r.

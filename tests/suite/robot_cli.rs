@@ -318,7 +318,7 @@ fn a_failed_grasp_is_replanned_in_closed_loop_and_fails_open_loop() {
 }
 
 #[test]
-fn a_walk_outside_the_map_is_refused_and_never_sent() {
+fn a_walk_outside_the_map_is_never_planned_nor_sent() {
     if !python_available() {
         return;
     }
@@ -343,8 +343,8 @@ fn a_walk_outside_the_map_is_refused_and_never_sent() {
     )
     .unwrap();
     let record = d.join("record.jsonl");
-    let (out, _) = ivntr(
-        &[
+    let run = |extra: &[&str]| {
+        let mut args = vec![
             "execute",
             spec.to_str().unwrap(),
             "--tasks",
@@ -352,24 +352,43 @@ fn a_walk_outside_the_map_is_refused_and_never_sent() {
             "--robot",
             "fake",
             "--live",
-            "--replans",
-            "2",
-        ],
-        &record,
-        "",
-    );
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success());
-    assert!(
-        err.contains("unsafe") && err.contains("outside the map"),
-        "{err}"
-    );
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let (out, _) = ivntr(&args, &record, "");
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        serde_json::from_slice::<Value>(&out.stdout).unwrap()
+    };
+    // Refinement knows the robot's map: no plan walks out of it, so there is no plan at all.
+    for extra in [&[][..], &["--open-loop"][..]] {
+        let v = run(extra);
+        assert_eq!(v["solved"], 0, "{v}");
+        assert!(
+            v["tasks"][0]["stopped"]
+                .as_str()
+                .unwrap()
+                .contains("no plan"),
+            "{v}"
+        );
+    }
     let n: Vec<String> = names(&calls(&record))
         .iter()
         .map(|s| s.to_string())
         .collect();
     assert!(!n.contains(&"command".to_string()), "{n:?}");
     assert!(n.contains(&"return_lease".to_string()), "{n:?}");
+    // The simulator does not check the map: the same spec plans there.
+    let (sim, _) = ivntr(
+        &["execute", spec.to_str().unwrap(), "--tasks", &t, "--json"],
+        &d.join("sim.jsonl"),
+        "",
+    );
+    let sim: Value = serde_json::from_slice(&sim.stdout).unwrap();
+    assert_eq!(sim["solved"], 1, "{sim}");
     let _ = std::fs::remove_dir_all(&d);
 }
 

@@ -168,13 +168,7 @@ impl Lowerer<'_> {
         for (p, xy) in pts.iter_mut().zip(c.chunks_exact(2)) {
             *p = [xy[0], xy[1]];
         }
-        let cx = pts.iter().map(|p| p[0]).sum::<f64>() / 4.0;
-        let cy = pts.iter().map(|p| p[1]).sum::<f64>() / 4.0;
-        pts.sort_by(|a, b| {
-            (a[1] - cy)
-                .atan2(a[0] - cx)
-                .total_cmp(&(b[1] - cy).atan2(b[0] - cx))
-        });
+        crate::robot::counter_clockwise(&mut pts);
         Some(pts)
     }
 }

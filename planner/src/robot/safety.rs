@@ -3,7 +3,9 @@
 //! no command is given less time than the speed limits need or more than the timeout allows.
 
 use super::wire::RobotFault;
-use ivntr_compiler::robot::{Safety, inside};
+use ivntr_compiler::robot::{Robot, Safety, inside};
+use ivntr_compiler::state::State;
+use ivntr_compiler::types::TypeId;
 use ivntr_compiler::value::Value;
 use nalgebra::{Isometry3, Quaternion, Translation3, UnitQuaternion};
 
@@ -105,4 +107,48 @@ fn as7(p: &[f64]) -> [f64; 7] {
     let mut out = [0.0; 7];
     out.copy_from_slice(&p[..7]);
     out
+}
+
+/// Where a robot's body may stand, as refinement checks it: a step that moves the body out of
+/// every region fails like a false guard, so the plans made for a robot are ones its safety
+/// check will let through. (The simulator does not check the map, and neither do samplers,
+/// learned or not: without this a plan can stand the robot outside the room.)
+#[derive(Clone, Debug, PartialEq)]
+pub struct StayIn {
+    /// The robot's type.
+    pub robot_type: TypeId,
+    /// Offset of its body pose within its block.
+    pub body: usize,
+    /// The allowed regions, corners counter-clockwise.
+    pub regions: Vec<Vec<[f64; 2]>>,
+    /// How far inside a region the body's centre must stay.
+    pub margin: f64,
+}
+
+impl StayIn {
+    /// The body constraint of `robot`; `None` when its file names no region.
+    pub fn of(robot: &Robot) -> Option<StayIn> {
+        (!robot.safety.regions.is_empty()).then(|| StayIn {
+            robot_type: robot.robot_type,
+            body: robot.body,
+            regions: robot.safety.regions.clone(),
+            margin: robot.safety.margin,
+        })
+    }
+
+    /// Whether the step from `before` to `after` keeps every robot's body where it may stand:
+    /// a body the step did not move passes (a robot may start outside).
+    pub fn allows(&self, before: &State, after: &State) -> bool {
+        (0..after.objects.names.len())
+            .filter(|&o| after.objects.types[o] == self.robot_type)
+            .all(|o| {
+                let at = after.objects.offsets[o] + self.body;
+                let moved = after.data[at..at + 2] != before.data[at..at + 2];
+                !moved
+                    || self
+                        .regions
+                        .iter()
+                        .any(|r| inside(r, [after.data[at], after.data[at + 1]], self.margin))
+            })
+    }
 }

@@ -5,9 +5,12 @@ use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::taskgen::generate_one;
 use ivntr_planner::execute::execution_rng;
 use ivntr_planner::executor::{
-    Drift, DriftingExecutor, Executor, SimExecutor, closed_loop, open_loop,
+    Drift, DriftingExecutor, ExecError, Executor, SimExecutor, closed_loop, open_loop,
 };
 use ivntr_planner::refine::Action;
+use ivntr_planner::robot::RobotFault;
+use ivntr_planner::robot::wire::REFUSED;
+use ivntr_planner::sesame::PlanError;
 use ivntr_planner::{OracleSampler, Settings, SpecAbstraction};
 
 /// A robot walks onto a mark (Go) and finishes there (Finish needs it within `tol`).
@@ -185,4 +188,64 @@ fn a_divergence_at_the_last_action_is_replanned() {
     assert!(!run.reached);
     assert_eq!((run.replans, run.steps), (2, 3), "{run:?}");
     assert_eq!(run.diverged, ["-At(robot0, mark0)"]);
+}
+
+/// A robot whose safety check refuses the first `n` actions before anything moves.
+struct Refusing<'d> {
+    sim: SimExecutor<'d>,
+    n: usize,
+    refused: usize,
+}
+
+impl Executor for Refusing<'_> {
+    fn observe(&mut self) -> Result<ivntr_compiler::state::State, ExecError> {
+        self.sim.observe()
+    }
+    fn execute(&mut self, a: &Action) -> Result<ivntr_planner::executor::Executed, ExecError> {
+        if self.refused < self.n {
+            self.refused += 1;
+            return Err(ExecError::Robot(RobotFault::new(
+                REFUSED,
+                "the body target is outside the map",
+            )));
+        }
+        self.sim.execute(a)
+    }
+}
+
+#[test]
+fn a_refused_action_is_planned_again_and_a_fault_is_not() {
+    let d = walk(0.1);
+    let task = generate_one(&d, Dist::Test, 0, 0).unwrap();
+    let run = |ex: &mut dyn Executor, replans| {
+        closed_loop(
+            &d,
+            &mut SpecAbstraction::new(&d),
+            &SpecAbstraction::oracle_operators(&d),
+            &mut OracleSampler::new(&d),
+            ex,
+            &task,
+            &Settings::from_domain(&d, 0),
+            replans,
+        )
+    };
+    let sim = || SimExecutor::new(&d, task.init.clone(), execution_rng(0, 0));
+    // Refused twice: nothing moved, so the loop plans again and then reaches the goal.
+    let mut ex = Refusing {
+        sim: sim(),
+        n: 2,
+        refused: 0,
+    };
+    let done = run(&mut ex, 3).unwrap();
+    assert!(done.reached && done.replans == 2, "{done:?}");
+    // Refused more often than the budget allows: the refusal is the error.
+    let mut ex = Refusing {
+        sim: sim(),
+        n: 10,
+        refused: 0,
+    };
+    match run(&mut ex, 3) {
+        Err(PlanError::Robot(f)) => assert_eq!(f.code, REFUSED),
+        other => panic!("{other:?}"),
+    }
 }
