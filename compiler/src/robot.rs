@@ -289,6 +289,7 @@ impl Checker<'_> {
         let safety = self.safety(&f.safety);
         let (robot_type, body, hand, gripper, held) = observed?;
         let skills = self.skills(f, robot_type);
+        self.observed_enough(f, hand, gripper);
         Some(Robot {
             name: f.name.name.clone(),
             robot_type,
@@ -299,6 +300,29 @@ impl Checker<'_> {
             safety,
             skills,
         })
+    }
+
+    /// A skill that moves the hand or the gripper needs the robot to report it: the closed loop
+    /// would otherwise compare a prediction with nothing.
+    fn observed_enough(&mut self, f: &ast::RobotFile, hand: Option<usize>, gripper: Option<usize>) {
+        for line in &f.skills {
+            for s in &line.skills {
+                let needs = match s.name.name.as_str() {
+                    "move_hand" | "stow" | "grasp" if hand.is_none() => "hand",
+                    "gripper" if gripper.is_none() => "gripper",
+                    _ => continue,
+                };
+                self.error(
+                    codes::OBSERVE,
+                    format!(
+                        "`{}` needs the robot to report its {needs}: add `{needs}: TYPE.FEATURE` to `observe`",
+                        s.name.name
+                    ),
+                    s.name.span,
+                    "not observed",
+                );
+            }
+        }
     }
 
     /// The observe block: body (required), hand, gripper on one robot type; `held` a feature.

@@ -95,6 +95,26 @@ fn bundled_robot_files_compile_clean_and_map_every_controller() {
 }
 
 #[test]
+fn a_hand_skill_needs_an_observed_hand() {
+    let domain = ivntr_domains::compile_bundled("climb-measure").unwrap();
+    let text = ivntr_domains::find("climb-measure")
+        .unwrap()
+        .robot
+        .unwrap()
+        .replace("hand: robot.hand, ", "");
+    let out = compile_robot(&text, &domain);
+    assert!(out.robot.is_none());
+    let found: Vec<&str> = out.diagnostics.iter().map(|d| d.message.as_str()).collect();
+    assert!(
+        found
+            .iter()
+            .any(|m| m.contains("`move_hand` needs the robot to report its hand")),
+        "{found:?}"
+    );
+    assert!(out.diagnostics.iter().all(|d| d.code == codes::OBSERVE));
+}
+
+#[test]
 fn map_regions_contain_points_by_margin() {
     use ivntr_compiler::robot::inside;
     let square = [[0.0, 0.0], [8.0, 0.0], [8.0, 8.0], [0.0, 8.0]];

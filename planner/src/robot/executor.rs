@@ -258,7 +258,7 @@ impl<'d> RobotExecutor<'d> {
                 Skill::MoveHand { .. } | Skill::Stow { .. } => {
                     let (Some(at), Some(from)) = (hand_at, hand) else {
                         return Err(RobotFault::new(
-                            "unsafe",
+                            "robot_file",
                             format!(
                                 "`{}` needs the robot file to observe the hand",
                                 skill.name()
@@ -275,7 +275,7 @@ impl<'d> RobotExecutor<'d> {
                 Skill::Gripper { .. } => {
                     let Some(g) = self.robot.gripper else {
                         return Err(RobotFault::new(
-                            "unsafe",
+                            "robot_file",
                             "`gripper` needs the robot file to observe the gripper",
                         ));
                     };
@@ -287,7 +287,7 @@ impl<'d> RobotExecutor<'d> {
                     let o = object(o);
                     let (Some(at), Some(h)) = (self.object_pose(next, o), hand_at) else {
                         return Err(RobotFault::new(
-                            "unsafe",
+                            "robot_file",
                             "`grasp` needs an object pose and an observed hand",
                         ));
                     };
@@ -299,7 +299,10 @@ impl<'d> RobotExecutor<'d> {
                 Skill::Release { object: o, .. } => {
                     let o = object(o);
                     let Some(at) = self.object_pose(next, o) else {
-                        return Err(RobotFault::new("unsafe", "`release` needs an object pose"));
+                        return Err(RobotFault::new(
+                            "robot_file",
+                            "`release` needs an object pose",
+                        ));
                     };
                     // Only what is held is released: a controller that moves and puts down
                     // "if holding" maps to a release that may have nothing to do.

@@ -12,8 +12,8 @@ pub const PROTOCOL: &str = "ivntr.bridge/1";
 pub const REFUSED: &str = "unsafe";
 
 /// Why the robot side stopped: a code (the bridge's, or one of this side's: `bridge_start`,
-/// `bridge_exited`, `bridge_timeout`, `bridge_protocol`, `unsafe`, `declined`) and words for a
-/// person.
+/// `bridge_exited`, `bridge_timeout`, `bridge_protocol`, `unsafe`, `declined`, `robot_file`)
+/// and words for a person.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RobotFault {
     /// A stable code (`docs/robot.md` § Errors).
