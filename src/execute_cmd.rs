@@ -352,8 +352,16 @@ pub fn execute_cmd(cmd: &ExecuteCmd) -> Result<(), Failure> {
             (_, None) => unreachable!("a bridged robot has its robot file"),
         };
         let run = if cmd.open_loop {
+            // Planned from what the executor observes at the start: a robot's body is where it
+            // is, not where the tasks file says (the same state in the simulator).
+            let start = ivntr_compiler::state::Task {
+                init: executor
+                    .observe()
+                    .map_err(|e| Failure::user(format!("task {i}: {e}")))?,
+                goal: task.goal.clone(),
+            };
             let (planned, _) = approach
-                .solve(task, &settings, i as u64)
+                .solve(&start, &settings, i as u64)
                 .map_err(|e| crate::planning::plan_failure(&src, e))?;
             if planned.outcome == ivntr_planner::Outcome::Solved {
                 match open_loop(&domain, executor.as_mut(), &task.goal, &planned.actions) {
