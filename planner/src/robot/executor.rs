@@ -179,11 +179,6 @@ impl<'d> RobotExecutor<'d> {
         p
     }
 
-    /// The first `pose3` feature of object `o`, as an offset into the state.
-    fn object_pose(&self, state: &State, o: usize) -> Option<usize> {
-        first_pose(self.domain, state, o)
-    }
-
     /// Overwrites the robot's own features, the held flags and the poses of objects the robot
     /// put down with what it reports. A held object keeps the pose the domain gives it: how a
     /// carried object sits is the spec's model, not something the robot measures.
@@ -285,7 +280,7 @@ impl<'d> RobotExecutor<'d> {
                 }
                 Skill::Grasp { object: o, .. } => {
                     let o = object(o);
-                    let (Some(at), Some(h)) = (self.object_pose(next, o), hand_at) else {
+                    let (Some(at), Some(h)) = (first_pose(self.domain, next, o), hand_at) else {
                         return Err(RobotFault::new(
                             "robot_file",
                             "`grasp` needs an object pose and an observed hand",
@@ -298,7 +293,7 @@ impl<'d> RobotExecutor<'d> {
                 }
                 Skill::Release { object: o, .. } => {
                     let o = object(o);
-                    let Some(at) = self.object_pose(next, o) else {
+                    let Some(at) = first_pose(self.domain, next, o) else {
                         return Err(RobotFault::new(
                             "robot_file",
                             "`release` needs an object pose",
