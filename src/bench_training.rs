@@ -62,7 +62,8 @@ pub fn bench_training(steps: usize, repeats: usize) -> Result<(), Failure> {
             binding: vec![0; group.len()],
             types: group,
         };
-        let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
+        let data = GroupData::new(&d, &t, &group, &SearchConfig::default())
+            .map_err(|e| Failure::user(format!("training data: {e}")))?;
         let p = d
             .pred_id(pred)
             .ok_or_else(|| Failure::user(format!("the Satellites spec has no `{pred}`")))?;
@@ -135,5 +136,74 @@ pub fn bench_training(steps: usize, repeats: usize) -> Result<(), Failure> {
         }
     }
     println!("(samples = L_one and L_zero rows through forward and backward; ms/step per network)");
+    bench_point_encoder(steps, repeats)
+}
+
+/// The point-cloud encoder on Engrave's (block) group: pretraining steps and the embedding
+/// pass, in points per second.
+fn bench_point_encoder(steps: usize, repeats: usize) -> Result<(), Failure> {
+    use ivntr_learner::pairs::{Normaliser, Pairs};
+    use ivntr_learner::pointnet::{PretrainConfig, pretrain, probe_heads};
+    let src = crate::load::source("engrave")?;
+    let d = crate::load::domain_quiet_warnings(&src)?;
+    let demos = ivntr_planner::demos::oracle_demos(&d, 20, 0)
+        .map_err(|e| Failure::user(e.to_string()))?
+        .into_demos();
+    let t = Transitions::from_demos(&demos, 0);
+    let group = Group {
+        types: vec![d.type_id("block").unwrap_or(0)],
+        binding: vec![0],
+    };
+    let train = Pairs::build(&d, &group, &t, &t.train);
+    let norm = Normaliser::fit(&train);
+    let heads = probe_heads(&train, &ivntr_learner::search::allowed_rows(&d, &t, &group));
+    let cfg = PretrainConfig {
+        steps,
+        ..PretrainConfig::default()
+    };
+    let shape = train.clouds;
+    let heads_used = heads.iter().filter(|h| !h.one.is_empty()).count();
+    let per_step =
+        heads_used * (2 * cfg.batch_one + 2 * cfg.batch_zero) * shape.sets * shape.points;
+    println!(
+        "Point encoder: Engrave (block) group, {} pairs, {} heads, {} points a set, median of {repeats}",
+        train.len(),
+        heads_used,
+        shape.points
+    );
+    println!("{:<34} {:>12} {:>14}", "stage", "wall (s)", "points/s");
+    let mut walls = Vec::new();
+    let mut encoder = None;
+    for _ in 0..repeats.max(1) {
+        let start = Instant::now();
+        encoder = Some(
+            pretrain(&train, &norm, &heads, 0, &cfg)
+                .map_err(|e| Failure::user(format!("training failed: {e}")))?,
+        );
+        walls.push(start.elapsed().as_secs_f64());
+    }
+    let wall = median(walls);
+    println!(
+        "  {:<32} {wall:>12.3} {:>14.0}",
+        format!("pretraining, {steps} steps"),
+        (per_step * steps) as f64 / wall
+    );
+    let encoder = encoder.expect("at least one repeat");
+    let mut walls = Vec::new();
+    for _ in 0..repeats.max(1) {
+        let start = Instant::now();
+        encoder
+            .embed_pairs(&train)
+            .map_err(|e| Failure::user(format!("embedding failed: {e}")))?;
+        walls.push(start.elapsed().as_secs_f64());
+    }
+    let wall = median(walls);
+    let points = 2 * train.len() * shape.sets * shape.points;
+    println!(
+        "  {:<32} {wall:>12.3} {:>14.0}",
+        "embedding every pair",
+        points as f64 / wall
+    );
+    println!("(pretraining: forward and backward through the point MLP; embedding: forward only)");
     Ok(())
 }

@@ -267,8 +267,6 @@ pub fn invent_cmd(cmd: &InventCmd) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     crate::output::check_replaceable(output, crate::output::Kind::Pool, args.force)?;
-    // Before the demonstrations are read: Engrave's take 18 s and 3.7 GB to load.
-    ivntr_learner::pool::unsupported(&domain).map_err(|e| Failure::user(e.to_string()))?;
     let (parsed, bytes) = read_demos(&domain, demos, args.max_demos)?;
     let cfg = invent_config(&domain, args)?;
     let mut checkpoint = crate::checkpoint::Checkpoint::open(

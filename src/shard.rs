@@ -59,7 +59,6 @@ pub fn invent_shard(cmd: &InventCmd, shard: Shard) -> Result<(), Failure> {
     let src = load::source(&cmd.spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     check_replaceable(output, Kind::Shard, args.force)?;
-    ivntr_learner::pool::unsupported(&domain).map_err(|e| Failure::user(e.to_string()))?;
     let (parsed, bytes) = read_demos(&domain, &cmd.demos, args.max_demos)?;
     let cfg = invent_config(&domain, args)?;
     let key = checkpoint_key(&src.text, &bytes, &cfg);

@@ -214,5 +214,6 @@ pub fn train(ex: &Examples, cfg: &TrainConfig, seed: u64) -> Result<Option<Class
         normaliser,
         layers,
         val_loss,
+        clouds: None,
     }))
 }

@@ -34,6 +34,10 @@ pub struct Classifier {
     pub layers: Vec<(Tensor, Tensor)>,
     /// Best validation loss seen during training (the weights are that epoch's).
     pub val_loss: f32,
+    /// The point-cloud encoder its inputs go through first, for a group whose types carry
+    /// clouds ([`crate::pointnet`]); `normaliser` and `layers` then read its output. Shared by
+    /// the group's classifiers.
+    pub clouds: Option<std::sync::Arc<crate::pointnet::PointEncoder>>,
 }
 
 /// The MLP on rows `x` of shape `[.., n, d]` with layers whose leading dimensions match.
@@ -56,9 +60,12 @@ pub(crate) fn mlp(
 }
 
 impl Classifier {
-    /// Input width.
+    /// Input width (of the raw inputs, when a point-cloud encoder comes first).
     pub fn width(&self) -> usize {
-        self.normaliser.shift.len()
+        match &self.clouds {
+            Some(e) => e.width(),
+            None => self.normaliser.shift.len(),
+        }
     }
 
     /// Hidden width.
@@ -68,7 +75,15 @@ impl Classifier {
 
     /// Logits of rows of [`Classifier::width`] floats.
     pub fn logits(&self, rows: &[f32]) -> Result<Vec<f32>, Error> {
-        let d = self.width();
+        let embedded;
+        let rows = match &self.clouds {
+            Some(e) => {
+                embedded = e.embed(rows)?;
+                embedded.as_slice()
+            }
+            None => rows,
+        };
+        let d = self.normaliser.shift.len();
         if rows.is_empty() || d == 0 {
             return Ok(Vec::new());
         }

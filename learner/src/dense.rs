@@ -29,7 +29,7 @@ use rand::{RngExt, SeedableRng};
 /// `C (m×n) = A (m×k) · B (k×n) + beta · C`, each matrix a slice with its row and column
 /// strides (a transpose is the same slice with the strides swapped).
 #[allow(clippy::too_many_arguments)]
-fn gemm(
+pub(crate) fn gemm(
     m: usize,
     k: usize,
     n: usize,
@@ -166,6 +166,24 @@ fn forward(p: &Params, sizes: &[usize; 4], x: &[f32], r: usize, f: &mut Forward)
     }
 }
 
+/// One AdamW update of parameters `theta` with gradient `g`, moments `m` and `v`, at step `t`
+/// (from 1): candle's formulas and defaults, β = (0.9, 0.999), ε = 10⁻⁸, weight decay 0.01,
+/// decoupled.
+pub(crate) fn adamw(theta: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], t: i32, lr: f64) {
+    let (b1, b2, eps, wd) = (0.9f64, 0.999f64, 1e-8f64, 0.01f64);
+    let scale_m = (1.0 / (1.0 - b1.powi(t))) as f32;
+    let scale_v = (1.0 / (1.0 - b2.powi(t))) as f32;
+    let decay = (1.0 - lr * wd) as f32;
+    let (lr, b1, b2, eps) = (lr as f32, b1 as f32, b2 as f32, eps as f32);
+    for (((t, &g), m), v) in theta.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
+        *m = b1 * *m + (1.0 - b1) * g;
+        *v = b2 * *v + (1.0 - b2) * g * g;
+        let m_hat = *m * scale_m;
+        let v_hat = *v * scale_v;
+        *t = *t * decay - lr * (m_hat / (v_hat.sqrt() + eps));
+    }
+}
+
 /// Gradient buffers and AdamW state of one network.
 struct Adam {
     grad: Params,
@@ -184,23 +202,12 @@ impl Adam {
         }
     }
 
-    /// One AdamW step (candle's formulas and defaults: β = (0.9, 0.999), ε = 10⁻⁸, weight
-    /// decay 0.01, decoupled).
+    /// One AdamW step ([`adamw`]).
     fn step(&mut self, p: &mut Params, lr: f64) {
-        let (b1, b2, eps, wd) = (0.9f64, 0.999f64, 1e-8f64, 0.01f64);
         self.t += 1;
-        let scale_m = (1.0 / (1.0 - b1.powi(self.t))) as f32;
-        let scale_v = (1.0 / (1.0 - b2.powi(self.t))) as f32;
-        let decay = (1.0 - lr * wd) as f32;
-        let (lr, b1, b2, eps) = (lr as f32, b1 as f32, b2 as f32, eps as f32);
+        let t = self.t;
         let update = |theta: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32]| {
-            for (((t, &g), m), v) in theta.iter_mut().zip(g).zip(m.iter_mut()).zip(v.iter_mut()) {
-                *m = b1 * *m + (1.0 - b1) * g;
-                *v = b2 * *v + (1.0 - b2) * g * g;
-                let m_hat = *m * scale_m;
-                let v_hat = *v * scale_v;
-                *t = *t * decay - lr * (m_hat / (v_hat.sqrt() + eps));
-            }
+            adamw(theta, g, m, v, t, lr)
         };
         for l in 0..3 {
             update(
@@ -400,6 +407,7 @@ pub fn train_one(
         normaliser: norm.clone(),
         layers: to_layers(&kept, &sizes)?,
         val_loss,
+        clouds: None,
     })
 }
 

@@ -82,6 +82,7 @@ fn inequality(normaliser: Normaliser, j: usize, t: f32) -> Result<Classifier, Er
         normaliser,
         layers,
         val_loss: 0.0,
+        clouds: None,
     })
 }
 

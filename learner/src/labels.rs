@@ -145,6 +145,8 @@ pub struct Encoder {
     poses: crate::poses::PoseLayout,
     /// The domain's id features ([`crate::ids`]).
     ids: crate::ids::IdLayout,
+    /// The domain's cloud features ([`crate::clouds`]).
+    clouds: crate::clouds::CloudLayout,
     /// Whether the differences' absolute values follow them (switched off by
     /// [`crate::ablation::Ablation::AbsDifferences`]).
     abs_differences: bool,
@@ -158,7 +160,12 @@ impl Encoder {
 
     /// The encoder of a group, with the encodings `input` keeps.
     pub fn with_input(domain: &Domain, group: &Group, input: crate::ablation::Input) -> Self {
-        let widths: Vec<usize> = group.types.iter().map(|&t| domain.types[t].width).collect();
+        let clouds = crate::clouds::CloudLayout::new(domain);
+        let widths: Vec<usize> = group
+            .types
+            .iter()
+            .map(|&t| clouds.flat_width(t, domain.types[t].width))
+            .collect();
         let mut differences = Vec::new();
         if let [t1, t2] = group.types.as_slice() {
             let (a, b) = (&domain.types[*t1], &domain.types[*t2]);
@@ -169,7 +176,10 @@ impl Encoder {
                     && g.observed
                     && !matches!(
                         f.kind,
-                        FeatureKind::Pose3 | FeatureKind::Pose2 | FeatureKind::Id
+                        FeatureKind::Pose3
+                            | FeatureKind::Pose2
+                            | FeatureKind::Id
+                            | FeatureKind::Cloud(_)
                     )
                 {
                     let n = f.kind.width();
@@ -183,12 +193,32 @@ impl Encoder {
             differences,
             poses: crate::poses::PoseLayout::new(domain),
             ids: crate::ids::IdLayout::new(domain),
+            clouds,
             abs_differences: input.abs_differences,
         }
     }
 
     /// Input width.
     pub fn width(&self) -> usize {
+        self.cloud_shape().width()
+    }
+
+    /// Where the input's point sets lie ([`crate::clouds`]); no set for a group whose types
+    /// have no observed cloud.
+    pub fn cloud_shape(&self) -> crate::clouds::CloudShape {
+        let sets: usize = self.types.iter().map(|&t| self.clouds.sets(t)).sum();
+        let points = if sets == 0 { 0 } else { crate::clouds::POINTS };
+        let channels = if sets == 0 { 0 } else { self.clouds.channels() };
+        let flat = self.width_without_points();
+        crate::clouds::CloudShape {
+            flat,
+            sets,
+            points,
+            channels,
+        }
+    }
+
+    fn width_without_points(&self) -> usize {
         let unary: usize = self.types.iter().map(|&t| self.poses.unary_width(t)).sum();
         let pair = match self.types.as_slice() {
             [a, b] => self.poses.pair_width(*a, *b) + self.ids.pair_width(*a, *b),
@@ -200,10 +230,12 @@ impl Encoder {
 
     /// Appends the input of `grounding` in `state` to `out`: the objects' flat features (ids
     /// read as 0), their pose orientations, then for a binary group the shared features'
-    /// differences and their absolute values, the relative poses and the id equalities.
+    /// differences and their absolute values, the relative poses and the id equalities; last,
+    /// each object's point sets ([`crate::clouds`]; cloud features leave the flat part as
+    /// centroids).
     pub fn encode(&self, state: &State, grounding: &[ObjId], out: &mut Vec<f32>) {
         for (&o, &t) in grounding.iter().zip(&self.types) {
-            self.ids.flat(t, state.object(o), out);
+            self.clouds.object(&self.ids, t, state.object(o), out);
         }
         for (&o, &t) in grounding.iter().zip(&self.types) {
             self.poses.unary(t, state.object(o), out);
@@ -222,6 +254,9 @@ impl Encoder {
             }
             self.poses.pair(self.types[0], a, self.types[1], b, out);
             self.ids.pair(self.types[0], a, self.types[1], b, out);
+        }
+        for (&o, &t) in grounding.iter().zip(&self.types) {
+            self.clouds.points(t, state.object(o), out);
         }
     }
 }

@@ -46,6 +46,8 @@ pub struct Pairs {
     /// Whether the pair's input changes over the step. An unchanged input gives the same
     /// prediction before and after, so its L_zero term is zero for every classifier.
     pub changed: Vec<bool>,
+    /// Where the inputs' point sets lie ([`crate::clouds`]); none for most groups.
+    pub clouds: crate::clouds::CloudShape,
 }
 
 impl Pairs {
@@ -65,6 +67,7 @@ impl Pairs {
         let encoder = Encoder::with_input(domain, group, input);
         let mut p = Pairs {
             width: encoder.width(),
+            clouds: encoder.cloud_shape(),
             ..Default::default()
         };
         for &i in chosen {
@@ -106,6 +109,20 @@ impl Pairs {
     pub fn is_empty(&self) -> bool {
         self.kind.is_empty()
     }
+
+    /// These pairs without their inputs: everything but `before` and `after`.
+    pub fn clone_labels(&self) -> Pairs {
+        Pairs {
+            width: self.width,
+            before: Vec::new(),
+            after: Vec::new(),
+            controller: self.controller.clone(),
+            transition: self.transition.clone(),
+            kind: self.kind.clone(),
+            changed: self.changed.clone(),
+            clouds: self.clouds,
+        }
+    }
 }
 
 /// Min-max statistics of classifier inputs: `x ↦ (x − shift) / scale`.
@@ -122,12 +139,40 @@ pub struct Normaliser {
 }
 
 impl Normaliser {
-    /// Statistics over every row, before and after, of the training pairs.
+    /// Statistics over every row, before and after, of the training pairs; a point set's
+    /// columns share one shift and scale per channel ([`Normaliser::tie`]).
     pub fn fit(pairs: &Pairs) -> Self {
-        Self::of_rows(
-            pairs.width,
-            [pairs.before.as_slice(), pairs.after.as_slice()],
-        )
+        let blocks = [pairs.before.as_slice(), pairs.after.as_slice()];
+        let mut n = Self::of_rows(pairs.width, blocks);
+        n.tie(&pairs.clouds, pairs.width, blocks);
+        n
+    }
+
+    /// Gives every point of every point set in `shape` the same statistics per channel: the
+    /// range over all of them in `blocks` (rows of width `d`). A point's index carries no
+    /// meaning, and the point network that reads them is the same for every point.
+    pub fn tie(&mut self, shape: &crate::clouds::CloudShape, d: usize, blocks: [&[f32]; 2]) {
+        let c = shape.channels;
+        if shape.is_empty() || c == 0 || d == 0 {
+            return;
+        }
+        let (mut lo, mut hi) = (vec![f32::INFINITY; c], vec![f32::NEG_INFINITY; c]);
+        for rows in blocks {
+            for r in rows.chunks_exact(d) {
+                for p in r[shape.flat..].chunks_exact(c) {
+                    for (ch, &x) in p.iter().enumerate() {
+                        lo[ch] = lo[ch].min(x);
+                        hi[ch] = hi[ch].max(x);
+                    }
+                }
+            }
+        }
+        for i in shape.flat..d {
+            let ch = (i - shape.flat) % c;
+            let (l, h) = (lo[ch], hi[ch]);
+            self.shift[i] = if l.is_finite() { l } else { 0.0 };
+            self.scale[i] = if h - l > 1e-9 { h - l } else { 1.0 };
+        }
     }
 
     /// Statistics over rows of width `d`, taken from each slice in `blocks`.
@@ -195,6 +240,7 @@ impl Pairs {
         let d = self.width;
         let mut p = Pairs {
             width: d,
+            clouds: self.clouds,
             ..Default::default()
         };
         for &i in indices {

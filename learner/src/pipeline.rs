@@ -266,7 +266,6 @@ pub fn run_seed(
     settings: &SeedSettings,
     io: SeedIo<'_>,
 ) -> Result<SeedOutcome, SeedError> {
-    crate::pool::unsupported(domain).map_err(SeedError::Training)?;
     let mut sec = StageSeconds::default();
     let start = Instant::now();
     let train_tasks =

@@ -347,7 +347,7 @@ pub fn search_one(
     } else {
         &cfg.unary
     };
-    let data = GroupData::new(domain, t, group, scfg);
+    let data = GroupData::new(domain, t, group, scfg)?;
     let scfg = &scfg.for_group(data.allowed.iter().filter(|&&a| a).count());
     let found = search_group(&data, scfg, &|p| progress(gi, group, p))?;
     let report = GroupReport {
@@ -375,7 +375,11 @@ pub fn search_one(
         .map(|c| Accepted {
             guidance: c.guidance.iter().sum(),
             vector: c.vector,
-            classifier: c.classifier,
+            // The search trained on embedded inputs; the pool's classifiers read raw ones.
+            classifier: Classifier {
+                clouds: data.clouds.clone(),
+                ..c.classifier
+            },
         })
         .collect();
     Ok(GroupResult { report, accepted })
@@ -392,27 +396,6 @@ pub fn invent(
     invent_with(domain, t, cfg, progress, &mut NoStore)
 }
 
-/// Why invention cannot take `domain`, if it cannot: an observed point-cloud feature has no
-/// network encoder yet (a PointNet, Engrave's issue), and fed raw, 3072 floats per cloud into
-/// every group's MLP, it would cost hours and learn nothing an author should rely on. Said
-/// before any demonstration is drawn, not after.
-pub fn unsupported(domain: &Domain) -> Result<(), Error> {
-    for ty in &domain.types {
-        if let Some(f) = ty
-            .features
-            .iter()
-            .find(|f| f.observed && matches!(f.kind, ivntr_compiler::types::FeatureKind::Cloud(_)))
-        {
-            return Err(Error::Msg(format!(
-                "the learner cannot read point clouds yet (`{}.{}` is a {:?}): its point-cloud \
-                 encoders are not built; the oracle plans this domain (`ivntr eval {} --dist test`)",
-                ty.name, f.name, f.kind, domain.name
-            )));
-        }
-    }
-    Ok(())
-}
-
 /// [`invent`], taking finished groups from `store` and handing it each group it searches. The
 /// pool is the same bytes whether a group was searched now or loaded.
 pub fn invent_with(
@@ -422,7 +405,6 @@ pub fn invent_with(
     progress: &(dyn Fn(usize, &Group, SearchProgress) + Sync),
     store: &mut dyn GroupStore,
 ) -> Result<Pool, Error> {
-    unsupported(domain)?;
     let mut results = Vec::new();
     for (gi, group) in groups_of(domain, t, cfg).into_iter().enumerate() {
         let result = match store.load(gi, &group) {

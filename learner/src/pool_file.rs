@@ -6,7 +6,7 @@
 //! Tensor names: `B{k}.shift`, `B{k}.scale` (the normaliser, `[width]`), and per layer `l`
 //! `B{k}.l{l}.weight` (`[in, out]`) and `B{k}.l{l}.bias` (`[out]`), f32 little-endian.
 
-use crate::classifier::Error;
+use crate::classifier::{Classifier, Error};
 use crate::format_error::{Artifact, Entry, FormatError, parse};
 use crate::group::Group;
 use crate::labels::{Effect, EffectVector, Encoder};
@@ -166,7 +166,7 @@ pub fn weights(pool: &Pool) -> Result<Vec<u8>, Error> {
     let mut named = Named::default();
     for (k, b) in pool.bases.iter().enumerate() {
         let c = &b.classifier;
-        named.push_network(&format!("B{}", k + 1), &c.layers, &c.normaliser)?;
+        named.push_classifier(&format!("B{}", k + 1), c)?;
     }
     named.serialize()
 }
@@ -298,7 +298,8 @@ pub fn decode(
                 b.ablations.names()
             )));
         }
-        let width = Encoder::with_input(domain, &group, input).width();
+        let shape = Encoder::with_input(domain, &group, input).cloud_shape();
+        let width = shape.width();
         if b.input_width != width {
             return Err(entry.err(format!(
                 "input_width {} does not match the spec's feature layout ({width})",
@@ -306,7 +307,8 @@ pub fn decode(
             )));
         }
         let mut classifier =
-            weights.classifier(&format!("B{}", k + 1), width, b.hidden, b.val_loss as f32)?;
+            weights.classifier_of(&format!("B{}", k + 1), shape, b.hidden, b.val_loss as f32)?;
+        share_encoder(&mut classifier, pool.bases.iter().map(|b| &b.classifier));
         classifier.activation = b.activation;
         classifier.normaliser.clamp = input.clamp;
         pool.bases.push(Base {
@@ -432,7 +434,7 @@ pub fn encode_group(domain: &Domain, r: &GroupResult) -> Result<(String, Vec<u8>
     let mut candidates = Vec::new();
     for (k, a) in r.accepted.iter().enumerate() {
         let c = &a.classifier;
-        named.push_network(&format!("C{}", k + 1), &c.layers, &c.normaliser)?;
+        named.push_classifier(&format!("C{}", k + 1), c)?;
         candidates.push(CheckpointCandidate {
             effects: effects(domain, &a.vector),
             guidance: a.guidance,
@@ -468,6 +470,22 @@ pub fn encode_group(domain: &Domain, r: &GroupResult) -> Result<(String, Vec<u8>
     Ok((text, named.serialize()?))
 }
 
+/// Gives `c` the point encoder of an earlier base that computes the same embeddings, so that
+/// the bases of a group share one (and its cache, [`crate::pointnet`]) as they did when
+/// invented.
+fn share_encoder<'a>(c: &mut Classifier, earlier: impl IntoIterator<Item = &'a Classifier>) {
+    let Some(mine) = &c.clouds else {
+        return;
+    };
+    if let Some(theirs) = earlier
+        .into_iter()
+        .filter_map(|b| b.clouds.as_ref())
+        .find(|e| e.same_as(mine))
+    {
+        c.clouds = Some(theirs.clone());
+    }
+}
+
 /// Reads a group checkpoint written by [`encode_group`].
 pub fn decode_group(domain: &Domain, text: &str, bytes: &[u8]) -> Result<GroupResult, FormatError> {
     let file = "group checkpoint";
@@ -490,14 +508,14 @@ pub fn decode_group(domain: &Domain, text: &str, bytes: &[u8]) -> Result<GroupRe
     let w = Loaded::parse(bytes, "group checkpoint weights")?;
     // The checkpoint's key binds it to the invention settings, the input encoding among them;
     // here the width need only be one an encoding of the group has.
-    let widths: Vec<usize> = [true, false]
+    let shapes: Vec<crate::clouds::CloudShape> = [true, false]
         .into_iter()
         .map(|abs_differences| {
             let input = crate::ablation::Input {
                 abs_differences,
                 clamp: true,
             };
-            Encoder::with_input(domain, &group, input).width()
+            Encoder::with_input(domain, &group, input).cloud_shape()
         })
         .collect();
     let accepted = g
@@ -506,22 +524,26 @@ pub fn decode_group(domain: &Domain, text: &str, bytes: &[u8]) -> Result<GroupRe
         .enumerate()
         .map(|(k, c)| {
             let ce = Entry::new(file, format!("candidate {}", k + 1));
-            let width = c.input_width;
-            if !widths.contains(&width) {
+            let Some(&shape) = shapes.iter().find(|s| s.width() == c.input_width) else {
                 return Err(ce.err("input_width does not match the spec's feature layout"));
-            }
+            };
             Ok(Accepted {
                 vector: effect_vector(domain, &c.effects, &ce, "effects")?,
                 guidance: c.guidance,
-                classifier: w.classifier(
+                classifier: w.classifier_of(
                     &format!("C{}", k + 1),
-                    width,
+                    shape,
                     c.hidden,
                     f32::from_bits(c.val_loss_bits),
                 )?,
             })
         })
-        .collect::<Result<Vec<_>, FormatError>>()?;
+        .collect::<Result<Vec<Accepted>, FormatError>>()?;
+    let mut accepted = accepted;
+    for k in 1..accepted.len() {
+        let (done, rest) = accepted.split_at_mut(k);
+        share_encoder(&mut rest[0].classifier, done.iter().map(|a| &a.classifier));
+    }
     Ok(GroupResult {
         report: GroupReport {
             group,

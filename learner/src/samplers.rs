@@ -78,6 +78,8 @@ pub struct InputLayout {
     pub poses: PoseLayout,
     /// Id features ([`crate::ids`]).
     pub ids: IdLayout,
+    /// Cloud features ([`crate::clouds`]): a sampler reads each cloud's centroid.
+    pub clouds: crate::clouds::CloudLayout,
 }
 
 impl InputLayout {
@@ -86,17 +88,21 @@ impl InputLayout {
         InputLayout {
             poses: PoseLayout::new(domain),
             ids: IdLayout::new(domain),
+            clouds: crate::clouds::CloudLayout::new(domain),
         }
     }
 }
 
-/// The sampler's input: the flat features of the step's objects (ids read as 0), concatenated,
+/// The sampler's input: the flat features of the step's objects (ids read as 0, clouds as
+/// their centroids), concatenated,
 /// then each object's pose orientations, and for every pair of them in argument order their
 /// relative poses ([`crate::poses`]) and id equalities ([`crate::ids`]).
 pub fn input(layout: &InputLayout, state: &State, objects: &[ObjId], out: &mut Vec<f32>) {
     let ty = |o: ObjId| state.objects.types[o as usize];
     for &o in objects {
-        layout.ids.flat(ty(o), state.object(o), out);
+        layout
+            .clouds
+            .object(&layout.ids, ty(o), state.object(o), out);
     }
     for &o in objects {
         layout.poses.unary(ty(o), state.object(o), out);
@@ -113,7 +119,10 @@ pub fn input(layout: &InputLayout, state: &State, objects: &[ObjId], out: &mut V
 /// The width of [`input`] for objects of `types`.
 pub fn input_width(domain: &Domain, types: &[TypeId]) -> usize {
     let layout = InputLayout::new(domain);
-    let raw: usize = types.iter().map(|&t| domain.types[t].width).sum();
+    let raw: usize = types
+        .iter()
+        .map(|&t| layout.clouds.flat_width(t, domain.types[t].width))
+        .sum();
     let unary: usize = types.iter().map(|&t| layout.poses.unary_width(t)).sum();
     let mut pairs = 0;
     for (i, &a) in types.iter().enumerate() {

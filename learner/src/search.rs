@@ -146,6 +146,10 @@ pub struct GroupData {
     pub twins: Vec<bool>,
     /// Per row, the features of the group's types its steps change, as `(type, float)`.
     pub changes: Vec<BTreeSet<(usize, usize)>>,
+    /// The point-cloud encoder that `train` and `val` were embedded by, for a group whose
+    /// types carry clouds ([`crate::pointnet`]); every classifier of the group reads raw
+    /// inputs through it.
+    pub clouds: Option<std::sync::Arc<crate::pointnet::PointEncoder>>,
 }
 
 impl GroupData {
@@ -159,8 +163,14 @@ impl GroupData {
         train_parallel(&self.train, &self.val, &self.normaliser, jobs, cfg, threads)
     }
 
-    /// Builds the pairs of `group` over the split transitions.
-    pub fn new(domain: &Domain, t: &Transitions, group: &Group, cfg: &SearchConfig) -> Self {
+    /// Builds the pairs of `group` over the split transitions (and, for a group whose types
+    /// carry clouds, trains its point-cloud encoder and embeds them).
+    pub fn new(
+        domain: &Domain,
+        t: &Transitions,
+        group: &Group,
+        cfg: &SearchConfig,
+    ) -> Result<Self, Error> {
         let train = Pairs::build_with(domain, group, t, &t.train, cfg.input);
         let full = Pairs::build_with(domain, group, t, &t.val, cfg.input);
         let mut keep: Vec<usize> = Vec::new();
@@ -183,18 +193,58 @@ impl GroupData {
         keep.extend_from_slice(&rest[..cap]);
         keep.sort_unstable();
         let val = full.subset(&keep);
-        GroupData {
+        drop(full);
+        let allowed = allowed_rows(domain, t, group);
+        let (train, val, clouds) = if train.clouds.is_empty() {
+            (train, val, None)
+        } else {
+            let (train, val, e) = embed_clouds(group, train, val, &allowed, cfg)?;
+            (train, val, Some(std::sync::Arc::new(e)))
+        };
+        Ok(GroupData {
             group: group.clone(),
             normaliser: Normaliser::fit(&train).with_input(cfg.input),
-            allowed: allowed_rows(domain, t, group),
+            allowed,
             changes: changed_features(domain, t, group),
             twins: (0..domain.controllers.len())
                 .map(|c| group.twin_positions(domain, c).is_some())
                 .collect(),
             train,
             val,
-        }
+            clouds,
+        })
     }
+}
+
+/// The point-cloud encoder of a group ([`crate::pointnet::pretrain`], one head per
+/// single-entry vector of an allowed row, with a probe's labels) and the group's pairs
+/// embedded by it.
+fn embed_clouds(
+    group: &Group,
+    train: Pairs,
+    val: Pairs,
+    allowed: &[bool],
+    cfg: &SearchConfig,
+) -> Result<(Pairs, Pairs, crate::pointnet::PointEncoder), Error> {
+    let heads = crate::pointnet::probe_heads(&train, allowed);
+    // The group's own stream: its types and bindings folded into the run's seed.
+    let seed = group
+        .types
+        .iter()
+        .chain(&group.binding)
+        .fold(cfg.seed ^ 0x00C1_0D5E_ED00, |h, &x| {
+            h.rotate_left(13) ^ (x as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        });
+    let norm = Normaliser::fit(&train).with_input(cfg.input);
+    let e = crate::pointnet::pretrain(
+        &train,
+        &norm,
+        &heads,
+        seed,
+        &crate::pointnet::PretrainConfig::default(),
+    )?;
+    let (t, v) = (e.embed_pairs(&train)?, e.embed_pairs(&val)?);
+    Ok((t, v, e))
 }
 
 /// Whether a step changed an observed float of an object of type `ty`: what the learner may

@@ -46,6 +46,16 @@ impl Named {
         Ok(())
     }
 
+    /// A classifier: its network under `prefix` and, when it reads clouds, its point-cloud
+    /// encoder under `{prefix}.pn` (the point MLP's layers, and the raw inputs' normaliser).
+    pub fn push_classifier(&mut self, prefix: &str, c: &Classifier) -> Result<(), Error> {
+        self.push_network(prefix, &c.layers, &c.normaliser)?;
+        if let Some(e) = &c.clouds {
+            self.push_network(&format!("{prefix}.pn"), &e.layers()?, &e.normaliser)?;
+        }
+        Ok(())
+    }
+
     /// The safetensors bytes, names sorted.
     pub fn serialize(mut self) -> Result<Vec<u8>, Error> {
         self.0.sort_by(|a, b| a.0.cmp(&b.0));
@@ -318,7 +328,54 @@ impl<'f> Loaded<'f> {
             normaliser,
             layers,
             val_loss,
+            clouds: None,
         })
+    }
+}
+
+impl Loaded<'_> {
+    /// A classifier under `prefix` whose raw inputs have the point sets of `shape`: with none,
+    /// [`Loaded::classifier`] of `shape.width()`; with some, its point-cloud encoder from
+    /// `{prefix}.pn` in front of a classifier of the encoder's output width.
+    pub fn classifier_of(
+        &self,
+        prefix: &str,
+        shape: crate::clouds::CloudShape,
+        hidden: usize,
+        val_loss: f32,
+    ) -> Result<Classifier, WeightsError> {
+        use crate::pointnet::{POINT_FEATURES, POINT_HIDDEN, PointEncoder};
+        if shape.is_empty() {
+            return self.classifier(prefix, shape.width(), hidden, val_loss);
+        }
+        let pn = format!("{prefix}.pn");
+        let sizes = [shape.channels, POINT_HIDDEN, POINT_FEATURES];
+        let layers = (0..2)
+            .map(|l| {
+                Ok((
+                    self.take(&format!("{pn}.l{l}.weight"), &[sizes[l], sizes[l + 1]])?,
+                    self.take(&format!("{pn}.l{l}.bias"), &[sizes[l + 1]])?,
+                ))
+            })
+            .collect::<Result<Vec<_>, WeightsError>>()?;
+        let shift = self.vector(&format!("{pn}.shift"), shape.width())?;
+        let scale = self.vector(&format!("{pn}.scale"), shape.width())?;
+        if scale.contains(&0.0) {
+            return Err(WeightsError::ZeroScale {
+                file: self.file.to_string(),
+                name: format!("{pn}.scale"),
+            });
+        }
+        let normaliser = Normaliser {
+            shift,
+            scale,
+            clamp: true,
+        };
+        let encoder =
+            PointEncoder::from_layers(shape, normaliser, &layers).map_err(self.candle(&pn))?;
+        let mut c = self.classifier(prefix, encoder.out_width(), hidden, val_loss)?;
+        c.clouds = Some(std::sync::Arc::new(encoder));
+        Ok(c)
     }
 }
 

@@ -309,6 +309,7 @@ pub fn train_stack(
                 normaliser: norm.clone(),
                 layers,
                 val_loss,
+                clouds: None,
             })
         })
         .collect()

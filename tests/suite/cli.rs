@@ -29,10 +29,10 @@ fn check_passes_on_bundled_domains() {
     }
 }
 
-/// Engrave's point clouds have no network encoder yet: `run` says so (before it draws any
-/// demonstration: `learner::pool::unsupported`), and `eval` plans the domain with its oracle.
+/// Engrave's blocks are point clouds: `eval` plans the domain with its oracle (the learner's
+/// point-cloud classifiers are tested in the learner's suite, `clouds`).
 #[test]
-fn engrave_plans_with_its_oracle_and_the_learner_refuses_its_clouds_at_once() {
+fn engrave_plans_with_its_oracle() {
     let out = ivntr(&[
         "eval", "engrave", "--dist", "test", "-n", "3", "--seed", "5",
     ]);
@@ -41,21 +41,6 @@ fn engrave_plans_with_its_oracle_and_the_learner_refuses_its_clouds_at_once() {
         text(&out.stdout).contains("3/3 solved"),
         "{}",
         text(&out.stdout)
-    );
-    let dir = tmp("engrave");
-    let out = ivntr(&[
-        "run",
-        "engrave",
-        "--seeds",
-        "0..1",
-        "-o",
-        dir.join("r").to_str().unwrap(),
-    ]);
-    assert_ne!(out.status.code(), Some(0));
-    assert!(
-        text(&out.stderr).contains("cannot read point clouds yet (`block.pcd`"),
-        "{}",
-        text(&out.stderr)
     );
 }
 

@@ -12,7 +12,8 @@ use ivntr_learner::transitions::Transitions;
 
 fn learn(d: &Domain, t: &Transitions, group: Group, pred: &str) -> f64 {
     let v = oracle_vector(d, d.pred_id(pred).unwrap());
-    let data = GroupData::new(d, t, &group, &SearchConfig::default());
+    let data =
+        GroupData::new(d, t, &group, &SearchConfig::default()).expect("the group's data builds");
     let job = Job {
         train: Labels::new(&data.train, &v),
         val: Labels::new(&data.val, &v),
@@ -105,7 +106,8 @@ fn training_is_deterministic_per_seed_and_independent_of_the_stack() {
         types: vec![d.type_id("satellite").unwrap()],
         binding: vec![0],
     };
-    let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
+    let data =
+        GroupData::new(&d, &t, &group, &SearchConfig::default()).expect("the group's data builds");
     let job = |pred: &str, seed: u64| {
         let v = oracle_vector(&d, d.pred_id(pred).unwrap());
         Job {

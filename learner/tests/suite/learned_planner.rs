@@ -66,7 +66,8 @@ fn solves_train_tasks(d: ivntr_compiler::ir::Domain) {
             types,
         };
         let v = oracle_vector(&d, d.pred_id(pred).unwrap());
-        let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
+        let data = GroupData::new(&d, &t, &group, &SearchConfig::default())
+            .expect("the group's data builds");
         let job = Job {
             train: Labels::new(&data.train, &v),
             val: Labels::new(&data.val, &v),

@@ -7,6 +7,7 @@ mod common;
 mod ablations;
 mod advice;
 mod classifiers;
+mod clouds;
 mod consistency;
 mod feasibility;
 mod formats;

@@ -42,7 +42,8 @@ fn best_validation_weights_are_kept() {
     // A vector the data cannot support, so training overfits and the validation loss moves.
     let mut v = oracle_vector(&d, d.pred_id("HasCamera").unwrap());
     v[0] = Effect::Add;
-    let data = GroupData::new(&d, &t, &group, &SearchConfig::default());
+    let data =
+        GroupData::new(&d, &t, &group, &SearchConfig::default()).expect("the group's data builds");
     let job = || Job {
         train: Labels::new(&data.train, &v),
         val: Labels::new(&data.val, &v),

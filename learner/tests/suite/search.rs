@@ -21,7 +21,7 @@ fn satellites_unary_predicates_are_invented() {
             binding: vec![0],
         };
         let cfg = SearchConfig::default();
-        let data = GroupData::new(&d, &t, &group, &cfg);
+        let data = GroupData::new(&d, &t, &group, &cfg).expect("the group's data builds");
         let allowed = &data.allowed;
         eprintln!(
             "{ty}: rows allowed {:?}",
@@ -148,7 +148,7 @@ fn climb_measure_hand_sees_is_induced_by_probing_one_entry() {
     let seed = 1;
     let (t, group) = robot_target(&d, 300, seed);
     let cfg = ivntr_learner::pool::InventConfig::new(seed, 2).binary;
-    let data = GroupData::new(&d, &t, &group, &cfg);
+    let data = GroupData::new(&d, &t, &group, &cfg).expect("the group's data builds");
     let induced = induced_vectors(&data, &cfg).unwrap();
     let want = oracle_vector(&d, d.pred_id("HandSees").unwrap());
     let negated: Vec<Effect> = want
@@ -189,7 +189,7 @@ fn climb_transport_reachable_is_induced_by_a_conjunction_of_probes() {
         conjunctions: true,
         ..ivntr_learner::pool::InventConfig::new(0, 2).binary
     };
-    let data = GroupData::new(&d, &t, &group, &cfg);
+    let data = GroupData::new(&d, &t, &group, &cfg).expect("the group's data builds");
     let induced = induced_vectors(&data, &cfg).unwrap();
     let want = ivntr_learner::labels::oracle_vector(&d, d.pred_id("Reachable").unwrap());
     assert_eq!(want.iter().filter(|e| e.adds() || e.deletes()).count(), 5);
@@ -215,7 +215,7 @@ fn a_binary_groups_budget_grows_with_its_rows() {
     let d = domain("climb-measure");
     let (t, group) = robot_target(&d, 20, 0);
     let cfg = ivntr_learner::pool::InventConfig::new(0, 1).binary;
-    let data = GroupData::new(&d, &t, &group, &cfg);
+    let data = GroupData::new(&d, &t, &group, &cfg).expect("the group's data builds");
     let rows = data.allowed.iter().filter(|&&a| a).count();
     assert_eq!(
         rows, 9,

@@ -1,0 +1,110 @@
+//! Point-cloud classifiers (Engrave): a group whose types carry clouds gets a PointNet encoder,
+//! trained once on the group's single-entry probes; a classifier on its features recovers a
+//! predicate that only the clouds show, deterministically, and survives a round trip through
+//! the weights file.
+
+use crate::common::{agreement, demos, domain};
+use ivntr_learner::classifier::Classifier;
+use ivntr_learner::group::Group;
+use ivntr_learner::labels::{Labels, oracle_vector};
+use ivntr_learner::search::{GroupData, SearchConfig};
+use ivntr_learner::training::{Job, TrainConfig, train_parallel};
+use ivntr_learner::transitions::Transitions;
+
+/// A classifier of `pred`'s true effect vector on `group`'s data, reading raw inputs.
+fn learn(data: &GroupData, v: &ivntr_learner::labels::EffectVector) -> Classifier {
+    let job = Job {
+        train: Labels::new(&data.train, v),
+        val: Labels::new(&data.val, v),
+        seed: 0,
+    };
+    assert!(!job.train.one.is_empty());
+    let c = train_parallel(
+        &data.train,
+        &data.val,
+        &data.normaliser,
+        &[job],
+        &TrainConfig::default(),
+        1,
+    )
+    .unwrap()
+    .remove(0);
+    Classifier {
+        clouds: data.clouds.clone(),
+        ..c
+    }
+}
+
+/// FaceUp is an `unobserved` flag: the network sees only which way the clouds' points and
+/// normals look. A block's dent (the bottom of an engraved pair) likewise.
+#[test]
+fn engrave_face_up_is_recovered_from_the_clouds_alone() {
+    let d = domain("engrave");
+    let t = Transitions::from_demos(&demos(&d, 30), 0);
+    let block = d.type_id("block").unwrap();
+    let group = Group {
+        types: vec![block],
+        binding: vec![0],
+    };
+    let start = std::time::Instant::now();
+    let data = GroupData::new(&d, &t, &group, &SearchConfig::default()).unwrap();
+    eprintln!(
+        "encoder trained, {} + {} pairs embedded in {:.1} s",
+        data.train.len(),
+        data.val.len(),
+        start.elapsed().as_secs_f64()
+    );
+    let encoder = data
+        .clouds
+        .clone()
+        .expect("a block's clouds get an encoder");
+    assert_eq!(encoder.shape.sets, 1, "pcd and norm are one point set");
+    assert_eq!(encoder.shape.channels, 6);
+    assert_eq!(data.train.width, encoder.out_width());
+
+    let v = oracle_vector(&d, d.pred_id("FaceUp").unwrap());
+    let c = learn(&data, &v);
+    let a = agreement(&d, &group, "FaceUp", &c, &t);
+    eprintln!("FaceUp: {:.2}%", 100.0 * a);
+    assert!(a >= 0.99, "FaceUp agreement {a}");
+
+    // Same seed, same encoder and classifier, bit for bit.
+    let again = GroupData::new(&d, &t, &group, &SearchConfig::default()).unwrap();
+    assert_eq!(
+        again.train.before, data.train.before,
+        "embedding is deterministic"
+    );
+    let c2 = learn(&again, &v);
+    let rows = &data_rows(&d, &group, &t)[..];
+    assert_eq!(c.logits(rows).unwrap(), c2.logits(rows).unwrap());
+
+    // Through the weights file and back: the same logits.
+    let mut named = ivntr_learner::tensors::Named::default();
+    named.push_classifier("B1", &c).unwrap();
+    let bytes = named.serialize().unwrap();
+    let loaded = ivntr_learner::tensors::Loaded::parse(&bytes, "test").unwrap();
+    let shape = ivntr_learner::labels::Encoder::new(&d, &group).cloud_shape();
+    let back = loaded
+        .classifier_of("B1", shape, c.hidden(), c.val_loss)
+        .unwrap();
+    assert_eq!(back.logits(rows).unwrap(), c.logits(rows).unwrap());
+    assert!(
+        loaded
+            .classifier("B1", shape.width(), c.hidden(), c.val_loss)
+            .is_err(),
+        "a cloud classifier read without its encoder is refused"
+    );
+}
+
+/// Raw inputs of every grounding of the held-out states.
+fn data_rows(d: &ivntr_compiler::ir::Domain, group: &Group, t: &Transitions) -> Vec<f32> {
+    let encoder = ivntr_learner::labels::Encoder::new(d, group);
+    let mut rows = Vec::new();
+    for &i in t.val.iter().take(20) {
+        let s = &t.all[i].before;
+        for g in ivntr_learner::labels::groundings(group, s) {
+            encoder.encode(s, &g, &mut rows);
+        }
+    }
+    rows
+}
