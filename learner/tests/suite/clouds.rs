@@ -7,7 +7,9 @@ use crate::common::{agreement, demos, domain};
 use ivntr_learner::classifier::Classifier;
 use ivntr_learner::group::Group;
 use ivntr_learner::labels::{Labels, oracle_vector};
-use ivntr_learner::search::{GroupData, SearchConfig};
+use ivntr_learner::pairs::{Normaliser, Pairs};
+use ivntr_learner::pointnet::{PretrainConfig, pretrain, probe_heads};
+use ivntr_learner::search::{GroupData, SearchConfig, allowed_rows};
 use ivntr_learner::training::{Job, TrainConfig, train_parallel};
 use ivntr_learner::transitions::Transitions;
 
@@ -68,15 +70,23 @@ fn engrave_face_up_is_recovered_from_the_clouds_alone() {
     eprintln!("FaceUp: {:.2}%", 100.0 * a);
     assert!(a >= 0.99, "FaceUp agreement {a}");
 
-    // Same seed, same encoder and classifier, bit for bit.
-    let again = GroupData::new(&d, &t, &group, &SearchConfig::default()).unwrap();
-    assert_eq!(
-        again.train.before, data.train.before,
-        "embedding is deterministic"
-    );
-    let c2 = learn(&again, &v);
+    // Same seed, same encoder, bit for bit (a short pretraining: the steps are the same code).
+    let raw = Pairs::build(&d, &group, &t, &t.train);
+    let norm = Normaliser::fit(&raw);
+    let heads = probe_heads(&raw, &allowed_rows(&d, &t, &group));
+    let short = PretrainConfig {
+        steps: 20,
+        ..PretrainConfig::default()
+    };
+    let e1 = pretrain(&raw, &norm, &heads, 7, &short).unwrap();
+    let e2 = pretrain(&raw, &norm, &heads, 7, &short).unwrap();
+    assert!(e1.same_as(&e2), "pretraining is deterministic per seed");
+    let e3 = pretrain(&raw, &norm, &heads, 8, &short).unwrap();
+    assert!(!e1.same_as(&e3), "another seed, other weights");
     let rows = &data_rows(&d, &group, &t)[..];
-    assert_eq!(c.logits(rows).unwrap(), c2.logits(rows).unwrap());
+    assert_eq!(e1.embed(rows).unwrap(), e2.embed(rows).unwrap());
+    // The cache answers as the point network does.
+    assert_eq!(e1.embed(rows).unwrap(), e1.clone().embed(rows).unwrap());
 
     // Through the weights file and back: the same logits.
     let mut named = ivntr_learner::tensors::Named::default();
