@@ -144,7 +144,14 @@ pub fn enumerate(domain: &Domain, t: &Transitions, cfg: &GrammarConfig) -> Resul
         let normaliser = Normaliser::fit(&pairs);
         let before = pool.predicates.len();
         let mut bases = 0;
-        for j in 0..pairs.width {
+        // The grammar states single features: a cloud's points are no feature of their own
+        // (its centroid, in the flat part, is).
+        let features = if pairs.clouds.is_empty() {
+            pairs.width
+        } else {
+            pairs.clouds.flat
+        };
+        for j in 0..features {
             if column_constant(&pairs, j) {
                 continue;
             }
