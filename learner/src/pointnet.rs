@@ -34,7 +34,7 @@ use crate::labels::Labels;
 use crate::pairs::{Normaliser, Pairs};
 use crate::training::{bce, js, xavier};
 use candle_core::{D, DType, Device, Tensor, Var};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use candle_nn::Optimizer;
 use ivntr_compiler::eval::Rng;
 use rand::{RngExt, SeedableRng};
 
@@ -485,16 +485,7 @@ pub fn pretrain(
             Var::from_tensor(&Tensor::zeros((k, 1, fo), DType::F32, &dev)?)?,
         ));
     }
-    let mut opt = AdamW::new(
-        head_vars
-            .iter()
-            .flat_map(|(w, b)| [w.clone(), b.clone()])
-            .collect(),
-        ParamsAdamW {
-            lr: cfg.lr,
-            ..ParamsAdamW::default()
-        },
-    )?;
+    let mut opt = crate::training::adamw_over(&head_vars, cfg.lr)?;
     let (mut grad, mut m1, mut m2) = (Params::zeros(c), Params::zeros(c), Params::zeros(c));
     let (b1, b0) = (cfg.batch_one.max(1), cfg.batch_zero.max(1));
     let r = 2 * b1 + 2 * b0;

@@ -101,6 +101,19 @@ pub(crate) fn xavier(rng: &mut Rng, fan_in: usize, fan_out: usize) -> Vec<f32> {
         .collect()
 }
 
+/// candle's AdamW (its defaults but the learning rate) over layers' `(weight, bias)` variables.
+pub(crate) fn adamw_over(vars: &[(Var, Var)], lr: f64) -> Result<AdamW, Error> {
+    AdamW::new(
+        vars.iter()
+            .flat_map(|(w, b)| [w.clone(), b.clone()])
+            .collect(),
+        ParamsAdamW {
+            lr,
+            ..ParamsAdamW::default()
+        },
+    )
+}
+
 /// One network's `(weight, bias)` per layer.
 type Layers = Vec<(Tensor, Tensor)>;
 
@@ -197,15 +210,7 @@ pub fn train_stack(
         let b = Var::from_tensor(&Tensor::zeros((k, 1, fo), DType::F32, &dev)?)?;
         vars.push((w, b));
     }
-    let mut opt = AdamW::new(
-        vars.iter()
-            .flat_map(|(w, b)| [w.clone(), b.clone()])
-            .collect(),
-        ParamsAdamW {
-            lr: cfg.lr,
-            ..ParamsAdamW::default()
-        },
-    )?;
+    let mut opt = adamw_over(&vars, cfg.lr)?;
     let live = |vars: &[(Var, Var)]| -> Vec<(Tensor, Tensor)> {
         vars.iter()
             .map(|(w, b)| (w.as_tensor().clone(), b.as_tensor().clone()))
