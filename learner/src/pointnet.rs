@@ -353,10 +353,14 @@ impl PointEncoder {
     /// Embedded rows from `r` normalised rows `x`: each row's flat part, then its pooled
     /// features.
     fn embed_normalised(&self, x: &[f32], r: usize) -> Vec<f32> {
-        let fw = self.forward(x, r);
+        self.joined(x, &self.forward(x, r))
+    }
+
+    /// Each normalised row of `x`'s flat part followed by its pooled features from `fw`.
+    fn joined(&self, x: &[f32], fw: &Forward) -> Vec<f32> {
         let (flat, d) = (self.shape.flat, self.width());
         let per = self.shape.sets * POINT_FEATURES;
-        let mut out = Vec::with_capacity(r * self.out_width());
+        let mut out = Vec::with_capacity(x.len() / d.max(1) * self.out_width());
         for (row, pooled) in x.chunks_exact(d).zip(fw.pooled.chunks_exact(per)) {
             out.extend_from_slice(&row[..flat]);
             out.extend_from_slice(pooled);
@@ -485,7 +489,7 @@ pub fn pretrain(
             Var::from_tensor(&Tensor::zeros((k, 1, fo), DType::F32, &dev)?)?,
         ));
     }
-    let mut opt = crate::training::adamw_over(&head_vars, cfg.lr)?;
+    let mut opt = crate::samplers::optimiser(&head_vars, cfg.lr)?;
     let (mut grad, mut m1, mut m2) = (Params::zeros(c), Params::zeros(c), Params::zeros(c));
     let (b1, b0) = (cfg.batch_one.max(1), cfg.batch_zero.max(1));
     let r = 2 * b1 + 2 * b0;
@@ -531,12 +535,7 @@ pub fn pretrain(
             }
         }
         let fw = enc.forward(&x, k * r);
-        let mut e = Vec::with_capacity(k * r * de);
-        for (xr, pr) in x.chunks_exact(d).zip(fw.pooled.chunks_exact(per)) {
-            e.extend_from_slice(&xr[..shape.flat]);
-            e.extend_from_slice(pr);
-        }
-        let e = Var::from_tensor(&Tensor::from_vec(e, (k, r, de), &dev)?)?;
+        let e = Var::from_tensor(&Tensor::from_vec(enc.joined(&x, &fw), (k, r, de), &dev)?)?;
         let hl: Vec<(Tensor, Tensor)> = head_vars
             .iter()
             .map(|(w, b)| (w.as_tensor().clone(), b.as_tensor().clone()))

@@ -26,7 +26,7 @@ use crate::classifier::{Activation, Classifier, Error, mlp};
 use crate::labels::Labels;
 use crate::pairs::{Normaliser, Pairs};
 use candle_core::{D, DType, Device, Tensor, Var};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use candle_nn::Optimizer;
 use ivntr_compiler::eval::Rng;
 use rand::{RngExt, SeedableRng};
 
@@ -99,19 +99,6 @@ pub(crate) fn xavier(rng: &mut Rng, fan_in: usize, fan_out: usize) -> Vec<f32> {
     (0..fan_in * fan_out)
         .map(|_| ((rng.random::<f64>() * 2.0 - 1.0) * a) as f32)
         .collect()
-}
-
-/// candle's AdamW (its defaults but the learning rate) over layers' `(weight, bias)` variables.
-pub(crate) fn adamw_over(vars: &[(Var, Var)], lr: f64) -> Result<AdamW, Error> {
-    AdamW::new(
-        vars.iter()
-            .flat_map(|(w, b)| [w.clone(), b.clone()])
-            .collect(),
-        ParamsAdamW {
-            lr,
-            ..ParamsAdamW::default()
-        },
-    )
 }
 
 /// One network's `(weight, bias)` per layer.
@@ -210,7 +197,7 @@ pub fn train_stack(
         let b = Var::from_tensor(&Tensor::zeros((k, 1, fo), DType::F32, &dev)?)?;
         vars.push((w, b));
     }
-    let mut opt = adamw_over(&vars, cfg.lr)?;
+    let mut opt = crate::samplers::optimiser(&vars, cfg.lr)?;
     let live = |vars: &[(Var, Var)]| -> Vec<(Tensor, Tensor)> {
         vars.iter()
             .map(|(w, b)| (w.as_tensor().clone(), b.as_tensor().clone()))
