@@ -1,53 +1,78 @@
-//! LM-cut (Helmert & Domshlak 2009) with unit costs.
+//! LM-cut (Helmert & Domshlak 2009) with unit costs, hmax updated incrementally between rounds.
 //!
-//! Each round computes hmax under the current costs and builds the justification graph with
-//! petgraph: an edge from each operator's precondition choice (its precondition of greatest
-//! hmax, or the artificial init node) to each of its add effects, and an edge from the goal
-//! fact of greatest hmax to the artificial goal node. The goal zone is what reaches the goal
-//! node over zero-cost edges (a reversed, filtered BFS); the cut is every operator whose
+//! Each round takes hmax under the current costs and the justification graph it implies: an
+//! edge from each reached operator's precondition choice (its precondition of greatest hmax,
+//! lowest fact id among ties, or the artificial init node when it has none) to each of its add
+//! effects, and one from the goal fact of greatest hmax to the artificial goal node. The goal
+//! zone is what reaches that goal fact over zero-cost edges; the cut is every operator whose
 //! precondition choice the state reaches without entering the zone and that adds a fact in it.
 //! Its cheapest cost is added to h and subtracted from every operator of the cut, until hmax of
-//! the goal is 0. The graph is cleared, not dropped, between rounds: it keeps its allocation.
-//! Alternatives measured on five 10-block problems: filtering one static relaxed planning graph
-//! built once per task was slower (0.65 s against 0.61 s median), and walking the justification
-//! graph implicitly through the task's index, with no graph at all, was within the machine's
-//! noise (19.8–21.4 s against 21.8–22.5 s for the five). Most of the time is the hmax pass of
-//! each round; an incremental hmax, as in Fast Downward, is the next step.
+//! the goal is 0.
+//!
+//! The graph is implicit: an operator's precondition choice is kept per operator, the goal zone
+//! is walked backwards over the facts' achievers, and the part before it forwards over the
+//! facts' consumers whose choice they are. Only the first round runs a full hmax pass. Costs
+//! only fall, so hmax only falls, and later rounds update it as Fast Downward does: from the
+//! cut's add effects, re-choosing an operator's precondition only when its chosen one fell
+//! (a precondition that is not the greatest cannot become it by falling). The estimate is the
+//! textbook one's exactly — the same hmax, the same choices, the same cuts — which the unit
+//! test below checks against a per-round recomputation with an explicit petgraph graph (this
+//! module's earlier form, kept there). Measured against that form: `ivntr bench --blocks 8,10`
+//! 2.4–3.8× the nodes per second with the same nodes expanded; Engrave's selection (100
+//! demonstrations, where LM-cut was 85 % of a profile) 823 s → 199 s, the model byte-identical.
 
-use crate::ground::{AbstractState, AbstractTask, OpId};
+use crate::ground::{AbstractState, AbstractTask, FactId, OpId};
 use crate::heuristic::{INF, PassBuffers, Relaxed};
-use petgraph::graph::{DiGraph, NodeIndex};
-use petgraph::visit::{Bfs, Dfs, EdgeFiltered, EdgeRef, Reversed};
 
-/// Edge weight of the artificial goal edges.
-const GOAL_EDGE: OpId = usize::MAX;
+/// An operator's precondition choice: none while a precondition is unreached.
+const UNREACHED: usize = usize::MAX;
+/// The precondition choice of an operator without preconditions: the artificial init node.
+const INIT: usize = usize::MAX - 1;
 
-/// LM-cut for one task: its relaxed planning graph and reusable buffers.
+/// LM-cut for one task: its achiever index and reusable buffers.
 pub struct LmCut {
-    graph: DiGraph<(), OpId>,
+    /// Operators adding each fact.
+    achievers: Vec<Vec<OpId>>,
     cost: Vec<u32>,
-    /// Precondition choice of each operator this round, as a node.
-    pcf: Vec<NodeIndex>,
+    /// hmax of each fact under the current costs.
+    hmax: Vec<u32>,
+    /// Precondition choice of each operator: a fact, [`INIT`] or [`UNREACHED`].
+    choice: Vec<usize>,
     pass: PassBuffers,
     goal_zone: Vec<bool>,
     before: Vec<bool>,
+    in_cut: Vec<bool>,
     cut: Vec<OpId>,
+    stack: Vec<FactId>,
+    /// Bucket queue of the incremental hmax update, by cost.
+    buckets: Vec<Vec<FactId>>,
+    /// The cut's operators' costs to their effects, before the update.
+    seeds: Vec<u32>,
 }
 
 impl LmCut {
     /// Prepares LM-cut for a task.
     pub fn new(task: &AbstractTask) -> Self {
         let n = task.facts.len();
-        let init = NodeIndex::new(n);
-        let graph = DiGraph::with_capacity(n + 2, task.ops.len() * 2 + 1);
+        let mut achievers = vec![Vec::new(); n];
+        for (o, op) in task.ops.iter().enumerate() {
+            for &a in &op.add {
+                achievers[a].push(o);
+            }
+        }
         LmCut {
-            graph,
+            achievers,
             cost: vec![1; task.ops.len()],
-            pcf: vec![init; task.ops.len()],
+            hmax: Vec::with_capacity(n),
+            choice: vec![UNREACHED; task.ops.len()],
             pass: PassBuffers::default(),
-            goal_zone: vec![false; n + 2],
-            before: vec![false; n + 2],
+            goal_zone: vec![false; n],
+            before: vec![false; n],
+            in_cut: vec![false; task.ops.len()],
             cut: Vec::new(),
+            stack: Vec::new(),
+            buckets: Vec::new(),
+            seeds: Vec::new(),
         }
     }
 
@@ -56,14 +81,17 @@ impl LmCut {
         if task.goal.is_empty() {
             return 0;
         }
-        self.cost.iter_mut().for_each(|c| *c = 1);
         let n = task.facts.len();
-        let (init_node, goal_node) = (NodeIndex::new(n), NodeIndex::new(n + 1));
+        self.cost.iter_mut().for_each(|c| *c = 1);
+        self.pass.run(task, relaxed, state, &|_| 1, false);
+        self.hmax.clear();
+        self.hmax.extend_from_slice(&self.pass.fact);
+        for (o, op) in task.ops.iter().enumerate() {
+            self.choice[o] = choose(&op.pre, &self.hmax);
+        }
         let mut h: u32 = 0;
         loop {
-            let cost = &self.cost;
-            self.pass.run(task, relaxed, state, &|o| cost[o], false);
-            let hmax = &self.pass.fact;
+            let hmax = &self.hmax;
             let Some(&top_goal) = task
                 .goal
                 .iter()
@@ -77,67 +105,8 @@ impl LmCut {
             if hmax[top_goal] == 0 {
                 return h;
             }
-            // Precondition choices: greatest hmax, lowest fact id among ties. Operators with an
-            // unreached precondition keep no edge (their choice is the goal node, never a source).
-            for (o, op) in task.ops.iter().enumerate() {
-                self.pcf[o] = if op.pre.iter().any(|&f| hmax[f] == INF) {
-                    goal_node
-                } else {
-                    op.pre
-                        .iter()
-                        .copied()
-                        .max_by_key(|&f| (hmax[f], std::cmp::Reverse(f)))
-                        .map(NodeIndex::new)
-                        .unwrap_or(init_node)
-                };
-            }
-            self.graph.clear();
-            for _ in 0..n + 2 {
-                self.graph.add_node(());
-            }
-            for (o, op) in task.ops.iter().enumerate() {
-                if self.pcf[o] != goal_node {
-                    for &a in &op.add {
-                        self.graph.add_edge(self.pcf[o], NodeIndex::new(a), o);
-                    }
-                }
-            }
-            self.graph
-                .add_edge(NodeIndex::new(top_goal), goal_node, GOAL_EDGE);
-            let cost = &self.cost;
-            // The goal zone: nodes reaching the goal over zero-cost justification edges.
-            self.goal_zone.iter_mut().for_each(|z| *z = false);
-            let zero_cost = EdgeFiltered::from_fn(&self.graph, |e| {
-                *e.weight() == GOAL_EDGE || cost[*e.weight()] == 0
-            });
-            let back = Reversed(&zero_cost);
-            let mut bfs = Bfs::new(back, goal_node);
-            while let Some(v) = bfs.next(back) {
-                self.goal_zone[v.index()] = true;
-            }
-            // What the state reaches over justification edges without entering the goal zone.
-            let goal_zone = &self.goal_zone;
-            self.before.iter_mut().for_each(|b| *b = false);
-            let outside = EdgeFiltered::from_fn(&self.graph, |e| !goal_zone[e.target().index()]);
-            let mut dfs = Dfs::new(&outside, init_node);
-            dfs.stack
-                .extend(state.ones().filter(|&f| f < n).map(NodeIndex::new));
-            while let Some(v) = dfs.next(&outside) {
-                self.before[v.index()] = true;
-            }
-            // The cut: justification edges from before the goal zone into it, i.e. operators whose
-            // precondition choice comes before the zone and that add a fact inside it. (Walking
-            // the operators is cheaper than scanning every edge of the graph.)
-            let before = &self.before;
-            self.cut.clear();
-            for (o, op) in task.ops.iter().enumerate() {
-                let src = self.pcf[o].index();
-                if src < before.len() && before[src] && op.add.iter().any(|&a| goal_zone[a]) {
-                    self.cut.push(o);
-                }
-            }
-            self.cut.sort_unstable();
-            self.cut.dedup();
+            self.mark_goal_zone(top_goal);
+            self.find_cut(task, relaxed, state, n);
             let Some(m) = self.cut.iter().map(|&o| self.cost[o]).min() else {
                 // Cannot happen for a reachable goal; a dead end rather than a loop.
                 return INF;
@@ -146,6 +115,420 @@ impl LmCut {
             for &o in &self.cut {
                 self.cost[o] -= m;
             }
+            self.lower_hmax(task, relaxed);
+            // The unit tests also check the update itself against a full pass.
+            #[cfg(test)]
+            {
+                let cost = self.cost.clone();
+                self.pass.run(task, relaxed, state, &|o| cost[o], false);
+                assert_eq!(
+                    self.pass.fact, self.hmax,
+                    "hmax after a round, cut {:?}",
+                    self.cut
+                );
+                for (o, op) in task.ops.iter().enumerate() {
+                    assert_eq!(self.choice[o], choose(&op.pre, &self.hmax), "choice of {o}");
+                }
+            }
         }
+    }
+
+    /// The goal zone: facts reaching `top_goal` over zero-cost justification edges. The init
+    /// node never is in it: along zero-cost edges hmax does not rise, and hmax of init is 0
+    /// while that of `top_goal` is not.
+    fn mark_goal_zone(&mut self, top_goal: FactId) {
+        self.goal_zone.iter_mut().for_each(|z| *z = false);
+        self.goal_zone[top_goal] = true;
+        self.stack.clear();
+        self.stack.push(top_goal);
+        while let Some(a) = self.stack.pop() {
+            for &o in &self.achievers[a] {
+                let p = self.choice[o];
+                if self.cost[o] == 0 && p < INIT && !self.goal_zone[p] {
+                    self.goal_zone[p] = true;
+                    self.stack.push(p);
+                }
+            }
+        }
+    }
+
+    /// The cut, sorted: the operators whose precondition choice the state (or init) reaches
+    /// over justification edges into facts outside the goal zone, and that add a fact inside.
+    fn find_cut(
+        &mut self,
+        task: &AbstractTask,
+        relaxed: &Relaxed,
+        state: &AbstractState,
+        n: usize,
+    ) {
+        self.before.iter_mut().for_each(|b| *b = false);
+        self.cut.clear();
+        self.stack.clear();
+        for f in state.ones().filter(|&f| f < n) {
+            if !self.before[f] {
+                self.before[f] = true;
+                self.stack.push(f);
+            }
+        }
+        for &o in &relaxed.free {
+            self.reach(task, o);
+        }
+        while let Some(p) = self.stack.pop() {
+            for &o in &relaxed.consumers[p] {
+                if self.choice[o] == p {
+                    self.reach(task, o);
+                }
+            }
+        }
+        for &o in &self.cut {
+            self.in_cut[o] = false;
+        }
+        self.cut.sort_unstable();
+    }
+
+    /// Follows operator `o`'s justification edges from a reached precondition choice.
+    fn reach(&mut self, task: &AbstractTask, o: OpId) {
+        for &a in &task.ops[o].add {
+            if self.goal_zone[a] {
+                if !self.in_cut[o] {
+                    self.in_cut[o] = true;
+                    self.cut.push(o);
+                }
+            } else if !self.before[a] {
+                self.before[a] = true;
+                self.stack.push(a);
+            }
+        }
+    }
+
+    /// Brings hmax down to the new costs after the cut's operators became cheaper.
+    fn lower_hmax(&mut self, task: &AbstractTask, relaxed: &Relaxed) {
+        let Self {
+            cost,
+            hmax,
+            choice,
+            cut,
+            buckets,
+            seeds,
+            ..
+        } = self;
+        let push = |c: u32, f: FactId, buckets: &mut Vec<Vec<FactId>>| {
+            let c = c as usize;
+            if buckets.len() <= c {
+                buckets.resize_with(c + 1, Vec::new);
+            }
+            buckets[c].push(f);
+        };
+        let support = |choice: usize, hmax: &[u32]| if choice == INIT { 0 } else { hmax[choice] };
+        // The cut's new costs from hmax as it was: lowering one operator's effect first could
+        // lower another's precondition choice below its other preconditions.
+        seeds.clear();
+        seeds.extend(
+            cut.iter()
+                .map(|&o| support(choice[o], hmax).saturating_add(cost[o])),
+        );
+        let mut lowest = usize::MAX;
+        for (&o, &c) in cut.iter().zip(seeds.iter()) {
+            for &a in &task.ops[o].add {
+                if c < hmax[a] {
+                    hmax[a] = c;
+                    push(c, a, buckets);
+                    lowest = lowest.min(c as usize);
+                }
+            }
+        }
+        let mut level = lowest;
+        while level < buckets.len() {
+            let Some(f) = buckets[level].pop() else {
+                level += 1;
+                continue;
+            };
+            if hmax[f] as usize != level {
+                continue; // stale: lowered again since
+            }
+            // Only the operators whose choice `f` is can become cheaper: any other
+            // precondition was already at or below their choice's hmax.
+            for &o in &relaxed.consumers[f] {
+                if choice[o] != f {
+                    continue;
+                }
+                let new_choice = choose(&task.ops[o].pre, hmax);
+                choice[o] = new_choice;
+                let c = support(new_choice, hmax).saturating_add(cost[o]);
+                for &a in &task.ops[o].add {
+                    if c < hmax[a] {
+                        hmax[a] = c;
+                        push(c, a, buckets);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// The precondition choice of an operator with preconditions `pre` under `hmax`: the one of
+/// greatest hmax, lowest fact id among ties; [`INIT`] with none, [`UNREACHED`] if one is.
+fn choose(pre: &[FactId], hmax: &[u32]) -> usize {
+    let mut best = INIT;
+    let mut best_h = 0u32;
+    for &f in pre {
+        let h = hmax[f];
+        if h == INF {
+            return UNREACHED;
+        }
+        if best == INIT || h > best_h || (h == best_h && f < best) {
+            best = f;
+            best_h = h;
+        }
+    }
+    best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::LmCut;
+    use crate::LiftedOperator;
+    use crate::ground::{AbstractTask, GroundOp};
+    use crate::heuristic::Relaxed;
+    use ivntr_compiler::state::GroundAtom;
+
+    /// The per-round recomputation the incremental form must agree with exactly.
+    mod textbook {
+        use crate::ground::{AbstractState, AbstractTask, OpId};
+        use crate::heuristic::{INF, PassBuffers, Relaxed};
+        use petgraph::graph::{DiGraph, NodeIndex};
+        use petgraph::visit::{Bfs, Dfs, EdgeFiltered, EdgeRef, Reversed};
+
+        /// Edge weight of the artificial goal edges.
+        const GOAL_EDGE: OpId = usize::MAX;
+
+        /// LM-cut as this module computed it before hmax became incremental: a full hmax pass
+        /// and an explicit petgraph justification graph every round.
+        pub struct Textbook {
+            graph: DiGraph<(), OpId>,
+            cost: Vec<u32>,
+            /// Precondition choice of each operator this round, as a node.
+            pcf: Vec<NodeIndex>,
+            pass: PassBuffers,
+            goal_zone: Vec<bool>,
+            before: Vec<bool>,
+            cut: Vec<OpId>,
+        }
+
+        impl Textbook {
+            /// Prepares LM-cut for a task.
+            pub fn new(task: &AbstractTask) -> Self {
+                let n = task.facts.len();
+                let init = NodeIndex::new(n);
+                let graph = DiGraph::with_capacity(n + 2, task.ops.len() * 2 + 1);
+                Textbook {
+                    graph,
+                    cost: vec![1; task.ops.len()],
+                    pcf: vec![init; task.ops.len()],
+                    pass: PassBuffers::default(),
+                    goal_zone: vec![false; n + 2],
+                    before: vec![false; n + 2],
+                    cut: Vec::new(),
+                }
+            }
+
+            /// The LM-cut estimate of `state`; [`INF`] when the goal is relaxed-unreachable.
+            pub fn eval(
+                &mut self,
+                task: &AbstractTask,
+                relaxed: &Relaxed,
+                state: &AbstractState,
+            ) -> u32 {
+                if task.goal.is_empty() {
+                    return 0;
+                }
+                self.cost.iter_mut().for_each(|c| *c = 1);
+                let n = task.facts.len();
+                let (init_node, goal_node) = (NodeIndex::new(n), NodeIndex::new(n + 1));
+                let mut h: u32 = 0;
+                loop {
+                    let cost = &self.cost;
+                    self.pass.run(task, relaxed, state, &|o| cost[o], false);
+                    let hmax = &self.pass.fact;
+                    let Some(&top_goal) = task
+                        .goal
+                        .iter()
+                        .max_by_key(|&&g| (hmax[g], std::cmp::Reverse(g)))
+                    else {
+                        return h;
+                    };
+                    if hmax[top_goal] == INF {
+                        return INF;
+                    }
+                    if hmax[top_goal] == 0 {
+                        return h;
+                    }
+                    // Precondition choices: greatest hmax, lowest fact id among ties. Operators with an
+                    // unreached precondition keep no edge (their choice is the goal node, never a source).
+                    for (o, op) in task.ops.iter().enumerate() {
+                        self.pcf[o] = if op.pre.iter().any(|&f| hmax[f] == INF) {
+                            goal_node
+                        } else {
+                            op.pre
+                                .iter()
+                                .copied()
+                                .max_by_key(|&f| (hmax[f], std::cmp::Reverse(f)))
+                                .map(NodeIndex::new)
+                                .unwrap_or(init_node)
+                        };
+                    }
+                    self.graph.clear();
+                    for _ in 0..n + 2 {
+                        self.graph.add_node(());
+                    }
+                    for (o, op) in task.ops.iter().enumerate() {
+                        if self.pcf[o] != goal_node {
+                            for &a in &op.add {
+                                self.graph.add_edge(self.pcf[o], NodeIndex::new(a), o);
+                            }
+                        }
+                    }
+                    self.graph
+                        .add_edge(NodeIndex::new(top_goal), goal_node, GOAL_EDGE);
+                    let cost = &self.cost;
+                    // The goal zone: nodes reaching the goal over zero-cost justification edges.
+                    self.goal_zone.iter_mut().for_each(|z| *z = false);
+                    let zero_cost = EdgeFiltered::from_fn(&self.graph, |e| {
+                        *e.weight() == GOAL_EDGE || cost[*e.weight()] == 0
+                    });
+                    let back = Reversed(&zero_cost);
+                    let mut bfs = Bfs::new(back, goal_node);
+                    while let Some(v) = bfs.next(back) {
+                        self.goal_zone[v.index()] = true;
+                    }
+                    // What the state reaches over justification edges without entering the goal zone.
+                    let goal_zone = &self.goal_zone;
+                    self.before.iter_mut().for_each(|b| *b = false);
+                    let outside =
+                        EdgeFiltered::from_fn(&self.graph, |e| !goal_zone[e.target().index()]);
+                    let mut dfs = Dfs::new(&outside, init_node);
+                    dfs.stack
+                        .extend(state.ones().filter(|&f| f < n).map(NodeIndex::new));
+                    while let Some(v) = dfs.next(&outside) {
+                        self.before[v.index()] = true;
+                    }
+                    // The cut: justification edges from before the goal zone into it, i.e. operators whose
+                    // precondition choice comes before the zone and that add a fact inside it. (Walking
+                    // the operators is cheaper than scanning every edge of the graph.)
+                    let before = &self.before;
+                    self.cut.clear();
+                    for (o, op) in task.ops.iter().enumerate() {
+                        let src = self.pcf[o].index();
+                        if src < before.len() && before[src] && op.add.iter().any(|&a| goal_zone[a])
+                        {
+                            self.cut.push(o);
+                        }
+                    }
+                    self.cut.sort_unstable();
+                    self.cut.dedup();
+                    let Some(m) = self.cut.iter().map(|&o| self.cost[o]).min() else {
+                        // Cannot happen for a reachable goal; a dead end rather than a loop.
+                        return INF;
+                    };
+                    h = h.saturating_add(m);
+                    for &o in &self.cut {
+                        self.cost[o] -= m;
+                    }
+                }
+            }
+        }
+    }
+
+    /// A deterministic generator, so the test depends on no RNG crate's stream.
+    struct Lcg(u64);
+    impl Lcg {
+        fn below(&mut self, n: u64) -> u64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (self.0 >> 33) % n
+        }
+        fn some(&mut self, n: usize, k: u64) -> Vec<usize> {
+            let mut v: Vec<usize> = (0..k).map(|_| self.below(n as u64) as usize).collect();
+            v.sort_unstable();
+            v.dedup();
+            v
+        }
+    }
+
+    fn random_task(r: &mut Lcg) -> AbstractTask {
+        let n = 6 + r.below(30) as usize;
+        let facts = (0..n)
+            .map(|i| GroundAtom {
+                pred: i,
+                args: vec![],
+            })
+            .collect();
+        let lifted = vec![LiftedOperator {
+            name: "op".into(),
+            controller: 0,
+            vars: vec![],
+            pre: vec![],
+            distinct: vec![],
+            add: vec![],
+            del: vec![],
+        }];
+        let ops = (0..(4 + r.below(60)))
+            .map(|_| {
+                let (pk, ak, dk) = (r.below(4), 1 + r.below(3), r.below(2));
+                GroundOp {
+                    lifted: 0,
+                    objects: vec![],
+                    pre: r.some(n, pk),
+                    add: r.some(n, ak),
+                    del: r.some(n, dk),
+                }
+            })
+            .collect();
+        let init: Vec<usize> = (0..n).filter(|_| r.below(4) == 0).collect();
+        let k = 1 + r.below(6);
+        let goal = r.some(n, k);
+        AbstractTask::from_parts(facts, ops, lifted, &init, goal)
+    }
+
+    #[test]
+    fn the_incremental_estimate_is_the_textbook_one() {
+        let mut r = Lcg(11);
+        let (mut finite, mut deep) = (0, 0);
+        for _ in 0..2000 {
+            let task = random_task(&mut r);
+            let relaxed = Relaxed::new(&task);
+            let mut fast = LmCut::new(&task);
+            let mut slow = textbook::Textbook::new(&task);
+            // The initial state and a few states reached from it, with one evaluator each,
+            // so that buffers left by one evaluation cannot leak into the next.
+            let mut state = task.init.clone();
+            for step in 0..4 {
+                let (a, b) = (
+                    fast.eval(&task, &relaxed, &state),
+                    slow.eval(&task, &relaxed, &state),
+                );
+                assert_eq!(a, b, "step {step} of {task:?}");
+                if a != crate::heuristic::INF {
+                    finite += 1;
+                    deep += usize::from(a >= 3);
+                }
+                let applicable: Vec<usize> = (0..task.ops.len())
+                    .filter(|&o| task.applicable(o, &state))
+                    .collect();
+                if applicable.is_empty() {
+                    break;
+                }
+                state = task.apply(
+                    applicable[r.below(applicable.len() as u64) as usize],
+                    &state,
+                );
+            }
+        }
+        assert!(
+            finite > 500 && deep > 100,
+            "enough non-trivial estimates: {finite}, {deep}"
+        );
     }
 }
