@@ -46,6 +46,9 @@ pub struct Budgets {
     /// Training steps of a binary candidate.
     #[arg(long)]
     pub binary_steps: Option<usize>,
+    /// Pretraining steps of a point-cloud encoder (groups over types with clouds; default 500).
+    #[arg(long)]
+    pub encoder_steps: Option<usize>,
 }
 
 /// Settings of `ivntr invent` beyond the spec and files.
@@ -133,6 +136,13 @@ pub fn invent_config(
     }
     if let Some(s) = args.budgets.binary_steps {
         cfg.binary.train.steps = s;
+    }
+    if let Some(s) = args.budgets.encoder_steps {
+        if s == 0 {
+            return Err(Failure::user("--encoder-steps must be at least 1"));
+        }
+        cfg.unary.encoder.steps = s;
+        cfg.binary.encoder.steps = s;
     }
     cfg.unary.conjunctions = args.conjunctions;
     cfg.binary.conjunctions = args.conjunctions;

@@ -160,6 +160,9 @@ struct RunSettings {
     unary_budget: Option<usize>,
     binary_budget: Option<usize>,
     binary_steps: Option<usize>,
+    /// `--encoder-steps`, where given.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    encoder_steps: Option<usize>,
     /// Baselines evaluated beside the learned model (absent in runs from before they existed).
     #[serde(default)]
     baselines: Vec<String>,
@@ -611,6 +614,7 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
             unary_budget: args.budgets.unary_budget,
             binary_budget: args.budgets.binary_budget,
             binary_steps: args.budgets.binary_steps,
+            encoder_steps: args.budgets.encoder_steps,
             baselines: args.baselines.iter().map(|b| b.name().into()).collect(),
             gnn_steps: args.gnn_steps,
             ablations: args

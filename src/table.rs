@@ -363,6 +363,10 @@ fn job_line(cmd: &TableCmd, table: &Path, domain: &str, seed: u64) -> String {
         "--binary-steps",
         r.budgets.binary_steps.map(|x| x.to_string()),
     );
+    opt(
+        "--encoder-steps",
+        r.budgets.encoder_steps.map(|x| x.to_string()),
+    );
     opt("--gnn-steps", r.gnn_steps.map(|x| x.to_string()));
     opt("--budget", r.budget.clone());
     let ablations = r.ablate.ablations();

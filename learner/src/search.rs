@@ -53,6 +53,8 @@ pub struct SearchConfig {
     pub val_cap: usize,
     /// Classifier training.
     pub train: TrainConfig,
+    /// Pretraining of the point-cloud encoder of a group whose types carry clouds.
+    pub encoder: crate::pointnet::PretrainConfig,
     /// A candidate that misses acceptance narrowly — validation loss below the threshold,
     /// summed guidance at or above `guidance_thresh` but below `refine_guidance` — is trained
     /// again for `refine_factor` times the steps before it is judged (1: never). Under-trained,
@@ -90,6 +92,7 @@ impl Default for SearchConfig {
             loss_w: 0.5,
             val_cap: 4096,
             train: TrainConfig::default(),
+            encoder: crate::pointnet::PretrainConfig::default(),
             refine_factor: 4,
             refine_guidance: 0.5,
             seed: 0,
@@ -236,13 +239,7 @@ fn embed_clouds(
             h.rotate_left(13) ^ (x as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15)
         });
     let norm = Normaliser::fit(&train).with_input(cfg.input);
-    let e = crate::pointnet::pretrain(
-        &train,
-        &norm,
-        &heads,
-        seed,
-        &crate::pointnet::PretrainConfig::default(),
-    )?;
+    let e = crate::pointnet::pretrain(&train, &norm, &heads, seed, &cfg.encoder)?;
     let (t, v) = (e.embed_pairs(&train)?, e.embed_pairs(&val)?);
     Ok((t, v, e))
 }

@@ -134,8 +134,8 @@ impl LmCut {
     }
 
     /// The goal zone: facts reaching `top_goal` over zero-cost justification edges. The init
-    /// node never is in it: along zero-cost edges hmax does not rise, and hmax of init is 0
-    /// while that of `top_goal` is not.
+    /// node never is in it: a zero-cost edge's source has at least the hmax of its target, so
+    /// every fact of the zone has at least that of `top_goal`, which is not 0, and init's is.
     fn mark_goal_zone(&mut self, top_goal: FactId) {
         self.goal_zone.iter_mut().for_each(|z| *z = false);
         self.goal_zone[top_goal] = true;

@@ -236,44 +236,33 @@ fn fast_downward_skeletons_refine() {
     }
 }
 
-/// A learned domain and its exported problems (init atoms from the learned classifiers) pass
-/// Fast Downward's translator and search, and VAL accepts FD's plans against the learned domain.
-#[test]
-fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
+/// Learns a reduced model of `spec` from `demos` demonstrations with the `learn` flags
+/// `reduced`, exports three test problems with their init atoms from the learned classifiers,
+/// and checks that Fast Downward solves each over the learned domain and VAL accepts its plan.
+fn learned_domain_passes_fast_downward_and_val(spec: &str, demos: &str, reduced: &[&str]) {
     let (Some(fd), Some(val)) = (tool("IVNTR_FAST_DOWNWARD"), tool("IVNTR_VALIDATE")) else {
         eprintln!("skipped: set IVNTR_FAST_DOWNWARD and IVNTR_VALIDATE (see .ci/run)");
         return;
     };
-    let dir = std::env::temp_dir().join(format!("ivntr-fd-learned-{}", std::process::id()));
+    let dir = std::env::temp_dir().join(format!("ivntr-fd-learned-{spec}-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = |f: &str| dir.join(f).to_str().unwrap().to_string();
     ivntr(&[
         "demos",
-        "satellites",
+        spec,
         "-n",
-        "30",
+        demos,
         "--quiet",
         "-o",
         &p("demos.json"),
     ]);
-    ivntr(&[
-        "learn",
-        "satellites",
-        "--demos",
-        &p("demos.json"),
-        "-o",
-        &p("model"),
-        "--unary-budget",
-        "6",
-        "--binary-budget",
-        "2",
-        "--binary-steps",
-        "150",
-        "--quiet",
-    ]);
+    let (d, m) = (p("demos.json"), p("model"));
+    let mut learn = vec!["learn", spec, "--demos", &d, "-o", &m, "--quiet"];
+    learn.extend_from_slice(reduced);
+    ivntr(&learn);
     ivntr(&[
         "tasks",
-        "satellites",
+        spec,
         "--dist",
         "test",
         "-n",
@@ -283,7 +272,7 @@ fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
     ]);
     ivntr(&[
         "export",
-        "satellites",
+        spec,
         "--model",
         &p("model"),
         "--tasks",
@@ -301,10 +290,48 @@ fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
             &pddl,
             &problem,
             &plan,
-            &format!("learned problem {i}"),
+            &format!("{spec}: learned problem {i}"),
         );
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A learned Satellites domain and its exported problems pass Fast Downward's translator and
+/// search, and VAL accepts FD's plans against the learned domain.
+#[test]
+fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
+    learned_domain_passes_fast_downward_and_val(
+        "satellites",
+        "30",
+        &[
+            "--unary-budget",
+            "6",
+            "--binary-budget",
+            "2",
+            "--binary-steps",
+            "150",
+        ],
+    );
+}
+
+/// The same for Engrave, whose learned classifiers read point clouds through their groups'
+/// encoders (reduced: 20 demonstrations, short searches and pretraining).
+#[test]
+fn fast_downward_solves_learned_engrave_problems_and_val_accepts_the_plans() {
+    learned_domain_passes_fast_downward_and_val(
+        "engrave",
+        "20",
+        &[
+            "--unary-budget",
+            "6",
+            "--binary-budget",
+            "6",
+            "--binary-steps",
+            "150",
+            "--encoder-steps",
+            "100",
+        ],
+    );
 }
 
 /// Concurrent Fast Downward calls in one process each work in a directory of their own (the
