@@ -19,7 +19,8 @@
 //! test below checks against a per-round recomputation with an explicit petgraph graph (this
 //! module's earlier form, kept there). Measured against that form: `ivntr bench --blocks 8,10`
 //! 2.4–3.8× the nodes per second with the same nodes expanded; Engrave's selection (100
-//! demonstrations, where LM-cut was 85 % of a profile) 823 s → 199 s, the model byte-identical.
+//! demonstrations, where LM-cut was 85 % of a profile) 823 s → 199 s (not side by side), the
+//! model byte-identical.
 
 use crate::ground::{AbstractState, AbstractTask, FactId, OpId};
 use crate::heuristic::{INF, PassBuffers, Relaxed};
