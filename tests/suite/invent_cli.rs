@@ -151,5 +151,33 @@ fn invent_rejects_bad_inputs_with_a_message() {
         String::from_utf8_lossy(&o.stderr)
     );
     assert!(!out.exists(), "nothing written on failure");
+    // No pretraining at all is not a setting.
+    let engrave = dir.join("engrave.json");
+    ok(&ivntr(&[
+        "demos",
+        "engrave",
+        "-n",
+        "2",
+        "--quiet",
+        "-o",
+        engrave.to_str().unwrap(),
+    ]));
+    let o = ivntr(&[
+        "invent",
+        "engrave",
+        "--demos",
+        engrave.to_str().unwrap(),
+        "--encoder-steps",
+        "0",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--encoder-steps must be at least 1"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(!out.exists(), "nothing written on failure");
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -8,7 +8,7 @@ use ivntr_planner::heuristic::{Heuristic, HeuristicKind, INF};
 use std::collections::{HashSet, VecDeque};
 
 /// A task over `n` propositional facts; each op is (pre, add, del).
-fn task(
+pub(crate) fn task(
     n: usize,
     ops: &[(&[usize], &[usize], &[usize])],
     init: &[usize],
@@ -113,9 +113,9 @@ fn optimal(t: &AbstractTask) -> Option<u32> {
 }
 
 /// A tiny deterministic generator, so the test does not depend on any RNG crate's stream.
-struct Lcg(u64);
+pub(crate) struct Lcg(pub(crate) u64);
 impl Lcg {
-    fn below(&mut self, n: u64) -> u64 {
+    pub(crate) fn below(&mut self, n: u64) -> u64 {
         self.0 = self
             .0
             .wrapping_mul(6364136223846793005)

@@ -6,5 +6,6 @@ mod budget;
 mod dynamics;
 mod executor;
 mod heuristics;
+mod lmcut;
 mod refinement;
 mod shooting;
