@@ -17,10 +17,10 @@
 //! (a precondition that is not the greatest cannot become it by falling). The estimate is the
 //! textbook one's exactly — the same hmax, the same choices, the same cuts — which
 //! `planner/tests/suite/lmcut.rs` checks against a per-round recomputation with an explicit
-//! petgraph graph (this module's earlier form, kept there). Measured against that form: `ivntr bench --blocks 8,10`
-//! 2.4–3.8× the nodes per second with the same nodes expanded; Engrave's selection (100
-//! demonstrations, where LM-cut was 85 % of a profile) 823 s → 199 s (not side by side), the
-//! model byte-identical.
+//! petgraph graph (this module's earlier form, kept there). Measured against that form:
+//! `ivntr bench --blocks 8,10` 2.4–3.8× the nodes per second with the same nodes expanded;
+//! Engrave's selection (100 demonstrations, where LM-cut was 85 % of a profile) 823 s → 199 s
+//! (not side by side), the model byte-identical.
 
 use crate::ground::{AbstractState, AbstractTask, FactId, OpId};
 use crate::heuristic::{INF, PassBuffers, Relaxed};
@@ -139,8 +139,8 @@ impl LmCut {
         }
     }
 
-    /// The cut, sorted: the operators whose precondition choice the state (or init) reaches
-    /// over justification edges into facts outside the goal zone, and that add a fact inside.
+    /// The cut: the operators whose precondition choice the state (or init) reaches over
+    /// justification edges into facts outside the goal zone, and that add a fact inside.
     fn find_cut(
         &mut self,
         task: &AbstractTask,
@@ -170,7 +170,6 @@ impl LmCut {
         for &o in &self.cut {
             self.in_cut[o] = false;
         }
-        self.cut.sort_unstable();
     }
 
     /// Follows operator `o`'s justification edges from a reached precondition choice.

@@ -16,8 +16,8 @@ mod textbook {
     /// Edge weight of the artificial goal edges.
     const GOAL_EDGE: OpId = usize::MAX;
 
-    /// LM-cut as `planner/src/lmcut.rs` computed it before hmax became incremental: a full hmax pass
-    /// and an explicit petgraph justification graph every round.
+    /// LM-cut as `planner/src/lmcut.rs` computed it before hmax became incremental: a full
+    /// hmax pass and an explicit petgraph justification graph every round.
     pub struct Textbook {
         graph: DiGraph<(), OpId>,
         cost: Vec<u32>,
