@@ -49,11 +49,15 @@ pub enum Ablation {
     /// Parameter regressors read a full-turn parameter (an angle in `[-π, π]`) on the line, as
     /// the reference does, instead of on the circle ([`crate::samplers::circular`]).
     Circular,
+    /// Classifiers of a group whose types carry clouds always read the pooled cloud features,
+    /// without a classifier of the flat features alone tried first
+    /// ([`crate::search::GroupData::train_all`]).
+    FlatFirst,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 12] = [
+    pub const ALL: [Ablation; 13] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -66,6 +70,7 @@ impl Ablation {
         Ablation::Larger,
         Ablation::Contradictions,
         Ablation::Circular,
+        Ablation::FlatFirst,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -83,6 +88,7 @@ impl Ablation {
             Ablation::Larger => "larger",
             Ablation::Contradictions => "contradictions",
             Ablation::Circular => "circular",
+            Ablation::FlatFirst => "flat-first",
         }
     }
 

@@ -68,6 +68,26 @@ impl Classifier {
         }
     }
 
+    /// This classifier, trained on the first columns of its inputs, made to read rows of
+    /// `normaliser`'s width: the first layer's weights on the columns it never saw are zero,
+    /// so its outputs on the wider rows are exactly its outputs on their prefixes.
+    pub fn widened(self, normaliser: &Normaliser) -> Result<Classifier, Error> {
+        let mut layers = self.layers;
+        if let Some((w, _)) = layers.first_mut() {
+            let (k, h) = w.dims2()?;
+            let d = normaliser.shift.len();
+            if d > k {
+                let zeros = Tensor::zeros((d - k, h), w.dtype(), w.device())?;
+                *w = Tensor::cat(&[&*w, &zeros], 0)?;
+            }
+        }
+        Ok(Classifier {
+            layers,
+            normaliser: normaliser.clone(),
+            ..self
+        })
+    }
+
     /// Hidden width.
     pub fn hidden(&self) -> usize {
         self.layers.first().map_or(0, |(w, _)| w.dims()[1])

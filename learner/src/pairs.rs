@@ -227,6 +227,15 @@ impl Normaliser {
             .collect()
     }
 
+    /// The statistics of the first `k` columns.
+    pub fn prefix(&self, k: usize) -> Normaliser {
+        Normaliser {
+            shift: self.shift[..k.min(self.shift.len())].to_vec(),
+            scale: self.scale[..k.min(self.scale.len())].to_vec(),
+            clamp: self.clamp,
+        }
+    }
+
     /// This normaliser, clamping as `input` says.
     pub fn with_input(mut self, input: crate::ablation::Input) -> Self {
         self.clamp = input.clamp;
@@ -235,6 +244,23 @@ impl Normaliser {
 }
 
 impl Pairs {
+    /// These pairs with only the first `k` columns of each row (a classifier's flat input,
+    /// without the pooled point-set features that follow it).
+    pub fn prefix(&self, k: usize) -> Pairs {
+        let d = self.width.max(1);
+        let cut = |rows: &[f32]| -> Vec<f32> {
+            rows.chunks_exact(d)
+                .flat_map(|r| r[..k.min(r.len())].iter().copied())
+                .collect()
+        };
+        Pairs {
+            width: k.min(self.width),
+            before: cut(&self.before),
+            after: cut(&self.after),
+            ..self.clone_labels()
+        }
+    }
+
     /// The pairs at `indices`, in that order.
     pub fn subset(&self, indices: &[usize]) -> Pairs {
         let d = self.width;

@@ -113,14 +113,18 @@ impl InventConfig {
         c
     }
 
-    /// These settings with the input encodings ([`crate::ablation::Ablations::input`]) and the
-    /// probes that `ablations` switch off; the other ablations are not invention's.
+    /// These settings with the input encodings ([`crate::ablation::Ablations::input`]), the
+    /// probes and the flat-first classifiers that `ablations` switch off; the other ablations
+    /// are not invention's.
     pub fn ablate(mut self, ablations: &crate::ablation::Ablations) -> Self {
         self.unary.input = ablations.input();
         self.binary.input = ablations.input();
         let probe = !ablations.has(crate::ablation::Ablation::Probes);
         self.unary.probe = probe;
         self.binary.probe = probe;
+        let flat_first = !ablations.has(crate::ablation::Ablation::FlatFirst);
+        self.unary.flat_first = flat_first;
+        self.binary.flat_first = flat_first;
         self
     }
 }

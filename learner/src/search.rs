@@ -77,6 +77,10 @@ pub struct SearchConfig {
     /// `--conjunctions`). Experimental and off by default: on development seeds it recovers
     /// Climb-Transport's Reachable but has not raised success (docs/deviations.md).
     pub conjunctions: bool,
+    /// Whether a group whose types carry clouds also trains each classifier on its flat
+    /// features alone and keeps that one where it fits as well ([`GroupData::train_all`];
+    /// switched off by [`crate::ablation::Ablation::FlatFirst`]).
+    pub flat_first: bool,
 }
 
 impl Default for SearchConfig {
@@ -100,6 +104,7 @@ impl Default for SearchConfig {
             input: crate::ablation::Input::default(),
             probe: true,
             conjunctions: false,
+            flat_first: true,
         }
     }
 }
@@ -153,17 +158,50 @@ pub struct GroupData {
     /// types carry clouds ([`crate::pointnet`]); every classifier of the group reads raw
     /// inputs through it.
     pub clouds: Option<std::sync::Arc<crate::pointnet::PointEncoder>>,
+    /// For a group with clouds (unless [`SearchConfig::flat_first`] is off): its pairs' flat
+    /// inputs alone (`train`, `val`, normaliser), without the pooled point-set features
+    /// ([`GroupData::train_all`]).
+    pub flat: Option<(Pairs, Pairs, Normaliser)>,
 }
+
+/// How much more validation loss a classifier that reads no point-set features may have than
+/// the one that reads them all, and still be the one kept ([`GroupData::train_all`]): a tenth
+/// of invention's acceptance threshold on the validation loss (0.05).
+pub const FLAT_SLACK: f32 = 0.005;
 
 impl GroupData {
     /// Trains one classifier per job on this group's pairs, on `threads` workers.
-    fn train_all(
+    ///
+    /// For a group whose types carry clouds, each job is trained twice: on every input, and on
+    /// the flat features alone (poses, colours, their differences); the flat one is kept when
+    /// its validation loss is within [`FLAT_SLACK`] of the other's. Why: beside the poses, the
+    /// pooled cloud features let a relation of poses fit the demonstrations without being
+    /// learned. On Engrave, On's own vector fitted only to a validation loss of 0.028 and
+    /// 92–94 % of held-out groundings, and the best On match made the bottom of a new task's
+    /// tower look stacked on the block above and its top block not clear; on the flat
+    /// features, 0.0009 and 100 %. Where the clouds are needed (a relief matched, a face turned
+    /// down) the flat classifier fits worse and the full one stays.
+    pub fn train_all(
         &self,
         jobs: &[Job],
         cfg: &TrainConfig,
         threads: usize,
     ) -> Result<Vec<Classifier>, Error> {
-        train_parallel(&self.train, &self.val, &self.normaliser, jobs, cfg, threads)
+        let full = train_parallel(&self.train, &self.val, &self.normaliser, jobs, cfg, threads)?;
+        let Some((train, val, norm)) = &self.flat else {
+            return Ok(full);
+        };
+        let flat = train_parallel(train, val, norm, jobs, cfg, threads)?;
+        full.into_iter()
+            .zip(flat)
+            .map(|(full, flat)| {
+                if flat.val_loss <= full.val_loss + FLAT_SLACK {
+                    flat.widened(&self.normaliser)
+                } else {
+                    Ok(full)
+                }
+            })
+            .collect()
     }
 
     /// Builds the pairs of `group` over the split transitions (and, for a group whose types
@@ -204,9 +242,15 @@ impl GroupData {
             let (train, val, e) = embed_clouds(group, train, val, &allowed, cfg)?;
             (train, val, Some(std::sync::Arc::new(e)))
         };
+        let normaliser = Normaliser::fit(&train).with_input(cfg.input);
+        let flat = clouds.as_ref().filter(|_| cfg.flat_first).map(|e| {
+            let k = e.shape.flat;
+            (train.prefix(k), val.prefix(k), normaliser.prefix(k))
+        });
         Ok(GroupData {
             group: group.clone(),
-            normaliser: Normaliser::fit(&train).with_input(cfg.input),
+            normaliser,
+            flat,
             allowed,
             changes: changed_features(domain, t, group),
             twins: (0..domain.controllers.len())

@@ -1,7 +1,7 @@
 //! Point-cloud classifiers (Engrave): a group whose types carry clouds gets a PointNet encoder,
 //! trained once on the group's single-entry probes; a classifier on its features recovers a
 //! predicate that only the clouds show, deterministically, and survives a round trip through
-//! the weights file.
+//! the weights file; a pose relation between two blocks reads their poses, not their clouds.
 
 use crate::common::{agreement, demos, domain};
 use ivntr_learner::classifier::Classifier;
@@ -104,6 +104,74 @@ fn engrave_face_up_is_recovered_from_the_clouds_alone() {
             .is_err(),
         "a cloud classifier read without its encoder is refused"
     );
+}
+
+/// Whether a classifier's first layer reads nothing past the first `flat` columns.
+fn reads_flat_only(c: &Classifier, flat: usize) -> bool {
+    let w = c.layers[0].0.to_vec2::<f32>().unwrap();
+    w[flat..].iter().all(|row| row.iter().all(|&x| x == 0.0))
+}
+
+/// A pose relation between two blocks is learned from their flat features (poses and their
+/// differences), not from the pooled cloud features that let a classifier fit the
+/// demonstrations without it; a relation only the clouds show (Matched: the relief of one
+/// block mirrors the other's) keeps them.
+///
+/// With the seed invention gives the On vector's network (as here, on 100 demonstrations of
+/// seed 0), the flat classifier reads 100 % of held-out groundings right and the one on every
+/// input 91.9 %. Not from every seed: from seed 0 the flat one reached 91.7 %, a reminder that
+/// one network per vector is a draw, and the pool's other On-like candidates matter.
+#[test]
+fn engrave_on_reads_poses_and_matched_reads_clouds() {
+    let d = domain("engrave");
+    let t = Transitions::from_demos(&demos(&d, 100), 0);
+    let block = d.type_id("block").unwrap();
+    let group = Group {
+        types: vec![block, block],
+        binding: vec![0, 1],
+    };
+    // Invention's settings for binary groups (a wider network, more steps).
+    let search = ivntr_learner::pool::InventConfig::new(0, 2).binary;
+    let data = GroupData::new(&d, &t, &group, &search).unwrap();
+    let flat = data.clouds.as_ref().unwrap().shape.flat;
+    assert!(flat > 0 && flat < data.train.width);
+    let cfg = search.train.clone();
+    let mut scores = Vec::new();
+    for pred in ["On", "Matched"] {
+        let v = oracle_vector(&d, d.pred_id(pred).unwrap());
+        let job = Job {
+            train: Labels::new(&data.train, &v),
+            val: Labels::new(&data.val, &v),
+            // The seed invention gives this vector's network.
+            seed: ivntr_learner::search::job_seed(search.seed, &group, &v),
+        };
+        let kept = data.train_all(std::slice::from_ref(&job), &cfg, 2).unwrap();
+        let full =
+            train_parallel(&data.train, &data.val, &data.normaliser, &[job], &cfg, 2).unwrap();
+        let with_clouds = |c: &Classifier| Classifier {
+            clouds: data.clouds.clone(),
+            ..c.clone()
+        };
+        let (k, f) = (with_clouds(&kept[0]), with_clouds(&full[0]));
+        let (ak, af) = (
+            agreement(&d, &group, pred, &k, &t),
+            agreement(&d, &group, pred, &f, &t),
+        );
+        eprintln!(
+            "{pred}: kept {:.2}% (val loss {}, flat only: {}), every input {:.2}% (val loss {})",
+            100.0 * ak,
+            k.val_loss,
+            reads_flat_only(&k, flat),
+            100.0 * af,
+            f.val_loss
+        );
+        scores.push((reads_flat_only(&k, flat), ak, af));
+    }
+    let (on, matched) = (scores[0], scores[1]);
+    assert!(on.0, "On is kept on the flat features");
+    assert!(on.1 > on.2, "and reads held-out states better so: {on:?}");
+    assert!(!matched.0, "Matched keeps the clouds");
+    assert!(matched.1 >= 0.95, "{matched:?}");
 }
 
 /// Raw inputs of every grounding of the held-out states.
