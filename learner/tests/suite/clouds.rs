@@ -119,8 +119,9 @@ fn reads_flat_only(c: &Classifier, flat: usize) -> bool {
 ///
 /// With the seed invention gives the On vector's network (as here, on 100 demonstrations of
 /// seed 0), the flat classifier reads 100 % of held-out groundings right and the one on every
-/// input 91.9 %. Not from every seed: from seed 0 the flat one reached 91.7 %, a reminder that
-/// one network per vector is a draw, and the pool's other On-like candidates matter.
+/// input 91.9 %. Not from every seed: from network seed 0 the flat one reached 91.7 %, a
+/// reminder that one network per vector is a draw, and the pool's other On-like candidates
+/// matter.
 #[test]
 fn engrave_on_reads_poses_and_matched_reads_clouds() {
     let d = domain("engrave");
