@@ -245,7 +245,8 @@ impl Normaliser {
 
 impl Pairs {
     /// These pairs with only the first `k` columns of each row (a classifier's flat input,
-    /// without the pooled point-set features that follow it).
+    /// without the pooled point-set features that follow it). `k` is at most the flat part's
+    /// width, so the prefix holds no point set.
     pub fn prefix(&self, k: usize) -> Pairs {
         let d = self.width.max(1);
         let cut = |rows: &[f32]| -> Vec<f32> {
@@ -257,6 +258,7 @@ impl Pairs {
             width: k.min(self.width),
             before: cut(&self.before),
             after: cut(&self.after),
+            clouds: crate::clouds::CloudShape::default(),
             ..self.clone_labels()
         }
     }
