@@ -315,21 +315,22 @@ fn fast_downward_solves_learned_problems_and_val_accepts_the_plans() {
 }
 
 /// The same for Engrave, whose learned classifiers read point clouds through their groups'
-/// encoders (reduced: 20 demonstrations, short searches and pretraining).
+/// encoders (reduced: 12 demonstrations, short searches and pretraining; the longest test of the
+/// fast tier, 75 s with 20 demonstrations and budgets of 6).
 #[test]
 fn fast_downward_solves_learned_engrave_problems_and_val_accepts_the_plans() {
     learned_domain_passes_fast_downward_and_val(
         "engrave",
-        "20",
+        "12",
         &[
             "--unary-budget",
-            "6",
+            "4",
             "--binary-budget",
-            "6",
+            "4",
             "--binary-steps",
-            "150",
-            "--encoder-steps",
             "100",
+            "--encoder-steps",
+            "50",
         ],
     );
 }

@@ -393,8 +393,13 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The run plans with a budget of nodes and samples rather than the spec's 5 s timeout: the
+/// baselines fail most tasks of this tiny model, and at the timeout each failure cost 5 s (the
+/// test took 75 s, 13 s with the budget), and a budget makes every outcome independent of the
+/// machine's load, so the run's train figure is always compared with `eval`'s.
 #[test]
 fn run_reports_the_table_row_and_writes_the_report() {
+    const BUDGET: &str = "nodes:1000,samples:1000";
     let dir = std::env::temp_dir().join(format!("ivntr-run-{}", std::process::id()));
     let out = ok(ivntr(&[
         "run",
@@ -415,6 +420,8 @@ fn run_reports_the_table_row_and_writes_the_report() {
         "random,gnn,fosae,grammar",
         "--gnn-steps",
         "20",
+        "--budget",
+        BUDGET,
         "-o",
         dir.to_str().unwrap(),
         "--json",
@@ -507,7 +514,7 @@ fn run_reports_the_table_row_and_writes_the_report() {
     );
     assert_eq!(v["paper"]["test"], 0.932);
     // The run's train figure is what `ivntr eval` gives with the model it wrote, on the same
-    // tasks and seed (compared unless a timeout made either depend on the machine's load).
+    // tasks, seed and budget.
     let model = dir.join("model-seed3");
     let e: serde_json::Value = serde_json::from_slice(
         &ok(ivntr(&[
@@ -523,15 +530,14 @@ fn run_reports_the_table_row_and_writes_the_report() {
             "2",
             "--seed",
             "3",
+            "--budget",
+            BUDGET,
             "--json",
         ]))
         .stdout,
     )
     .unwrap();
-    let timed_out = |x: &serde_json::Value| x.to_string().contains("timeout");
-    if !timed_out(&row["train"]["failures"]) && !timed_out(&e["failures"]) {
-        assert_eq!(e["solved"], row["train"]["solved"], "{e} vs {row}");
-    }
+    assert_eq!(e["solved"], row["train"]["solved"], "{e} vs {row}");
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(report.contains("IVNTR (paper, Table I)"), "{report}");
     assert!(
@@ -704,6 +710,9 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
             "100",
             "--baselines",
             "random",
+            // Random fails these tasks; at the spec's 5 s timeout each failure cost 5 s.
+            "--budget",
+            "nodes:1000,samples:1000",
             "--quiet",
             "-o",
             d,
@@ -744,7 +753,9 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
         "{jobs}"
     );
     assert!(
-        lines[0].contains("--baselines random") && lines[0].ends_with(d),
+        lines[0].contains("--baselines random")
+            && lines[0].contains("--budget nodes:1000,samples:1000")
+            && lines[0].ends_with(d),
         "{jobs}"
     );
     let collected = String::from_utf8(ok(ivntr(&["table", "--collect", d])).stdout).unwrap();
