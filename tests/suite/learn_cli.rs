@@ -393,9 +393,9 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The run plans with a budget of nodes and samples rather than the spec's 5 s timeout: the
+/// The run plans with a budget of nodes and samples rather than the spec's 5 s timeout. The
 /// baselines fail most tasks of this tiny model, and at the timeout each failure cost 5 s (the
-/// test took 75 s, 13 s with the budget), and a budget makes every outcome independent of the
+/// test took 75 s; 14 s with the budget). A budget also makes every outcome independent of the
 /// machine's load, so the run's train figure is always compared with `eval`'s.
 #[test]
 fn run_reports_the_table_row_and_writes_the_report() {
