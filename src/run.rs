@@ -175,6 +175,13 @@ struct RunSettings {
     /// `--budget`, where given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     budget: Option<String>,
+    /// `--rehearse` (absent: off). Recorded so that a resumed run does not mix selections
+    /// and the report says how its models were selected.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    rehearse: bool,
+    /// `--conjunctions` (absent: off), for the same reasons.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    conjunctions: bool,
 }
 
 /// `run.json`: the run's settings and its finished seeds.
@@ -540,7 +547,7 @@ fn prepare(out: &Path, file: &RunFile, args: &RunArgs) -> Result<Vec<SeedRow>, F
         }
         if old.settings != file.settings {
             return Err(Failure::user(format!(
-                "--resume: `{}` was run with other settings ({:?}); resume with the same --demos, -n, budgets, --ablate and --budget, or start over with --force",
+                "--resume: `{}` was run with other settings ({:?}); resume with the same --demos, -n, budgets, --ablate, --budget, --rehearse and --conjunctions, or start over with --force",
                 out.display(),
                 old.settings
             )));
@@ -625,6 +632,8 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
                 .map(|a| a.name().into())
                 .collect(),
             budget: crate::ablate::budget(args.budget.as_deref())?.map(|b| b.to_string()),
+            rehearse: args.rehearse,
+            conjunctions: args.conjunctions,
         },
         seeds: Vec::new(),
     };
@@ -847,6 +856,26 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
         let _ = writeln!(
             s,
             "Planning budget per task: {b} (search nodes expanded, parameter samples) instead of the spec's timeout.\n"
+        );
+    }
+    let experimental: Vec<&str> = [
+        (
+            st.rehearse,
+            "--rehearse (selection rehearses its set on the larger tasks)",
+        ),
+        (
+            st.conjunctions,
+            "--conjunctions (probes propose conjunctions)",
+        ),
+    ]
+    .into_iter()
+    .filter_map(|(on, what)| on.then_some(what))
+    .collect();
+    if !experimental.is_empty() {
+        let _ = writeln!(
+            s,
+            "Experimental settings, off by default (docs/deviations.md): {}.\n",
+            experimental.join(", ")
         );
     }
     s.push_str(&table_row(name, train, test, &baseline_means(&rows)));

@@ -350,6 +350,10 @@ pub struct SelectionEntry {
     /// The choice added at each step of the climb.
     #[serde(default)]
     pub added: Vec<usize>,
+    /// Whether selection rehearsed its set on the larger tasks (`--rehearse`; absent: it did
+    /// not, as in every model learned without it).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub rehearsed: bool,
 }
 
 /// An invention checkpoint's group file: one group's search result. Losses are stored as

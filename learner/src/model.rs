@@ -50,6 +50,8 @@ pub struct Model {
     pub selection: (Score, Vec<Step>),
     /// The deviations from the reference switched off while learning it (empty: none).
     pub ablations: Ablations,
+    /// Whether selection rehearsed its set on the larger tasks ([`LearnConfig::rehearse`]).
+    pub rehearsed: bool,
 }
 
 /// Settings of model learning after invention.
@@ -454,6 +456,7 @@ pub fn learn_reported(
             pool,
             selection: (best, climb),
             ablations: cfg.ablations.clone(),
+            rehearsed: cfg.rehearse,
         },
         LearnReport {
             stages,

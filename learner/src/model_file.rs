@@ -217,6 +217,7 @@ pub fn encode(
             by_near: score.by_near,
             by_length: score.by_length,
             added: climb.iter().map(|s| s.added).collect(),
+            rehearsed: model.rehearsed,
         },
     };
     let mut text = serde_json::to_string_pretty(&manifest)
@@ -369,6 +370,7 @@ pub fn decode(
             Vec::new(),
         ),
         ablations: m.ablations.clone(),
+        rehearsed: sel.rehearsed,
     })
 }
 

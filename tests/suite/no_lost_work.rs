@@ -338,5 +338,13 @@ fn run_resume_recomputes_only_the_unfinished_seeds() {
             .unwrap(),
         "other settings",
     );
+    // Nor is a run with another selection (`--rehearse` chooses other predicates).
+    refused(
+        &bin()
+            .args(run(&killed, &["--resume", "--rehearse"]))
+            .output()
+            .unwrap(),
+        "other settings",
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -181,6 +181,21 @@ fn a_model_records_its_ablations_and_reads_them_back() {
     )
     .unwrap();
     assert_eq!(back.ablations, model.ablations);
+    // A rehearsed selection is recorded too, and only when it happened (the fixture's bytes
+    // were written before the field existed).
+    assert!(!manifest.contains("\"rehearsed\"") && !back.rehearsed);
+    model.rehearsed = true;
+    let files = model_file::encode(&d, &model, spec, 0).unwrap();
+    assert!(files.manifest.contains("\"rehearsed\": true"));
+    let again = model_file::decode(
+        &d,
+        spec,
+        &files.manifest,
+        &files.classifiers,
+        &files.samplers,
+    )
+    .unwrap();
+    assert!(again.rehearsed);
     assert!(back.samplers.iter().flatten().all(|s| {
         !s.gaussian.normaliser.clamp && s.acceptor.as_ref().is_none_or(|a| !a.normaliser.clamp)
     }));
