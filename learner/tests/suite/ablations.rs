@@ -163,39 +163,33 @@ fn a_model_records_its_ablations_and_reads_them_back() {
             .flatten()
             .all(|s| s.gaussian.normaliser.clamp)
     );
+    // Written out and read back: the manifest and the model it decodes to.
+    let round_trip = |model: &ivntr_learner::model::Model| {
+        let files = model_file::encode(&d, model, spec, 0).unwrap();
+        let back = model_file::decode(
+            &d,
+            spec,
+            &files.manifest,
+            &files.classifiers,
+            &files.samplers,
+        )
+        .unwrap();
+        (files.manifest, back)
+    };
     model.ablations = Ablations::new([Ablation::Acceptor, Ablation::Clamp]);
-    let files = model_file::encode(&d, &model, spec, 0).unwrap();
+    let (written, back) = round_trip(&model);
     assert!(
-        files
-            .manifest
-            .contains("\"ablations\": [\n    \"clamp\",\n    \"acceptor\"\n  ]"),
+        written.contains("\"ablations\": [\n    \"clamp\",\n    \"acceptor\"\n  ]"),
         "{}",
-        &files.manifest[..400]
+        &written[..400]
     );
-    let back = model_file::decode(
-        &d,
-        spec,
-        &files.manifest,
-        &files.classifiers,
-        &files.samplers,
-    )
-    .unwrap();
     assert_eq!(back.ablations, model.ablations);
     // A rehearsed selection is recorded too, and only when it happened (the fixture's bytes
     // were written before the field existed).
     assert!(!manifest.contains("\"rehearsed\"") && !back.rehearsed);
     model.rehearsed = true;
-    let files = model_file::encode(&d, &model, spec, 0).unwrap();
-    assert!(files.manifest.contains("\"rehearsed\": true"));
-    let again = model_file::decode(
-        &d,
-        spec,
-        &files.manifest,
-        &files.classifiers,
-        &files.samplers,
-    )
-    .unwrap();
-    assert!(again.rehearsed);
+    let (written, again) = round_trip(&model);
+    assert!(written.contains("\"rehearsed\": true") && again.rehearsed);
     assert!(back.samplers.iter().flatten().all(|s| {
         !s.gaussian.normaliser.clamp && s.acceptor.as_ref().is_none_or(|a| !a.normaliser.clamp)
     }));
