@@ -393,13 +393,14 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The run plans with a budget of nodes and samples rather than the spec's 5 s timeout. The
-/// baselines fail most tasks of this tiny model, and at the timeout each failure cost 5 s (the
-/// test took 75 s; 14 s with the budget). A budget also makes every outcome independent of the
-/// machine's load, so the run's train figure is always compared with `eval`'s.
+/// The planning budget of the run and table tests, instead of the spec's 5 s timeout. The
+/// baselines fail most tasks of their tiny models, and at the timeout each failure cost 5 s (the
+/// run test took 75 s; 14 s with the budget). A budget also makes every outcome independent of
+/// the machine's load, so the run's train figure is always compared with `eval`'s.
+const BUDGET: &str = "nodes:1000,samples:1000";
+
 #[test]
 fn run_reports_the_table_row_and_writes_the_report() {
-    const BUDGET: &str = "nodes:1000,samples:1000";
     let dir = std::env::temp_dir().join(format!("ivntr-run-{}", std::process::id()));
     let out = ok(ivntr(&[
         "run",
@@ -710,9 +711,8 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
             "100",
             "--baselines",
             "random",
-            // Random fails these tasks; at the spec's 5 s timeout each failure cost 5 s.
             "--budget",
-            "nodes:1000,samples:1000",
+            BUDGET,
             "--quiet",
             "-o",
             d,
@@ -754,7 +754,7 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
     );
     assert!(
         lines[0].contains("--baselines random")
-            && lines[0].contains("--budget nodes:1000,samples:1000")
+            && lines[0].contains(&format!("--budget {BUDGET}"))
             && lines[0].ends_with(d),
         "{jobs}"
     );
