@@ -133,6 +133,9 @@ pub struct LearnReport {
     pub advice: Vec<Advice>,
     /// The rehearsals after the climb ([`crate::rehearsal`]), in order.
     pub rehearsals: Vec<Rehearsal>,
+    /// Which rehearsal's set was kept (0: the first climb's), the best of them under every
+    /// rehearsal's trials; `None` where none ran.
+    pub kept_rehearsal: Option<usize>,
 }
 
 /// One rehearsal of the climb's set on the larger tasks ([`crate::rehearsal`]).
@@ -144,8 +147,14 @@ pub struct Rehearsal {
     pub stuck_before: f64,
     /// And with them: the larger tasks it cannot plan or whose rehearsal it does not keep.
     pub stuck_after: f64,
-    /// Whether the climb ran again (the steps charged the set).
+    /// Whether selection searched again (the steps charged the set): the climb from the start
+    /// and one-member moves from this set ([`crate::selection::improve`]).
     pub reclimbed: bool,
+    /// The moves from this set ([`crate::selection::improve`]), by name: the member taken
+    /// out and the candidate put in, either of them `None`.
+    pub moves: Vec<(Option<String>, Option<String>)>,
+    /// Whether the set rehearsed next came from the moves rather than from the climb.
+    pub took_moves: bool,
 }
 
 /// Selects predicates from the pool, learns operators over them and a sampler per operator.
@@ -298,10 +307,15 @@ pub fn learn_reported(
     };
     let (mut chosen, mut best, mut climb) = climb_once(&feasibility);
     let mut rehearsals = Vec::new();
+    let mut report_kept = None;
     // A kept set is rehearsed once, to report how it fares; there is nothing to climb.
     if cfg.rehearse {
         let proposers: Vec<Option<&GaussianSampler>> =
             regressors.iter().map(Option::as_ref).collect();
+        // Every set rehearsed, with its climb: the one finally kept is the best of them under
+        // the trials of every rehearsal, so that a later search that lands on a worse set
+        // (the rounds need not converge) does not lose an earlier, better one.
+        let mut rehearsed: Vec<(Vec<usize>, Vec<Step>)> = Vec::new();
         for _ in 0..crate::rehearsal::REHEARSALS {
             let (ops, _) = operators_for(
                 domain,
@@ -341,21 +355,84 @@ pub fn learn_reported(
                 &cfg.select,
                 cfg.seed,
             )?;
+            rehearsed.push((chosen.clone(), climb.clone()));
             if steps == 0 {
                 break;
             }
             let after = stuck(&feasibility);
             let reclimbed = after > before && cfg.keep.is_none();
-            rehearsals.push(Rehearsal {
+            let mut rehearsal = Rehearsal {
                 steps,
                 stuck_before: before,
                 stuck_after: after,
                 reclimbed,
-            });
+                ..Rehearsal::default()
+            };
             if !reclimbed {
+                rehearsals.push(rehearsal);
                 break;
             }
-            (chosen, best, climb) = climb_once(&feasibility);
+            // Two ways on from a charged set: the climb again from the start, and one-member
+            // moves from the charged set; the better of the two is rehearsed next.
+            let (again, again_best, again_climb) = climb_once(&feasibility);
+            let (moved, moved_best, moves) = crate::selection::improve(
+                domain,
+                demos,
+                &choices,
+                &table,
+                &start,
+                &candidates,
+                &chosen,
+                &goal_of,
+                &feasibility,
+                &cfg.select,
+                crate::rehearsal::MAX_MOVES,
+            );
+            let name = |c: usize| choices[c].name.clone();
+            rehearsal.moves = moves
+                .iter()
+                .map(|s| (s.removed.map(name), s.added.map(name)))
+                .collect();
+            if !moves.is_empty() && moved_best.better(&again_best) {
+                rehearsal.took_moves = true;
+                chosen = moved;
+                best = moved_best;
+            } else {
+                (chosen, best, climb) = (again, again_best, again_climb);
+            }
+            rehearsals.push(rehearsal);
+            let same = |set: &[usize]| {
+                let mut a = set.to_vec();
+                let mut b = chosen.clone();
+                a.sort_unstable();
+                b.sort_unstable();
+                a == b
+            };
+            if rehearsed.iter().any(|(set, _)| same(set)) {
+                break;
+            }
+        }
+        // The best rehearsed set under every trial; the first among equals.
+        let mut kept: Option<(usize, Score)> = None;
+        for (i, (set, _)) in rehearsed.iter().enumerate() {
+            let j = crate::selection::score(
+                domain,
+                demos,
+                &choices,
+                &table,
+                set,
+                &goal_of,
+                &feasibility,
+                &cfg.select,
+            );
+            if kept.as_ref().is_none_or(|(_, b)| j.better(b)) {
+                kept = Some((i, j));
+            }
+        }
+        if let Some((i, j)) = kept {
+            (chosen, climb) = rehearsed.swap_remove(i);
+            best = j;
+            report_kept = Some(i);
         }
     }
     lap(&mut stages.selection, &mut since);
@@ -462,6 +539,7 @@ pub fn learn_reported(
             stages,
             advice,
             rehearsals,
+            kept_rehearsal: report_kept,
         },
     ))
 }

@@ -346,3 +346,82 @@ fn a_grammar_model_learns_deterministically_and_beats_random() {
         "the grammar trains no network",
     );
 }
+
+/// Each cloned policy (GNN, Transformer, FOSAE), trained briefly on few Sorting
+/// demonstrations, solves more of ten train tasks than Random does with the same samplers
+/// (a grammar model's) and dummy operators, and at least six: a real floor. The budget of
+/// samples makes the outcomes the same on any machine (measured when written: GNN 10,
+/// Transformer 8, FOSAE 8, Random 0).
+#[test]
+fn the_cloned_policies_beat_random_on_sorting() {
+    let dir = std::env::temp_dir().join(format!("ivntr-clones-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/sorting.ivn");
+    let demos = dir.join("demos.json");
+    let d = demos.to_str().unwrap();
+    run_ok(&["demos", spec, "-n", "40", "--seed", "1", "--quiet", "-o", d]);
+    let samplers = dir.join("grammar");
+    let s = samplers.to_str().unwrap();
+    run_ok(&[
+        "baseline",
+        spec,
+        "--approach",
+        "grammar",
+        "--demos",
+        d,
+        "--seed",
+        "1",
+        "-o",
+        s,
+    ]);
+    let solved = |approach: &str, policy: Option<&Path>| {
+        let mut args = vec![
+            "eval",
+            spec,
+            "--approach",
+            approach,
+            "--model",
+            s,
+            "--dist",
+            "train",
+            "-n",
+            "10",
+            "--seed",
+            "1",
+            "--budget",
+            "nodes:5000,samples:500",
+            "--json",
+        ];
+        if let Some(p) = policy {
+            args.extend(["--policy", p.to_str().unwrap()]);
+        }
+        let v: serde_json::Value = serde_json::from_slice(&run_ok(&args).stdout).unwrap();
+        v["solved"].as_u64().unwrap()
+    };
+    let random = solved("random", None);
+    for approach in ["gnn", "transformer", "fosae"] {
+        let policy = dir.join(approach);
+        run_ok(&[
+            "baseline",
+            spec,
+            "--approach",
+            approach,
+            "--demos",
+            d,
+            "--seed",
+            "1",
+            "--steps",
+            "300",
+            "--hidden",
+            "32",
+            "-o",
+            policy.to_str().unwrap(),
+        ]);
+        let n = solved(approach, Some(&policy));
+        assert!(
+            n >= 6 && n > random,
+            "{approach} solves {n}/10, random {random}/10"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}

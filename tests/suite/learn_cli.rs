@@ -55,6 +55,27 @@ fn eval_with(spec: &str, model: &Path) -> Output {
     ])
 }
 
+/// The files of a model directory, every one of which must be the same bytes for the same
+/// seed.
+const MODEL_FILES: [&str; 4] = [
+    "model.json",
+    "classifiers.safetensors",
+    "samplers.safetensors",
+    "domain.pddl",
+];
+
+/// Asserts that the models in `a` and `b` are byte for byte the same, `what` saying how the two
+/// were learned.
+fn same_model(a: &Path, b: &Path, what: &str) {
+    for f in MODEL_FILES {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between {what}"
+        );
+    }
+}
+
 fn refused(out: &Output, needle: &str) {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1), "{err}");
@@ -87,18 +108,7 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     let (a, b) = (dir.join("a"), dir.join("b"));
     learn(&demos, &a, &[]);
     learn(&demos, &b, &[]);
-    for f in [
-        "model.json",
-        "classifiers.safetensors",
-        "samplers.safetensors",
-        "domain.pddl",
-    ] {
-        assert_eq!(
-            std::fs::read(a.join(f)).unwrap(),
-            std::fs::read(b.join(f)).unwrap(),
-            "{f} differs between two runs with the same seed"
-        );
-    }
+    same_model(&a, &b, "two runs with the same seed");
     let pddl = std::fs::read_to_string(a.join("domain.pddl")).unwrap();
     assert!(
         pddl.contains("(define (domain satellites-learned)"),
@@ -669,18 +679,7 @@ fn same_seed_same_model_bytes_busy_or_idle_at_any_thread_count() {
     learn(&demos, &busy, &["--threads", "2"]);
     let _ = load.kill();
     let _ = load.wait();
-    for f in [
-        "model.json",
-        "classifiers.safetensors",
-        "samplers.safetensors",
-        "domain.pddl",
-    ] {
-        assert_eq!(
-            std::fs::read(idle.join(f)).unwrap(),
-            std::fs::read(busy.join(f)).unwrap(),
-            "{f} differs between an idle 1-thread and a busy 2-thread run"
-        );
-    }
+    same_model(&idle, &busy, "an idle 1-thread and a busy 2-thread run");
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -765,5 +764,56 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
         "needs -o DIR",
     );
     refused(&ivntr(&["table"]), "give run directories");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A rehearsed selection (`--rehearse`: its larger tasks refined, and after a charged
+/// rehearsal the climb and the one-member moves, scored on worker threads) gives the same
+/// bytes at 1 and 2 threads, records that it rehearsed, and plans. Blocks, whose training
+/// counts vary, has larger tasks to rehearse on (Satellites' are fixed).
+#[test]
+fn a_rehearsed_selection_is_the_same_at_any_thread_count() {
+    let dir = std::env::temp_dir().join(format!("ivntr-rehearse-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let demos = dir.join("demos.json");
+    ok(ivntr(&[
+        "demos",
+        "blocks",
+        "-n",
+        "20",
+        "--quiet",
+        "-o",
+        demos.to_str().unwrap(),
+    ]));
+    let rehearsed = |threads: &str| {
+        let out = dir.join(format!("rehearsed-{threads}"));
+        let o = ok(ivntr(&[
+            "learn",
+            "blocks",
+            "--demos",
+            demos.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--unary-budget",
+            "4",
+            "--binary-budget",
+            "4",
+            "--binary-steps",
+            "150",
+            "--rehearse",
+            "--threads",
+            threads,
+            "--quiet",
+        ]));
+        (out, String::from_utf8_lossy(&o.stderr).into_owned())
+    };
+    let ((one, said), (two, _)) = (rehearsed("1"), rehearsed("2"));
+    eprintln!("{said}");
+    assert!(said.contains("rehearsal on the larger tasks"), "{said}");
+    same_model(&one, &two, "rehearsed selections at 1 and 2 threads");
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(one.join("model.json")).unwrap()).unwrap();
+    assert_eq!(m["selection"]["rehearsed"], true, "{}", m["selection"]);
+    ok(eval_with("blocks", &one));
     std::fs::remove_dir_all(&dir).ok();
 }
