@@ -121,42 +121,8 @@ pub fn learn_cmd(cmd: &LearnCmd) -> Result<(), Failure> {
         start.elapsed().as_secs_f64(),
         output.display()
     );
-    for r in &report.rehearsals {
-        let moves: Vec<String> = r
-            .moves
-            .iter()
-            .map(|(out, into)| match (out, into) {
-                (Some(o), Some(p)) => format!("{o} → {p}"),
-                (Some(o), None) => format!("{o} dropped"),
-                (None, Some(p)) => format!("{p} added"),
-                (None, None) => String::new(),
-            })
-            .collect();
-        eprintln!(
-            "rehearsal on the larger tasks: {} steps tried, the set stuck on {} → {} of them{}{}",
-            r.steps,
-            r.stuck_before,
-            r.stuck_after,
-            if r.reclimbed { ", searched again" } else { "" },
-            match (r.reclimbed, moves.is_empty(), r.took_moves) {
-                (false, _, _) => String::new(),
-                (true, true, _) => "; no move improves it, the climb's set is next".to_string(),
-                (true, false, took) => format!(
-                    "; moves {} ({} next)",
-                    moves.join(", "),
-                    if took { "their set" } else { "the climb's set" }
-                ),
-            }
-        );
-    }
-    if let Some(k) = report.kept_rehearsal
-        && report.rehearsals.len() > 1
-    {
-        eprintln!(
-            "kept the set of rehearsal {} of {}: the best of them under every rehearsal's steps",
-            k + 1,
-            report.rehearsals.len()
-        );
+    for line in report.rehearsal_lines() {
+        eprintln!("{line}");
     }
     for a in &report.advice {
         eprintln!("warning: {a}");

@@ -277,6 +277,9 @@ pub(crate) struct SeedRow {
     /// What an author can act on (`ivntr_learner::advice`, and train success far below the
     /// oracle's).
     advice: Vec<String>,
+    /// What selection's rehearsals did (`--rehearse`; absent without).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    rehearsals: Vec<String>,
     seconds: StageSeconds,
 }
 
@@ -510,6 +513,7 @@ fn run_seed(
             })
             .collect(),
         advice: outcome.advice.clone(),
+        rehearsals: outcome.rehearsals.clone(),
         seconds: StageSeconds {
             demos: s.demos,
             invention: s.invention,
@@ -662,6 +666,9 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
                     );
                 }
                 if !args.json {
+                    for line in &row.rehearsals {
+                        eprintln!("  {line}");
+                    }
                     for a in &row.advice {
                         eprintln!("  warning: {a}");
                     }
@@ -949,6 +956,17 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
         .collect();
     if !advice.is_empty() {
         let _ = writeln!(s, "\n## Warnings\n\n{}", advice.join("\n"));
+    }
+    let rehearsals: Vec<String> = rows
+        .iter()
+        .flat_map(|r| {
+            r.rehearsals
+                .iter()
+                .map(move |l| format!("- seed {}: {l}", r.seed))
+        })
+        .collect();
+    if !rehearsals.is_empty() {
+        let _ = writeln!(s, "\n## Rehearsals\n\n{}", rehearsals.join("\n"));
     }
     s.push_str("\n![success per distribution](success.svg)\n\n## Recovered predicates\n\nAgreement (accuracy over every grounding, with precision and recall on the oracle's positives) of the best pool candidate and of the best *selected* predicate with each oracle predicate, on the states of the held-out demonstrations (split by demonstration) and of oracle plans of the test tasks.\n\n| seed | oracle predicate | best candidate, held-out | best candidate, test | selected, held-out | selected, test |\n|---|---|---|---|---|---|\n");
     for r in &rows {

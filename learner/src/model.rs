@@ -138,6 +138,24 @@ pub struct LearnReport {
     pub kept_rehearsal: Option<usize>,
 }
 
+impl LearnReport {
+    /// What each rehearsal did, a line each, and which set was kept where there were several:
+    /// what `ivntr learn` prints and `ivntr run` reports.
+    pub fn rehearsal_lines(&self) -> Vec<String> {
+        let mut lines: Vec<String> = self.rehearsals.iter().map(Rehearsal::line).collect();
+        if let Some(k) = self.kept_rehearsal
+            && self.rehearsals.len() > 1
+        {
+            lines.push(format!(
+                "kept the set of rehearsal {} of {}: the best of them under every rehearsal's steps",
+                k + 1,
+                self.rehearsals.len()
+            ));
+        }
+        lines
+    }
+}
+
 /// One rehearsal of the climb's set on the larger tasks ([`crate::rehearsal`]).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Rehearsal {
@@ -155,6 +173,46 @@ pub struct Rehearsal {
     pub moves: Vec<(Option<String>, Option<String>)>,
     /// Whether the set rehearsed next came from the moves rather than from the climb.
     pub took_moves: bool,
+}
+
+impl Rehearsal {
+    /// One line: steps tried, stuck before and after, and what selection did next.
+    pub fn line(&self) -> String {
+        let moves: Vec<String> = self
+            .moves
+            .iter()
+            .map(|(out, into)| match (out, into) {
+                (Some(o), Some(p)) => format!("{o} → {p}"),
+                (Some(o), None) => format!("{o} dropped"),
+                (None, Some(p)) => format!("{p} added"),
+                (None, None) => String::new(),
+            })
+            .collect();
+        let next = match (self.reclimbed, moves.is_empty()) {
+            (false, _) => String::new(),
+            (true, true) => "; no move improves it, the climb's set is next".to_string(),
+            (true, false) => format!(
+                "; moves {} ({} next)",
+                moves.join(", "),
+                if self.took_moves {
+                    "their set"
+                } else {
+                    "the climb's set"
+                }
+            ),
+        };
+        format!(
+            "rehearsal on the larger tasks: {} steps tried, the set stuck on {} → {} of them{}{next}",
+            self.steps,
+            self.stuck_before,
+            self.stuck_after,
+            if self.reclimbed {
+                ", searched again"
+            } else {
+                ""
+            },
+        )
+    }
 }
 
 /// Selects predicates from the pool, learns operators over them and a sampler per operator.

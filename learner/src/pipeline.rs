@@ -202,6 +202,9 @@ pub struct SeedOutcome {
     pub baselines: Vec<BaselineOutcome>,
     /// Warnings an author can act on ([`crate::advice`]), as text.
     pub advice: Vec<String>,
+    /// What selection's rehearsals did ([`crate::model::LearnReport::rehearsal_lines`]);
+    /// empty without `--rehearse`.
+    pub rehearsals: Vec<String>,
     /// Wall time per stage.
     pub seconds: StageSeconds,
 }
@@ -299,6 +302,7 @@ pub fn run_seed(
         Ivntr::learn(domain, &demos, pool, &settings.learn).map_err(SeedError::Training)?;
     let stages = report.stages;
     let mut advice: Vec<String> = report.advice.iter().map(|a| a.to_string()).collect();
+    let rehearsals = report.rehearsal_lines();
     sec.atoms = stages.atoms;
     sec.feasibility = stages.feasibility;
     sec.selection = stages.selection;
@@ -444,6 +448,7 @@ pub fn run_seed(
         recovery,
         baselines,
         advice,
+        rehearsals,
         seconds: sec,
     })
 }

@@ -817,3 +817,55 @@ fn a_rehearsed_selection_is_the_same_at_any_thread_count() {
     ok(eval_with("blocks", &one));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `ivntr run --rehearse` says what the rehearsals did: a line per rehearsal in each seed's
+/// row of run.json and in report.md, which also names the experimental setting.
+#[test]
+fn a_rehearsed_run_reports_its_rehearsals() {
+    let dir = std::env::temp_dir().join(format!("ivntr-run-rehearsed-{}", std::process::id()));
+    let out = ok(ivntr(&[
+        "run",
+        "blocks",
+        "--seeds",
+        "3..4",
+        "--demos",
+        "20",
+        "-n",
+        "2",
+        "--unary-budget",
+        "4",
+        "--binary-budget",
+        "4",
+        "--binary-steps",
+        "150",
+        "--rehearse",
+        "--budget",
+        BUDGET,
+        "-o",
+        dir.to_str().unwrap(),
+        "--json",
+    ]));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let lines: Vec<&str> = v["seeds"][0]["rehearsals"]
+        .as_array()
+        .unwrap_or_else(|| panic!("no rehearsals in {}", v["seeds"][0]))
+        .iter()
+        .map(|l| l.as_str().unwrap())
+        .collect();
+    assert!(
+        lines
+            .first()
+            .is_some_and(|l| l.starts_with("rehearsal on the larger tasks: ")),
+        "{lines:?}"
+    );
+    let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        report.contains("## Rehearsals\n\n- seed 3: rehearsal on the larger tasks: "),
+        "{report}"
+    );
+    assert!(
+        report.contains("--rehearse (selection rehearses"),
+        "{report}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
