@@ -133,26 +133,13 @@ pub struct LearnReport {
     pub advice: Vec<Advice>,
     /// The rehearsals after the climb ([`crate::rehearsal`]), in order.
     pub rehearsals: Vec<Rehearsal>,
-    /// Which rehearsal's set was kept (0: the first climb's), the best of them under every
-    /// rehearsal's trials; `None` where none ran.
-    pub kept_rehearsal: Option<usize>,
 }
 
 impl LearnReport {
-    /// What each rehearsal did, a line each, and which set was kept where there were several:
-    /// what `ivntr learn` prints and `ivntr run` reports.
+    /// What each rehearsal did, a line each: what `ivntr learn` prints and `ivntr run`
+    /// reports.
     pub fn rehearsal_lines(&self) -> Vec<String> {
-        let mut lines: Vec<String> = self.rehearsals.iter().map(Rehearsal::line).collect();
-        if let Some(k) = self.kept_rehearsal
-            && self.rehearsals.len() > 1
-        {
-            lines.push(format!(
-                "kept the set of rehearsal {} of {}: the best of them under every rehearsal's steps",
-                k + 1,
-                self.rehearsals.len()
-            ));
-        }
-        lines
+        self.rehearsals.iter().map(Rehearsal::line).collect()
     }
 }
 
@@ -165,52 +152,23 @@ pub struct Rehearsal {
     pub stuck_before: f64,
     /// And with them: the larger tasks it cannot plan or whose rehearsal it does not keep.
     pub stuck_after: f64,
-    /// Whether selection searched again (the steps charged the set): the climb from the start
-    /// and one-member moves from this set ([`crate::selection::improve`]).
+    /// Whether the climb ran again (the steps charged the set).
     pub reclimbed: bool,
-    /// The moves from this set ([`crate::selection::improve`]), by name: the member taken
-    /// out and the candidate put in, either of them `None`.
-    pub moves: Vec<(Option<String>, Option<String>)>,
-    /// Whether the set rehearsed next came from the moves rather than from the climb.
-    pub took_moves: bool,
 }
 
 impl Rehearsal {
-    /// One line: steps tried, stuck before and after, and what selection did next.
+    /// One line: steps tried, stuck before and after, and whether the climb ran again.
     pub fn line(&self) -> String {
-        let moves: Vec<String> = self
-            .moves
-            .iter()
-            .map(|(out, into)| match (out, into) {
-                (Some(o), Some(p)) => format!("{o} → {p}"),
-                (Some(o), None) => format!("{o} dropped"),
-                (None, Some(p)) => format!("{p} added"),
-                (None, None) => String::new(),
-            })
-            .collect();
-        let next = match (self.reclimbed, moves.is_empty()) {
-            (false, _) => String::new(),
-            (true, true) => "; no move improves it, the climb's set is next".to_string(),
-            (true, false) => format!(
-                "; moves {} ({} next)",
-                moves.join(", "),
-                if self.took_moves {
-                    "their set"
-                } else {
-                    "the climb's set"
-                }
-            ),
-        };
         format!(
-            "rehearsal on the larger tasks: {} steps tried, the set stuck on {} → {} of them{}{next}",
+            "rehearsal on the larger tasks: {} steps tried, the set stuck on {} → {} of them{}",
             self.steps,
             self.stuck_before,
             self.stuck_after,
             if self.reclimbed {
-                ", searched again"
+                ", climbed again"
             } else {
                 ""
-            },
+            }
         )
     }
 }
@@ -365,15 +323,10 @@ pub fn learn_reported(
     };
     let (mut chosen, mut best, mut climb) = climb_once(&feasibility);
     let mut rehearsals = Vec::new();
-    let mut report_kept = None;
     // A kept set is rehearsed once, to report how it fares; there is nothing to climb.
     if cfg.rehearse {
         let proposers: Vec<Option<&GaussianSampler>> =
             regressors.iter().map(Option::as_ref).collect();
-        // Every set rehearsed, with its climb: the one finally kept is the best of them under
-        // the trials of every rehearsal, so that a later search that lands on a worse set
-        // (the rounds need not converge) does not lose an earlier, better one.
-        let mut rehearsed: Vec<(Vec<usize>, Vec<Step>)> = Vec::new();
         for _ in 0..crate::rehearsal::REHEARSALS {
             let (ops, _) = operators_for(
                 domain,
@@ -413,84 +366,21 @@ pub fn learn_reported(
                 &cfg.select,
                 cfg.seed,
             )?;
-            rehearsed.push((chosen.clone(), climb.clone()));
             if steps == 0 {
                 break;
             }
             let after = stuck(&feasibility);
             let reclimbed = after > before && cfg.keep.is_none();
-            let mut rehearsal = Rehearsal {
+            rehearsals.push(Rehearsal {
                 steps,
                 stuck_before: before,
                 stuck_after: after,
                 reclimbed,
-                ..Rehearsal::default()
-            };
+            });
             if !reclimbed {
-                rehearsals.push(rehearsal);
                 break;
             }
-            // Two ways on from a charged set: the climb again from the start, and one-member
-            // moves from the charged set; the better of the two is rehearsed next.
-            let (again, again_best, again_climb) = climb_once(&feasibility);
-            let (moved, moved_best, moves) = crate::selection::improve(
-                domain,
-                demos,
-                &choices,
-                &table,
-                &start,
-                &candidates,
-                &chosen,
-                &goal_of,
-                &feasibility,
-                &cfg.select,
-                crate::rehearsal::MAX_MOVES,
-            );
-            let name = |c: usize| choices[c].name.clone();
-            rehearsal.moves = moves
-                .iter()
-                .map(|s| (s.removed.map(name), s.added.map(name)))
-                .collect();
-            if !moves.is_empty() && moved_best.better(&again_best) {
-                rehearsal.took_moves = true;
-                chosen = moved;
-                best = moved_best;
-            } else {
-                (chosen, best, climb) = (again, again_best, again_climb);
-            }
-            rehearsals.push(rehearsal);
-            let same = |set: &[usize]| {
-                let mut a = set.to_vec();
-                let mut b = chosen.clone();
-                a.sort_unstable();
-                b.sort_unstable();
-                a == b
-            };
-            if rehearsed.iter().any(|(set, _)| same(set)) {
-                break;
-            }
-        }
-        // The best rehearsed set under every trial; the first among equals.
-        let mut kept: Option<(usize, Score)> = None;
-        for (i, (set, _)) in rehearsed.iter().enumerate() {
-            let j = crate::selection::score(
-                domain,
-                demos,
-                &choices,
-                &table,
-                set,
-                &goal_of,
-                &feasibility,
-                &cfg.select,
-            );
-            if kept.as_ref().is_none_or(|(_, b)| j.better(b)) {
-                kept = Some((i, j));
-            }
-        }
-        if let Some((i, j)) = kept {
-            (chosen, climb) = rehearsed.swap_remove(i);
-            best = j;
-            report_kept = Some(i);
+            (chosen, best, climb) = climb_once(&feasibility);
         }
     }
     lap(&mut stages.selection, &mut since);
@@ -597,7 +487,6 @@ pub fn learn_reported(
             stages,
             advice,
             rehearsals,
-            kept_rehearsal: report_kept,
         },
     ))
 }

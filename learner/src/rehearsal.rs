@@ -45,10 +45,6 @@ use std::collections::BTreeSet;
 /// Rehearsals after the first climb at most; each that charges the chosen set reruns the climb.
 pub const REHEARSALS: usize = 3;
 
-/// Rounds of moves ([`crate::selection::improve`]) from a charged set at most: each round
-/// scores about as many sets as a level of the climb.
-pub const MAX_MOVES: usize = 4;
-
 /// Parameter proposals tried per rehearsed step, each time the search reaches it.
 const PROPOSALS: usize = 50;
 

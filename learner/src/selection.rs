@@ -452,9 +452,7 @@ pub const RELATIVE_TOLERANCE: f64 = 0.01;
 /// Differences in missed demonstrations below this fraction of the scored ones count as ties.
 pub const MISSED_TOLERANCE: f64 = 0.01;
 
-/// J of a set of chosen predicates, on the demonstrations selection scores
-/// ([`SelectConfig::max_demos`]), so that sets found by different searches compare on the
-/// same terms. `goal_of` maps a spec predicate id to its choice index.
+/// J of a set of chosen predicates. `goal_of` maps a spec predicate id to its choice index.
 #[allow(clippy::too_many_arguments)]
 pub fn score(
     domain: &Domain,
@@ -466,12 +464,11 @@ pub fn score(
     feasibility: &Feasibility,
     cfg: &SelectConfig,
 ) -> Score {
-    let (demos, table) = scored(demos, table, cfg);
     score_within(
         domain,
         demos,
         choices,
-        &table,
+        table,
         chosen,
         goal_of,
         feasibility,
@@ -922,10 +919,10 @@ pub struct Step {
     pub score: Score,
 }
 
-/// The best of `moves` sets (its index, and J with it; `set_of(i)` is the i-th set), among
-/// those that improve on `best` ([`Score::gain`]): an improvement in an earlier measure beats
-/// one in a later; within a measure the lower value, then the later measures, then the lower
-/// index. `None` when none improves.
+/// The best of `left` to add to `chosen` (its index in `left`, and J with it), among those
+/// that improve on `best` ([`Score::gain`]): an improvement in an earlier measure beats one in
+/// a later; within a measure the lower value, then the later measures, then the lower index.
+/// `None` when none improves.
 ///
 /// Candidates are scored on `cfg.threads` workers. Each score is abandoned part way once its
 /// partial cost exceeds what could still win — the round's winner's when that one improves the
@@ -933,13 +930,13 @@ pub struct Step {
 /// known before any demonstration is planned and J only grows demonstration by demonstration:
 /// the answer is the same for every thread count and order of completion.
 #[allow(clippy::too_many_arguments)]
-fn best_move(
+fn best_addition(
     domain: &Domain,
     demos: &[Demo],
     choices: &[Choice],
     table: &AtomTable,
-    moves: usize,
-    set_of: &(dyn Fn(usize) -> Vec<usize> + Sync),
+    chosen: &[usize],
+    left: &[usize],
     goal_of: &(dyn Fn(usize) -> Option<usize> + Sync),
     feasibility: &Feasibility,
     cfg: &SelectConfig,
@@ -968,9 +965,7 @@ fn best_move(
     let work = || {
         loop {
             let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-            if i >= moves {
-                break;
-            }
+            let Some(&c) = left.get(i) else { break };
             let bound = |unsound: f64, stuck: f64| {
                 if stuck > max_stuck {
                     return Bound::Abandon;
@@ -993,7 +988,8 @@ fn best_move(
                 };
                 Bound::Steps(cost / (unsound + 1.0), max_missed)
             };
-            let with = set_of(i);
+            let mut with = chosen.to_vec();
+            with.push(c);
             let Some(j) = score_within(
                 domain,
                 demos,
@@ -1050,8 +1046,15 @@ pub fn select(
     feasibility: &Feasibility,
     cfg: &SelectConfig,
 ) -> (Vec<usize>, Score, Vec<Step>) {
-    let (demos, table) = scored(demos, table, cfg);
-    let table = &table;
+    // Score on the first demonstrations only: the reference scores all of them, which on 500
+    // demonstrations made one climb take many minutes here for the same choices.
+    let k = demos.len().min(cfg.max_demos.max(1));
+    let (demos, table) = (
+        &demos[..k],
+        &AtomTable {
+            atoms: table.atoms[..k].to_vec(),
+        },
+    );
     let mut chosen = start.to_vec();
     let mut best = score(
         domain,
@@ -1067,18 +1070,13 @@ pub fn select(
     let mut left: Vec<usize> = candidates.to_vec();
     while best.by_steps > cfg.good_enough && !left.is_empty() {
         let tol = Tolerance::new(&best, demos.len(), feasibility.larger.len(), cfg.min_gain);
-        let with = |i: usize| {
-            let mut with = chosen.clone();
-            with.push(left[i]);
-            with
-        };
-        let round = best_move(
+        let round = best_addition(
             domain,
             demos,
             choices,
             table,
-            left.len(),
-            &with,
+            &chosen,
+            &left,
             goal_of,
             feasibility,
             cfg,
@@ -1096,130 +1094,4 @@ pub fn select(
         }
     }
     (chosen, best, steps)
-}
-
-/// The demonstrations selection scores ([`SelectConfig::max_demos`], the first ones) and their
-/// atoms.
-fn scored<'d>(demos: &'d [Demo], table: &AtomTable, cfg: &SelectConfig) -> (&'d [Demo], AtomTable) {
-    // Score on the first demonstrations only: the reference scores all of them, which on 500
-    // demonstrations made one climb take many minutes here for the same choices.
-    let k = demos.len().min(cfg.max_demos.max(1));
-    (
-        &demos[..k],
-        AtomTable {
-            atoms: table.atoms[..k].to_vec(),
-        },
-    )
-}
-
-/// One move of [`improve`]: a chosen predicate taken out, a candidate put in, or both (a
-/// swap).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Move {
-    /// The choice taken out, if any.
-    pub removed: Option<usize>,
-    /// The choice put in, if any.
-    pub added: Option<usize>,
-    /// The objective after the move.
-    pub score: Score,
-}
-
-/// Local search from `chosen`: at each round, of every set that differs from it in one member
-/// — one of its members outside `start` replaced by a candidate, or dropped, or a candidate
-/// added — take the one that improves the objective most ([`Score::gain`], as the climb
-/// does), up to `max_moves` rounds or until none improves.
-///
-/// Why beside the climb: once a rehearsal ([`crate::rehearsal`]) has charged a set, the
-/// climb from `start` adds one predicate at a time by J and, measured on Climb-Transport
-/// (docs/deviations.md), reaches a different set that breaks on other scenes, which no
-/// rehearsal has seen. A move keeps the rest of the charged set, whose skeletons the trials
-/// come from, so the evidence speaks to the sets it compares.
-#[allow(clippy::too_many_arguments)]
-pub fn improve(
-    domain: &Domain,
-    demos: &[Demo],
-    choices: &[Choice],
-    table: &AtomTable,
-    start: &[usize],
-    candidates: &[usize],
-    chosen: &[usize],
-    goal_of: &(dyn Fn(usize) -> Option<usize> + Sync),
-    feasibility: &Feasibility,
-    cfg: &SelectConfig,
-    max_moves: usize,
-) -> (Vec<usize>, Score, Vec<Move>) {
-    let (demos, table) = scored(demos, table, cfg);
-    let mut chosen = chosen.to_vec();
-    let mut best = score(
-        domain,
-        demos,
-        choices,
-        &table,
-        &chosen,
-        goal_of,
-        feasibility,
-        cfg,
-    );
-    let mut moves = Vec::new();
-    for _ in 0..max_moves {
-        // Members that may go (`None`: none), candidates that may come (`None`: none); every
-        // pair but (none, none) is a move.
-        let out: Vec<Option<usize>> = std::iter::once(None)
-            .chain(
-                (0..chosen.len())
-                    .filter(|&i| !start.contains(&chosen[i]))
-                    .map(Some),
-            )
-            .collect();
-        let ins: Vec<Option<usize>> = std::iter::once(None)
-            .chain(
-                candidates
-                    .iter()
-                    .filter(|c| !chosen.contains(c))
-                    .map(|&c| Some(c)),
-            )
-            .collect();
-        let n = out.len() * ins.len() - 1;
-        let pair = |m: usize| (out[(m + 1) / ins.len()], ins[(m + 1) % ins.len()]);
-        let set_of = |m: usize| {
-            let mut with = chosen.clone();
-            match pair(m) {
-                (Some(i), Some(q)) => with[i] = q,
-                (Some(i), None) => {
-                    with.remove(i);
-                }
-                (None, Some(q)) => with.push(q),
-                (None, None) => {}
-            }
-            with
-        };
-        if n == 0 {
-            break;
-        }
-        let tol = Tolerance::new(&best, demos.len(), feasibility.larger.len(), cfg.min_gain);
-        let Some((m, j)) = best_move(
-            domain,
-            demos,
-            choices,
-            &table,
-            n,
-            &set_of,
-            goal_of,
-            feasibility,
-            cfg,
-            &best,
-            &tol,
-        ) else {
-            break;
-        };
-        let (i, q) = pair(m);
-        moves.push(Move {
-            removed: i.map(|i| chosen[i]),
-            added: q,
-            score: j,
-        });
-        chosen = set_of(m);
-        best = j;
-    }
-    (chosen, best, moves)
 }

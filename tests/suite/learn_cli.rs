@@ -768,9 +768,9 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
 }
 
 /// A rehearsed selection (`--rehearse`: its larger tasks refined, and after a charged
-/// rehearsal the climb and the one-member moves, scored on worker threads) gives the same
-/// bytes at 1 and 2 threads, records that it rehearsed, and plans. Blocks, whose training
-/// counts vary, has larger tasks to rehearse on (Satellites' are fixed).
+/// rehearsal the climb again, scored on worker threads) gives the same bytes at 1 and 2
+/// threads, records that it rehearsed, and plans. Blocks, whose training counts vary, has
+/// larger tasks to rehearse on (Satellites' are fixed).
 #[test]
 fn a_rehearsed_selection_is_the_same_at_any_thread_count() {
     let dir = std::env::temp_dir().join(format!("ivntr-rehearse-{}", std::process::id()));

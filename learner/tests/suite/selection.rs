@@ -5,78 +5,35 @@
 use crate::common::{demos, domain, given_then_oracle, spec_choices};
 use ivntr_learner::feasibility::Feasibility;
 use ivntr_learner::selection::{
-    AtomTable, Choice, Score, SelectConfig, Step, UPPER_BOUND, given_predicates, score, select,
+    AtomTable, SelectConfig, UPPER_BOUND, given_predicates, score, select,
 };
 
-/// The oracle predicates of a bundled domain offered as if they were the pool, after the
-/// given ones, which every set keeps.
-struct Offer {
-    d: ivntr_compiler::ir::Domain,
-    demos: Vec<ivntr_planner::demos::Demo>,
-    all: Vec<usize>,
-    choices: Vec<Choice>,
-    table: AtomTable,
-    start: Vec<usize>,
-    candidates: Vec<usize>,
-}
-
-impl Offer {
-    fn new(name: &str, n: u64) -> Self {
-        let d = domain(name);
-        let demos = demos(&d, n);
-        let given = given_predicates(&d);
-        let all = given_then_oracle(&d);
-        let choices = spec_choices(&d, &all);
-        let table = AtomTable::new(&d, &demos, &all, Vec::new()).unwrap();
-        Offer {
-            start: (0..given.len()).collect(),
-            candidates: (given.len()..all.len()).collect(),
-            d,
-            demos,
-            all,
-            choices,
-            table,
-        }
-    }
-
-    /// The choice index of a spec predicate.
-    fn goal_of(&self, pred: usize) -> Option<usize> {
-        self.all.iter().position(|&p| p == pred)
-    }
-
-    /// J of `set` with no refused groundings: soundness ties every set, and J decides.
-    fn score(&self, set: &[usize], cfg: &SelectConfig) -> Score {
-        let goal_of = |p| self.goal_of(p);
-        let (o, none) = (self, Feasibility::default());
-        score(
-            &o.d, &o.demos, &o.choices, &o.table, set, &goal_of, &none, cfg,
-        )
-    }
-
-    /// The climb from the given predicates, with no refused groundings.
-    fn climb(&self, cfg: &SelectConfig) -> (Vec<usize>, Score, Vec<Step>) {
-        let goal_of = |p| self.goal_of(p);
-        let (o, none) = (self, Feasibility::default());
-        select(
-            &o.d,
-            &o.demos,
-            &o.choices,
-            &o.table,
-            &o.start,
-            &o.candidates,
-            &goal_of,
-            &none,
-            cfg,
-        )
-    }
-}
-
 fn check(name: &str, n: u64) {
-    let o = Offer::new(name, n);
-    let (choices, demos, start) = (&o.choices, &o.demos, &o.start);
+    let d = domain(name);
+    let demos = demos(&d, n);
+    let given = given_predicates(&d);
+    // Offer the oracle predicates as if they were the pool.
+    let all = given_then_oracle(&d);
+    let choices = spec_choices(&d, &all);
+    let table = AtomTable::new(&d, &demos, &all, Vec::new()).unwrap();
+    let goal_of = |pred: usize| all.iter().position(|&p| p == pred);
+    let start: Vec<usize> = (0..given.len()).collect();
+    let candidates: Vec<usize> = (given.len()..all.len()).collect();
     let cfg = SelectConfig::default();
-    let base = o.score(start, &cfg);
-    let (chosen, best, steps) = o.climb(&cfg);
+    // No refused groundings: soundness ties every set, and J decides.
+    let none = Feasibility::default();
+    let base = score(&d, &demos, &choices, &table, &start, &goal_of, &none, &cfg);
+    let (chosen, best, steps) = select(
+        &d,
+        &demos,
+        &choices,
+        &table,
+        &start,
+        &candidates,
+        &goal_of,
+        &none,
+        &cfg,
+    );
     let names: Vec<&str> = steps
         .iter()
         .map(|s| choices[s.added].name.as_str())
@@ -237,67 +194,4 @@ fn walked_steps_an_operator_mispredicts_count_as_unsound() {
     );
     assert_eq!(without.unsound, 1.0, "{without:?}");
     assert_eq!(with.unsound, 0.0, "{with:?}");
-}
-
-/// The local search that follows a charged rehearsal ([`improve`]) moves one member at a time:
-/// from the climb's Blocks set with one needed predicate taken out, it puts one back and plans
-/// the demonstrations as well as the climb's set does.
-#[test]
-fn the_move_search_gives_back_a_predicate_the_set_lacks() {
-    use ivntr_learner::selection::{Tolerance, improve};
-    let o = Offer::new("blocks", 12);
-    let (choices, demos) = (&o.choices, &o.demos);
-    let cfg = SelectConfig::default();
-    let (chosen, best, steps) = o.climb(&cfg);
-    let lost = steps.first().expect("the climb adds a predicate").added;
-    let lacking: Vec<usize> = chosen.iter().copied().filter(|&c| c != lost).collect();
-    let worse = o.score(&lacking, &cfg);
-    assert!(
-        best.better(&worse),
-        "taking {} out must cost something: {best:?} against {worse:?}",
-        choices[lost].name
-    );
-    let goal_of = |p| o.goal_of(p);
-    let (moved, j, moves) = improve(
-        &o.d,
-        demos,
-        choices,
-        &o.table,
-        &o.start,
-        &o.candidates,
-        &lacking,
-        &goal_of,
-        &Feasibility::default(),
-        &cfg,
-        2,
-    );
-    let names: Vec<(Option<&str>, Option<&str>)> = moves
-        .iter()
-        .map(|m| {
-            (
-                m.removed.map(|c| choices[c].name.as_str()),
-                m.added.map(|c| choices[c].name.as_str()),
-            )
-        })
-        .collect();
-    eprintln!(
-        "without {}: {worse:?}; moves {names:?} → {j:?}",
-        choices[lost].name
-    );
-    assert!(!moves.is_empty(), "some move improves the set");
-    assert!(
-        moves[0].added.is_some(),
-        "the first move puts a predicate in"
-    );
-    assert!(j.better(&worse));
-    let tol = Tolerance::new(&j, demos.len(), 0, cfg.min_gain);
-    assert_eq!(
-        best.gain(&j, &tol),
-        None,
-        "as good as the climb's: {best:?} against {j:?}"
-    );
-    assert!(
-        o.start.iter().all(|s| moved.contains(s)),
-        "the start is kept"
-    );
 }
