@@ -257,6 +257,51 @@ fn run_ok_out(out: Output) -> Output {
     out
 }
 
+/// The grammar baseline learned on Sorting from `demos` (seed 1) into `out`.
+fn sorting_grammar(spec: &str, demos: &str, out: &Path) -> Output {
+    run_ok(&[
+        "baseline",
+        spec,
+        "--approach",
+        "grammar",
+        "--demos",
+        demos,
+        "--seed",
+        "1",
+        "-o",
+        out.to_str().unwrap(),
+    ])
+}
+
+/// How many of ten Sorting train tasks `approach` solves with the samplers (and dummy
+/// operators) of `model`, and `policy` where it needs one, under a budget of nodes and samples,
+/// so that the count is the same on any machine.
+fn sorting_solved(spec: &str, approach: &str, model: &Path, policy: Option<&Path>) -> u64 {
+    let mut args = vec![
+        "eval",
+        spec,
+        "--approach",
+        approach,
+        "--model",
+        model.to_str().unwrap(),
+        "--dist",
+        "train",
+        "-n",
+        "10",
+        "--seed",
+        "1",
+        "--budget",
+        "nodes:5000,samples:500",
+        "--json",
+    ];
+    if let Some(p) = policy {
+        args.extend(["--policy", p.to_str().unwrap()]);
+    }
+    let v: serde_json::Value = serde_json::from_slice(&run_ok(&args).stdout).unwrap();
+    assert_eq!(v["approach"], approach);
+    v["solved"].as_u64().unwrap()
+}
+
 /// `ivntr baseline sorting --approach grammar` on few demonstrations: the model is the same
 /// bytes twice, plans as `--approach grammar`, beats Random on its own dummy operators, and
 /// refuses the networks' options.
@@ -268,20 +313,7 @@ fn a_grammar_model_learns_deterministically_and_beats_random() {
     let demos = dir.join("demos.json");
     let d = demos.to_str().unwrap();
     run_ok(&["demos", spec, "-n", "40", "--seed", "1", "--quiet", "-o", d]);
-    let learn = |out: &Path| {
-        run_ok(&[
-            "baseline",
-            spec,
-            "--approach",
-            "grammar",
-            "--demos",
-            d,
-            "--seed",
-            "1",
-            "-o",
-            out.to_str().unwrap(),
-        ])
-    };
+    let learn = |out: &Path| sorting_grammar(spec, d, out);
     let (a, b) = (dir.join("a"), dir.join("b"));
     learn(&a);
     learn(&b);
@@ -303,28 +335,7 @@ fn a_grammar_model_learns_deterministically_and_beats_random() {
     for c in m["pool"]["candidates"].as_array().unwrap() {
         assert!(c["types"].as_array().unwrap().len() <= 1, "{c}");
     }
-    let solved = |approach: &str| {
-        let out = run_ok(&[
-            "eval",
-            spec,
-            "--approach",
-            approach,
-            "--model",
-            a.to_str().unwrap(),
-            "--dist",
-            "train",
-            "-n",
-            "10",
-            "--seed",
-            "1",
-            "--budget",
-            "nodes:5000,samples:500",
-            "--json",
-        ]);
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        assert_eq!(v["approach"], approach);
-        v["solved"].as_u64().unwrap()
-    };
+    let solved = |approach: &str| sorting_solved(spec, approach, &a, None);
     let (grammar, random) = (solved("grammar"), solved("random"));
     assert!(
         grammar >= 8 && grammar > random,
@@ -361,43 +372,9 @@ fn the_cloned_policies_beat_random_on_sorting() {
     let d = demos.to_str().unwrap();
     run_ok(&["demos", spec, "-n", "40", "--seed", "1", "--quiet", "-o", d]);
     let samplers = dir.join("grammar");
-    let s = samplers.to_str().unwrap();
-    run_ok(&[
-        "baseline",
-        spec,
-        "--approach",
-        "grammar",
-        "--demos",
-        d,
-        "--seed",
-        "1",
-        "-o",
-        s,
-    ]);
-    let solved = |approach: &str, policy: Option<&Path>| {
-        let mut args = vec![
-            "eval",
-            spec,
-            "--approach",
-            approach,
-            "--model",
-            s,
-            "--dist",
-            "train",
-            "-n",
-            "10",
-            "--seed",
-            "1",
-            "--budget",
-            "nodes:5000,samples:500",
-            "--json",
-        ];
-        if let Some(p) = policy {
-            args.extend(["--policy", p.to_str().unwrap()]);
-        }
-        let v: serde_json::Value = serde_json::from_slice(&run_ok(&args).stdout).unwrap();
-        v["solved"].as_u64().unwrap()
-    };
+    sorting_grammar(spec, d, &samplers);
+    let solved =
+        |approach: &str, policy: Option<&Path>| sorting_solved(spec, approach, &samplers, policy);
     let random = solved("random", None);
     for approach in ["gnn", "transformer", "fosae"] {
         let policy = dir.join(approach);

@@ -409,12 +409,12 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
 /// the machine's load, so the run's train figure is always compared with `eval`'s.
 const BUDGET: &str = "nodes:1000,samples:1000";
 
-#[test]
-fn run_reports_the_table_row_and_writes_the_report() {
-    let dir = std::env::temp_dir().join(format!("ivntr-run-{}", std::process::id()));
-    let out = ok(ivntr(&[
+/// `ivntr run SPEC` on seed 3 with 20 demonstrations, 2 tasks per distribution, a small
+/// invention (`extra` adds to it) and [`BUDGET`], into `dir`, `--json`: its output.
+fn reduced_run(spec: &str, dir: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
         "run",
-        "satellites",
+        spec,
         "--seeds",
         "3..4",
         "--demos",
@@ -423,20 +423,33 @@ fn run_reports_the_table_row_and_writes_the_report() {
         "2",
         "--unary-budget",
         "4",
-        "--binary-budget",
-        "2",
-        "--binary-steps",
-        "100",
-        "--baselines",
-        "random,gnn,fosae,grammar",
-        "--gnn-steps",
-        "20",
         "--budget",
         BUDGET,
         "-o",
         dir.to_str().unwrap(),
         "--json",
-    ]));
+    ];
+    args.extend_from_slice(extra);
+    ok(ivntr(&args))
+}
+
+#[test]
+fn run_reports_the_table_row_and_writes_the_report() {
+    let dir = std::env::temp_dir().join(format!("ivntr-run-{}", std::process::id()));
+    let out = reduced_run(
+        "satellites",
+        &dir,
+        &[
+            "--binary-budget",
+            "2",
+            "--binary-steps",
+            "100",
+            "--baselines",
+            "random,gnn,fosae,grammar",
+            "--gnn-steps",
+            "20",
+        ],
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     assert_eq!(v["domain"], "satellites");
     // The baselines ran on the same tasks, each with the paper's row beside it.
@@ -823,28 +836,17 @@ fn a_rehearsed_selection_is_the_same_at_any_thread_count() {
 #[test]
 fn a_rehearsed_run_reports_its_rehearsals() {
     let dir = std::env::temp_dir().join(format!("ivntr-run-rehearsed-{}", std::process::id()));
-    let out = ok(ivntr(&[
-        "run",
+    let out = reduced_run(
         "blocks",
-        "--seeds",
-        "3..4",
-        "--demos",
-        "20",
-        "-n",
-        "2",
-        "--unary-budget",
-        "4",
-        "--binary-budget",
-        "4",
-        "--binary-steps",
-        "150",
-        "--rehearse",
-        "--budget",
-        BUDGET,
-        "-o",
-        dir.to_str().unwrap(),
-        "--json",
-    ]));
+        &dir,
+        &[
+            "--binary-budget",
+            "4",
+            "--binary-steps",
+            "150",
+            "--rehearse",
+        ],
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
     let lines: Vec<&str> = v["seeds"][0]["rehearsals"]
         .as_array()
