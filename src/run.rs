@@ -946,27 +946,25 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
     if !unsolved.is_empty() {
         let _ = writeln!(s, "\nUnsolved tasks by outcome: {}.", unsolved.join("; "));
     }
-    let advice: Vec<String> = rows
-        .iter()
-        .flat_map(|r| {
-            r.advice
-                .iter()
-                .map(move |a| format!("- seed {}: {a}", r.seed))
-        })
-        .collect();
-    if !advice.is_empty() {
-        let _ = writeln!(s, "\n## Warnings\n\n{}", advice.join("\n"));
-    }
-    let rehearsals: Vec<String> = rows
-        .iter()
-        .flat_map(|r| {
-            r.rehearsals
-                .iter()
-                .map(move |l| format!("- seed {}: {l}", r.seed))
-        })
-        .collect();
-    if !rehearsals.is_empty() {
-        let _ = writeln!(s, "\n## Rehearsals\n\n{}", rehearsals.join("\n"));
+    // Per-seed lines under a heading, each prefixed with its seed; no heading without lines.
+    for (heading, lines) in [
+        (
+            "Warnings",
+            (|r: &SeedRow| &r.advice) as fn(&SeedRow) -> &Vec<String>,
+        ),
+        ("Rehearsals", |r: &SeedRow| &r.rehearsals),
+    ] {
+        let lines: Vec<String> = rows
+            .iter()
+            .flat_map(|r| {
+                lines(r)
+                    .iter()
+                    .map(move |l| format!("- seed {}: {l}", r.seed))
+            })
+            .collect();
+        if !lines.is_empty() {
+            let _ = writeln!(s, "\n## {heading}\n\n{}", lines.join("\n"));
+        }
     }
     s.push_str("\n![success per distribution](success.svg)\n\n## Recovered predicates\n\nAgreement (accuracy over every grounding, with precision and recall on the oracle's positives) of the best pool candidate and of the best *selected* predicate with each oracle predicate, on the states of the held-out demonstrations (split by demonstration) and of oracle plans of the test tasks.\n\n| seed | oracle predicate | best candidate, held-out | best candidate, test | selected, held-out | selected, test |\n|---|---|---|---|---|---|\n");
     for r in &rows {
