@@ -257,6 +257,20 @@ fn run_ok_out(out: Output) -> Output {
     out
 }
 
+/// The Sorting example's spec.
+const SORTING: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/sorting.ivn");
+
+/// 40 Sorting demonstrations (seed 1) in `dir`, which is created: the file.
+fn sorting_demos(dir: &Path) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    let demos = dir.join("demos.json");
+    let d = demos.to_str().unwrap();
+    run_ok(&[
+        "demos", SORTING, "-n", "40", "--seed", "1", "--quiet", "-o", d,
+    ]);
+    demos
+}
+
 /// The grammar baseline learned on Sorting from `demos` (seed 1) into `out`.
 fn sorting_grammar(spec: &str, demos: &str, out: &Path) -> Output {
     run_ok(&[
@@ -308,11 +322,8 @@ fn sorting_solved(spec: &str, approach: &str, model: &Path, policy: Option<&Path
 #[test]
 fn a_grammar_model_learns_deterministically_and_beats_random() {
     let dir = std::env::temp_dir().join(format!("ivntr-grammar-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/sorting.ivn");
-    let demos = dir.join("demos.json");
+    let (spec, demos) = (SORTING, sorting_demos(&dir));
     let d = demos.to_str().unwrap();
-    run_ok(&["demos", spec, "-n", "40", "--seed", "1", "--quiet", "-o", d]);
     let learn = |out: &Path| sorting_grammar(spec, d, out);
     let (a, b) = (dir.join("a"), dir.join("b"));
     learn(&a);
@@ -366,11 +377,8 @@ fn a_grammar_model_learns_deterministically_and_beats_random() {
 #[test]
 fn the_cloned_policies_beat_random_on_sorting() {
     let dir = std::env::temp_dir().join(format!("ivntr-clones-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/examples/sorting.ivn");
-    let demos = dir.join("demos.json");
+    let (spec, demos) = (SORTING, sorting_demos(&dir));
     let d = demos.to_str().unwrap();
-    run_ok(&["demos", spec, "-n", "40", "--seed", "1", "--quiet", "-o", d]);
     let samplers = dir.join("grammar");
     sorting_grammar(spec, d, &samplers);
     let solved =

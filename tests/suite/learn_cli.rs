@@ -821,7 +821,6 @@ fn a_rehearsed_selection_is_the_same_at_any_thread_count() {
         (out, String::from_utf8_lossy(&o.stderr).into_owned())
     };
     let ((one, said), (two, _)) = (rehearsed("1"), rehearsed("2"));
-    eprintln!("{said}");
     assert!(said.contains("rehearsal on the larger tasks"), "{said}");
     same_model(&one, &two, "rehearsed selections at 1 and 2 threads");
     let m: serde_json::Value =
