@@ -1,5 +1,6 @@
 //! `ivntr baseline`: trains a Table I baseline policy from demonstrations and writes its
-//! directory; and loading one back for `--approach gnn --policy DIR`.
+//! directory; and loading one back for `--approach gnn --model DIR` (a policy directory that
+//! carries its model's files) or `--approach gnn --policy DIR --model MODEL`.
 
 use crate::fail::Failure;
 use crate::load;
@@ -57,6 +58,11 @@ pub struct BaselineCmd {
     /// Latent width (default: read off the domain's graphs, 128 to 512).
     #[arg(long)]
     pub hidden: Option<usize>,
+    /// With `--approach gnn`, `transformer` or `fosae`: the model (from `ivntr learn`) whose
+    /// dummy operators and samplers the policy shoots with; its files are copied into the
+    /// output, so that `ivntr eval --approach gnn --model OUTPUT` needs nothing else.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Print the policy's manifest, with the training time, as JSON on stdout.
     #[arg(long)]
     pub json: bool,
@@ -73,6 +79,11 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
         return grammar_cmd(cmd, &src, &domain);
     }
     crate::output::check_replaceable(&cmd.output, crate::output::Kind::Policy, cmd.force)?;
+    // Checked before training, so that a wrong path costs no training time.
+    let model_files = match &cmd.model {
+        Some(dir) => crate::learning::model_files(&src, &domain, dir)?,
+        None => Vec::new(),
+    };
     let (demos, _) = crate::invent::read_demos(&domain, &cmd.demos, cmd.max_demos)?;
     let arch = match cmd.approach {
         BaselineArg::Gnn => Architecture::Gnn,
@@ -101,15 +112,7 @@ pub fn baseline_cmd(cmd: &BaselineCmd) -> Result<(), Failure> {
     let seconds = start.elapsed().as_secs_f64();
     let files = policy_file::encode(&domain, &cloned, &src.text, cmd.seed)
         .map_err(|e| Failure::user(format!("cannot encode the policy: {e}")))?;
-    crate::output::replace_dir(
-        &cmd.output,
-        &[
-            (FILES[0], files.manifest.as_bytes()),
-            (FILES[1], &files.weights),
-        ],
-        crate::output::Kind::Policy,
-        cmd.force,
-    )?;
+    write_policy(&cmd.output, &files, &model_files, cmd.force)?;
     let r = &cloned.report;
     let sae = match (&cloned.sae, &r.sae) {
         (Some(a), Some(t)) => format!(
@@ -149,6 +152,11 @@ fn grammar_cmd(cmd: &BaselineCmd, src: &load::Source, domain: &Domain) -> Result
             "--steps, --batch and --hidden size the GNN, Transformer and FOSAE; the grammar trains no network",
         ));
     }
+    if cmd.model.is_some() {
+        return Err(Failure::user(
+            "--model names the samplers of the GNN, Transformer and FOSAE; the grammar learns its own model",
+        ));
+    }
     crate::output::check_replaceable(&cmd.output, crate::output::Kind::Model, cmd.force)?;
     let (demos, _) = crate::invent::read_demos(domain, &cmd.demos, cmd.max_demos)?;
     let start = std::time::Instant::now();
@@ -183,6 +191,28 @@ fn grammar_cmd(cmd: &BaselineCmd, src: &load::Source, domain: &Domain) -> Result
         print_report(&files.manifest, seconds)?;
     }
     Ok(())
+}
+
+/// Writes a policy directory: the policy's files and, when given, its model's (see
+/// [`crate::learning::model_files`]).
+pub(crate) fn write_policy(
+    output: &Path,
+    files: &policy_file::PolicyFiles,
+    model_files: &[(&'static str, Vec<u8>)],
+    force: bool,
+) -> Result<(), Failure> {
+    let mut all: Vec<(&str, &[u8])> = vec![
+        (FILES[0], files.manifest.as_bytes()),
+        (FILES[1], &files.weights),
+    ];
+    all.extend(model_files.iter().map(|(n, b)| (*n, b.as_slice())));
+    crate::output::replace_dir(output, &all, crate::output::Kind::Policy, force)
+}
+
+/// Whether `dir` is a policy directory that carries its model's files.
+pub(crate) fn carries_model(dir: &Path) -> bool {
+    crate::output::holds(dir, crate::output::Kind::Policy)
+        && crate::output::holds(dir, crate::output::Kind::Model)
 }
 
 /// `--json`: the manifest as written, with the training time added.

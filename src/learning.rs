@@ -199,6 +199,21 @@ pub(crate) fn write_model(
     )
 }
 
+/// The files of a model directory, as they are on disk, after checking that the directory
+/// loads for `domain` (a policy directory carries its model's files beside its own, so that
+/// `--model DIR` alone names everything a cloned baseline plans with).
+pub(crate) fn model_files(
+    src: &load::Source,
+    domain: &Domain,
+    dir: &Path,
+) -> Result<Vec<(&'static str, Vec<u8>)>, Failure> {
+    load_model(src, domain, dir)?;
+    FILES
+        .iter()
+        .map(|&f| Ok((f, load::read_bounded(&dir.join(f), load::MAX_DATA_BYTES)?)))
+        .collect()
+}
+
 /// Loads a model directory for `domain`, checking it was learned from this spec.
 pub fn load_model(src: &load::Source, domain: &Domain, dir: &Path) -> Result<Model, Failure> {
     let read = |f: &str| load::read_bounded(&dir.join(f), load::MAX_DATA_BYTES);

@@ -71,7 +71,8 @@ enum Command {
     Learn(learning::LearnCmd),
     /// Train a Table I baseline from demonstrations (`--approach gnn` or `transformer`: a
     /// network cloned from the demonstrated steps, DIR/policy.json and policy.safetensors, then
-    /// `ivntr eval --approach gnn --policy DIR --model MODEL`; `--approach grammar`: a model
+    /// `ivntr eval --approach gnn --policy DIR --model MODEL`, or with `--model MODEL` here the
+    /// model's files go with it and `ivntr eval --approach gnn --model DIR`; `--approach grammar`: a model
     /// directory learned from grammar predicates, `ivntr eval --approach grammar --model DIR`).
     Baseline(baseline::BaselineCmd),
     /// Export a learned model as PDDL: its domain and one problem per task, the init atoms

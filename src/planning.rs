@@ -101,11 +101,12 @@ pub struct PlanArgs {
     #[arg(long, value_enum, default_value_t = ApproachArg::Oracle)]
     pub approach: ApproachArg,
     /// With `--approach ivntr`, `grammar`, `random`, `gnn`, `transformer` or `fosae`: the model
-    /// directory written by `ivntr learn`.
+    /// directory written by `ivntr learn` (for `gnn`, `transformer` and `fosae`, or a policy
+    /// directory written with its model, which then needs no --policy).
     #[arg(long)]
     pub model: Option<std::path::PathBuf>,
     /// With `--approach gnn`, `transformer` or `fosae`: the policy directory written by `ivntr
-    /// baseline`.
+    /// baseline` (not needed when --model names a policy directory that carries its model).
     #[arg(long)]
     pub policy: Option<std::path::PathBuf>,
     /// Seconds per task (default: the spec's `plan { timeout }`).
@@ -156,7 +157,8 @@ pub enum ApproachArg {
     Random,
     /// Shooting with a graph network cloned from demonstrations (`--policy DIR`, from `ivntr
     /// baseline --approach gnn`) over the model's dummy operators, with its samplers
-    /// (`--model DIR`): the Table I GNN baseline.
+    /// (`--model DIR`, or `--model` alone for a policy written with its model): the Table I
+    /// GNN baseline.
     Gnn,
     /// As `gnn`, with a transformer encoder (`ivntr baseline --approach transformer`): the
     /// Table I Transformer baseline.
@@ -243,11 +245,17 @@ impl PlanArgs {
                 Ok(Box::new(ivntr_learner::random::Random::new(domain, model)))
             }
             (a @ (ApproachArg::Gnn | ApproachArg::Transformer | ApproachArg::Fosae), Some(dir)) => {
-                let Some(policy) = &self.policy else {
-                    return Err(Failure::user(format!(
-                        "--approach {0} needs --policy DIR (from `ivntr baseline --approach {0}`)",
-                        a.name()
-                    )));
+                // A policy directory written with its model (`ivntr run`, `ivntr baseline
+                // --model`) is both.
+                let policy = match &self.policy {
+                    Some(p) => p,
+                    None if crate::baseline::carries_model(dir) => dir,
+                    None => {
+                        return Err(Failure::user(format!(
+                            "--approach {0} needs --policy DIR (from `ivntr baseline --approach {0}`), or --model DIR of a policy written with its model (`ivntr baseline --approach {0} --model MODEL`, or `ivntr run --approach {0}`'s `{0}-seedS/`)",
+                            a.name()
+                        )));
+                    }
                 };
                 let arch = match a {
                     ApproachArg::Gnn => Architecture::Gnn,

@@ -74,11 +74,12 @@ pub struct RunArgs {
     /// (every approach, the oracle's demonstrations excepted).
     #[arg(long, value_name = "nodes:N,samples:M")]
     pub budget: Option<String>,
-    /// Table I baselines to evaluate beside the learned model on the same tasks, with its
-    /// samplers: `random`, `gnn`, `transformer`, `fosae` (cloned from the seed's
-    /// demonstrations; their policies are kept in `gnn-seedS/`, `transformer-seedS/`,
-    /// `fosae-seedS/`), `grammar` (its own model, kept in `grammar-seedS/`), comma-separated.
-    #[arg(long, value_enum, value_delimiter = ',')]
+    /// Table I baselines to evaluate beside the learned model (IVNTR, always learned and
+    /// evaluated) on the same tasks, with its samplers: `random`, `gnn`, `transformer`,
+    /// `fosae` (cloned from the seed's demonstrations; their policies, with the seed's model,
+    /// are kept in `gnn-seedS/`, `transformer-seedS/`, `fosae-seedS/`), `grammar` (its own
+    /// model, kept in `grammar-seedS/`), comma-separated (`--approaches` and `--baselines` are other names).
+    #[arg(long = "approach", aliases = ["approaches", "baselines"], value_enum, value_delimiter = ',')]
     pub baselines: Vec<BaselineArg>,
     /// Training steps of the GNN, Transformer and FOSAE policies [default: 2000].
     #[arg(long, value_name = "N")]
@@ -98,7 +99,7 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
-/// A baseline `ivntr run --baselines` evaluates.
+/// A baseline `ivntr run --approach` evaluates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum BaselineArg {
     /// Uniformly random shooting with the model's dummy operators and samplers.
@@ -469,13 +470,14 @@ fn run_seed(
         if let Some(policy) = &b.policy {
             let files = ivntr_learner::policy::policy_file::encode(domain, policy, &src.text, seed)
                 .map_err(|e| Failure::user(format!("cannot encode the policy: {e}")))?;
-            crate::output::replace_dir(
+            // The seed's model goes with its policy: `ivntr eval --approach gnn --model
+            // gnn-seedS` replays the baseline's row with nothing else named.
+            let model =
+                crate::learning::model_files(src, domain, &out.join(format!("model-seed{seed}")))?;
+            crate::baseline::write_policy(
                 &out.join(format!("{}-seed{seed}", b.name)),
-                &[
-                    ("policy.json", files.manifest.as_bytes()),
-                    ("policy.safetensors", &files.weights),
-                ],
-                crate::output::Kind::Policy,
+                &files,
+                &model,
                 true,
             )?;
         }

@@ -14,7 +14,7 @@ pub struct TableCmd {
     /// `--domains` or `--collect`).
     pub runs: Vec<PathBuf>,
     /// Run (or reuse) every cell of these domains, comma-separated: one `ivntr run` per
-    /// domain and seed, in `-o DIR/DOMAIN/seedS`, with the approaches of `--baselines`.
+    /// domain and seed, in `-o DIR/DOMAIN/seedS`, with the approaches of `--approach` (beside IVNTR's).
     #[arg(long, value_delimiter = ',', value_name = "D,...")]
     pub domains: Vec<String>,
     /// With `--domains`: print the command of each unfinished cell, one per line (a Slurm job
@@ -382,7 +382,7 @@ fn job_line(cmd: &TableCmd, table: &Path, domain: &str, seed: u64) -> String {
         }),
     );
     opt(
-        "--baselines",
+        "--approach",
         (!r.baselines.is_empty()).then(|| {
             r.baselines
                 .iter()

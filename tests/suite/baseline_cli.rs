@@ -111,6 +111,63 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
     let first = shoot();
     assert_eq!(first, shoot());
 
+    // With `--model`, the policy directory carries the model's files and `--model DIR` alone
+    // names everything the shooting needs: the same policy bytes, the same outcome.
+    let with = dir.join("with-model");
+    let out = run_ok(&[
+        "baseline",
+        "satellites",
+        "--approach",
+        "gnn",
+        "--demos",
+        d,
+        "-o",
+        with.to_str().unwrap(),
+        "--steps",
+        "30",
+        "--hidden",
+        "16",
+        "--model",
+        model.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    for f in ["policy.json", "policy.safetensors"] {
+        assert_eq!(
+            std::fs::read(a.join(f)).unwrap(),
+            std::fs::read(with.join(f)).unwrap(),
+            "{f}: --model changed the policy"
+        );
+    }
+    for f in ["model.json", "samplers.safetensors"] {
+        assert_eq!(
+            std::fs::read(model.join(f)).unwrap(),
+            std::fs::read(with.join(f)).unwrap(),
+            "{f} is not the model's"
+        );
+    }
+    let alone: serde_json::Value = serde_json::from_slice(
+        &run_ok_out(ivntr(&[
+            "eval",
+            "satellites",
+            "--dist",
+            "train",
+            "-n",
+            "2",
+            "--approach",
+            "gnn",
+            "--model",
+            with.to_str().unwrap(),
+            "--max-samples",
+            "300",
+            "--timeout",
+            "60",
+            "--json",
+        ]))
+        .stdout,
+    )
+    .expect("json");
+    assert_eq!(first, (alone["solved"].clone(), alone["failures"].clone()));
+
     // The Transformer trains, shoots and reports under its own name; a GNN policy is not one.
     let tf = dir.join("tf");
     let printed = train_as("transformer", "satellites", &demos, &tf);
@@ -165,6 +222,40 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
     refused(
         &ivntr(&[&base[..], &["gnn", "--model", m]].concat()),
         "--approach gnn needs --policy DIR",
+    );
+    refused(
+        &ivntr(&[
+            "baseline",
+            "satellites",
+            "--approach",
+            "gnn",
+            "--demos",
+            d,
+            "-o",
+            dir.join("never").to_str().unwrap(),
+            "--model",
+            dir.join("missing").to_str().unwrap(),
+        ]),
+        "missing",
+    );
+    assert!(
+        !dir.join("never").exists(),
+        "a wrong --model left an output behind"
+    );
+    refused(
+        &ivntr(&[
+            "baseline",
+            "satellites",
+            "--approach",
+            "grammar",
+            "--demos",
+            d,
+            "-o",
+            dir.join("never").to_str().unwrap(),
+            "--model",
+            m,
+        ]),
+        "the grammar learns its own model",
     );
     refused(
         &ivntr(&[&base[..], &["gnn", "--policy", p]].concat()),

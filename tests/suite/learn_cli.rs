@@ -444,7 +444,7 @@ fn run_reports_the_table_row_and_writes_the_report() {
             "2",
             "--binary-steps",
             "100",
-            "--baselines",
+            "--approach",
             "random,gnn,fosae,grammar",
             "--gnn-steps",
             "20",
@@ -515,6 +515,45 @@ fn run_reports_the_table_row_and_writes_the_report() {
         serde_json::from_slice(&std::fs::read(dir.join("fosae-seed3/policy.json")).unwrap())
             .unwrap();
     assert_eq!(fosae["approach"], "fosae");
+    // The policy directory carries the seed's model, so it alone replays the baseline's row.
+    assert_eq!(
+        std::fs::read(dir.join("gnn-seed3/samplers.safetensors")).unwrap(),
+        std::fs::read(dir.join("model-seed3/samplers.safetensors")).unwrap()
+    );
+    let replay: serde_json::Value = serde_json::from_slice(
+        &ok(ivntr(&[
+            "eval",
+            "satellites",
+            "--dist",
+            "train",
+            "--seed",
+            "3",
+            "-n",
+            "2",
+            "--budget",
+            BUDGET,
+            "--approach",
+            "gnn",
+            "--model",
+            dir.join("gnn-seed3").to_str().unwrap(),
+            "--json",
+        ]))
+        .stdout,
+    )
+    .expect("json");
+    let mut outcomes = serde_json::Map::new();
+    for f in replay["failures"].as_array().unwrap() {
+        let n = outcomes
+            .entry(f["outcome"].as_str().unwrap())
+            .or_insert(serde_json::json!(0));
+        *n = serde_json::json!(n.as_u64().unwrap() + 1);
+    }
+    let ran = &row["baselines"][1]["train"];
+    assert_eq!(
+        (&replay["solved"], &serde_json::Value::Object(outcomes)),
+        (&ran["solved"], &ran["failures"]),
+        "{replay}"
+    );
     // Train success far below the oracle's on the same tasks is the learned abstraction's
     // failure, and the run says so exactly then.
     let percent = |n: &serde_json::Value| 100.0 * n.as_f64().unwrap() / 2.0;
@@ -765,7 +804,7 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
         "{jobs}"
     );
     assert!(
-        lines[0].contains("--baselines random")
+        lines[0].contains("--approach random")
             && lines[0].contains(&format!("--budget {BUDGET}"))
             && lines[0].ends_with(d),
         "{jobs}"
