@@ -131,6 +131,11 @@ pub struct PlanArgs {
     /// to a state is expanded).
     #[arg(long)]
     pub no_duplicate_detection: bool,
+    /// Give a task up once the skeleton search with duplicate detection is exhausted, as the
+    /// reference would have (an ablation: by default the stream goes on with the paths that
+    /// duplicate detection pruned, docs/planning.md).
+    #[arg(long)]
+    pub no_path_fallback: bool,
     /// Heuristic of the task planner.
     #[arg(long, value_enum, default_value_t = HeuristicArg::LmCut)]
     pub heuristic: HeuristicArg,
@@ -291,6 +296,7 @@ impl PlanArgs {
             b.apply(&mut s);
         }
         s.duplicate_detection = !self.no_duplicate_detection;
+        s.path_fallback = !self.no_path_fallback;
         if let Some(t) = self.timeout {
             if !(t > 0.0 && t.is_finite()) {
                 return Err(Failure::user(

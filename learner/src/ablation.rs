@@ -53,11 +53,16 @@ pub enum Ablation {
     /// without a classifier of the flat features alone tried first
     /// ([`crate::search::GroupData::train_all`]).
     FlatFirst,
+    /// Planning without the path fallback ([`ivntr_planner::sesame::Settings::path_fallback`]):
+    /// once the skeleton search with duplicate detection is exhausted, the task is given up,
+    /// where the fallback goes on with the paths it pruned (at evaluation; selection does not
+    /// refine).
+    PathFallback,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 13] = [
+    pub const ALL: [Ablation; 14] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -71,6 +76,7 @@ impl Ablation {
         Ablation::Contradictions,
         Ablation::Circular,
         Ablation::FlatFirst,
+        Ablation::PathFallback,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -89,6 +95,7 @@ impl Ablation {
             Ablation::Contradictions => "contradictions",
             Ablation::Circular => "circular",
             Ablation::FlatFirst => "flat-first",
+            Ablation::PathFallback => "path-fallback",
         }
     }
 

@@ -319,11 +319,10 @@ pub fn run_seed(
     if let Some(b) = &settings.budget {
         b.apply(&mut plan_settings);
     }
-    // Evaluation's one ablation; the learning ones are in `settings.learn`, with it.
-    plan_settings.duplicate_detection = !settings
-        .learn
-        .ablations
-        .has(crate::ablation::Ablation::Duplicates);
+    // Evaluation's two ablations; the learning ones are in `settings.learn`, with them.
+    let ablations = &settings.learn.ablations;
+    plan_settings.duplicate_detection = !ablations.has(crate::ablation::Ablation::Duplicates);
+    plan_settings.path_fallback = !ablations.has(crate::ablation::Ablation::PathFallback);
     let mut learned = ivntr;
     let mut run_phase = |approach: &mut dyn crate::approach::Approach,
                          tasks: &[ivntr_compiler::state::Task],

@@ -450,9 +450,16 @@ pub fn collect_oracle(
     settings: &Settings,
     done: &mut dyn FnMut(u64),
 ) -> Result<Collected, PlanError> {
+    // The path fallback is for learned operators that are slightly wrong; the oracle's
+    // demonstrations are planned without it, so that they stay what they were before it
+    // existed (every model learned since is a function of them).
+    let settings = Settings {
+        path_fallback: false,
+        ..settings.clone()
+    };
     collect(
         tasks,
-        &mut |i, t| oracle_plan_and_execute(domain, t, settings, i),
+        &mut |i, t| oracle_plan_and_execute(domain, t, &settings, i),
         done,
     )
 }

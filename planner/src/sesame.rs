@@ -53,6 +53,10 @@ pub struct Settings {
     /// Whether skeleton search detects duplicate states (ours; the reference does not).
     /// Switching it off is an ablation.
     pub duplicate_detection: bool,
+    /// Whether, once a search with duplicate detection is exhausted and no skeleton refined,
+    /// the stream goes on with the paths it pruned (ours; see [`plan`]). Switching it off is
+    /// an ablation.
+    pub path_fallback: bool,
     /// Seed of the search's tie-breaking and of the samplers.
     pub seed: u64,
     /// Where skeletons come from.
@@ -74,6 +78,7 @@ impl Settings {
             max_samples: u64::MAX,
             max_nodes: u64::MAX,
             duplicate_detection: true,
+            path_fallback: true,
             seed,
             task_planner: TaskPlanner::Internal {
                 heuristic: HeuristicKind::LmCut,
@@ -190,7 +195,17 @@ pub enum PlanError {
     Robot(crate::robot::RobotFault),
 }
 
+/// The fallback stream's expansions, as a multiple of those of the search it follows.
+const FALLBACK_EXPANSIONS: u64 = 10;
+
+/// The fallback stream's expansions at least (a first search exhausted after a few nodes).
+const FALLBACK_MIN_EXPANSIONS: u64 = 10_000;
+
 /// Plans for `task` with an abstraction, its operators and a sampler.
+///
+/// Skeletons come from A* or GBFS with duplicate detection (unless switched off); when that
+/// search is exhausted before one refines, the path fallback ([`Settings::path_fallback`])
+/// continues with the paths it pruned.
 pub fn plan(
     domain: &Domain,
     abstraction: &mut dyn Abstraction,
@@ -281,66 +296,125 @@ pub fn plan(
             heuristic,
             algorithm,
         } => {
-            let mut search = SkeletonSearch::new(
-                &abs_task,
-                *heuristic,
-                *algorithm,
-                settings.seed,
-                settings.skeletons,
-                settings.horizon,
-            );
-            search.limit_expansions(settings.max_nodes);
-            if !settings.duplicate_detection {
-                search.without_duplicate_detection();
-            }
-            // Round 0 refines each skeleton of the stream with its first share of samples;
-            // those that used it up without running out of tries wait for the next rounds.
-            let mut deferred: Vec<(u64, Vec<usize>)> = Vec::new();
-            let mut k = 0;
-            let mut outcome = loop {
-                let next = search.next_skeleton(Some(deadline));
-                result.stats.expanded = search.stats.expanded;
-                result.stats.created = search.stats.created;
-                result.stats.evaluated = search.stats.evaluated;
-                match next {
-                    Ok(skeleton) => {
-                        match try_skeleton(&mut refiner, &skeleton, k, 0, &mut result)? {
-                            Tried::Ended(o) => break o,
-                            Tried::Exhausted => {}
-                            Tried::Deferred => deferred.push((k, skeleton)),
-                        }
-                        k += 1;
-                    }
-                    Err(SearchEnd::Limit) => break Outcome::SkeletonLimit,
-                    Err(SearchEnd::Timeout) => break Outcome::Timeout,
-                    Err(SearchEnd::Exhausted) => break Outcome::SearchExhausted,
-                    Err(SearchEnd::NodeLimit) => break Outcome::NodeBudget,
+            let new_search = |duplicates: bool, skeletons: u64, nodes: u64| {
+                let mut search = SkeletonSearch::new(
+                    &abs_task,
+                    *heuristic,
+                    *algorithm,
+                    settings.seed,
+                    skeletons,
+                    settings.horizon,
+                );
+                search.limit_expansions(nodes);
+                if !duplicates {
+                    search.without_duplicate_detection();
                 }
+                search
             };
-            // Once the stream has ended, the deferred skeletons again, in their order, each
-            // round with four times the share, until one refines, every one has run out of
-            // tries, or the deadline.
-            let mut round = 1;
-            'rounds: while matches!(
-                outcome,
-                Outcome::SkeletonLimit | Outcome::SearchExhausted | Outcome::NodeBudget
-            ) && !deferred.is_empty()
-            {
-                let mut still = Vec::new();
-                for (k, skeleton) in std::mem::take(&mut deferred) {
-                    match try_skeleton(&mut refiner, &skeleton, k, round, &mut result)? {
-                        Tried::Ended(o) => {
-                            outcome = o;
-                            break 'rounds;
+            // The skeletons tried, which the fallback does not offer again; the counters of
+            // the searches that ended; the skeletons' index, which picks each one's RNG stream.
+            let mut tried: std::collections::HashSet<Vec<usize>> = Default::default();
+            let mut before = crate::search::SearchStats::default();
+            let mut k = 0;
+            let mut search = new_search(
+                settings.duplicate_detection,
+                settings.skeletons,
+                settings.max_nodes,
+            );
+            let mut fallback = false;
+            loop {
+                // Round 0 refines each skeleton of the stream with its first share of samples;
+                // those that used it up without running out of tries wait for the next rounds.
+                let mut deferred: Vec<(u64, Vec<usize>)> = Vec::new();
+                let mut outcome = loop {
+                    let next = search.next_skeleton(Some(deadline));
+                    result.stats.expanded = before.expanded + search.stats.expanded;
+                    result.stats.created = before.created + search.stats.created;
+                    result.stats.evaluated = before.evaluated + search.stats.evaluated;
+                    match next {
+                        Ok(skeleton) => {
+                            if fallback && tried.contains(&skeleton) {
+                                continue;
+                            }
+                            if k >= settings.skeletons {
+                                break Outcome::SkeletonLimit;
+                            }
+                            if settings.path_fallback {
+                                tried.insert(skeleton.clone());
+                            }
+                            match try_skeleton(&mut refiner, &skeleton, k, 0, &mut result)? {
+                                Tried::Ended(o) => break o,
+                                Tried::Exhausted => {}
+                                Tried::Deferred => deferred.push((k, skeleton)),
+                            }
+                            k += 1;
                         }
-                        Tried::Exhausted => {}
-                        Tried::Deferred => still.push((k, skeleton)),
+                        Err(SearchEnd::Limit) => break Outcome::SkeletonLimit,
+                        Err(SearchEnd::Timeout) => break Outcome::Timeout,
+                        Err(SearchEnd::Exhausted) => break Outcome::SearchExhausted,
+                        // The fallback's own allowance ran out, not the call's budget.
+                        Err(SearchEnd::NodeLimit)
+                            if fallback
+                                && before.expanded + search.stats.expanded < settings.max_nodes =>
+                        {
+                            break Outcome::SearchExhausted;
+                        }
+                        Err(SearchEnd::NodeLimit) => break Outcome::NodeBudget,
                     }
+                };
+                // Once the stream has ended, the deferred skeletons again, in their order,
+                // each round with four times the share, until one refines, every one has run
+                // out of tries, or the deadline.
+                let mut round = 1;
+                'rounds: while matches!(
+                    outcome,
+                    Outcome::SkeletonLimit | Outcome::SearchExhausted | Outcome::NodeBudget
+                ) && !deferred.is_empty()
+                {
+                    let mut still = Vec::new();
+                    for (k, skeleton) in std::mem::take(&mut deferred) {
+                        match try_skeleton(&mut refiner, &skeleton, k, round, &mut result)? {
+                            Tried::Ended(o) => {
+                                outcome = o;
+                                break 'rounds;
+                            }
+                            Tried::Exhausted => {}
+                            Tried::Deferred => still.push((k, skeleton)),
+                        }
+                    }
+                    deferred = still;
+                    round += 1;
                 }
-                deferred = still;
-                round += 1;
+                // The path fallback, a last resort. Duplicate detection keeps one path per
+                // abstract state, so when every skeleton it found has failed to refine, an
+                // ordering that would refine may have been pruned as a duplicate of one that
+                // does not (with learned operators that are slightly wrong). The stream then
+                // goes on once more as the reference's search does, with no closed list,
+                // offering only paths not tried yet, within the skeletons left and at most
+                // `FALLBACK_EXPANSIONS` times the nodes the first search expanded (a tree
+                // search grows exponentially). A call that ended otherwise, or found no
+                // skeleton at all, ends as before.
+                let again = outcome == Outcome::SearchExhausted
+                    && !fallback
+                    && k > 0
+                    && k < settings.skeletons
+                    && settings.path_fallback
+                    && settings.duplicate_detection;
+                if !again {
+                    result.outcome = outcome;
+                    break;
+                }
+                before = search.stats;
+                let allowance = (FALLBACK_EXPANSIONS * before.expanded)
+                    .max(FALLBACK_MIN_EXPANSIONS)
+                    .min(settings.max_nodes.saturating_sub(before.expanded));
+                search = new_search(
+                    false,
+                    settings.skeletons.saturating_add(tried.len() as u64),
+                    allowance,
+                );
+                fallback = true;
             }
-            result.outcome = outcome;
         }
         TaskPlanner::FastDownward { command, search } => {
             match fast_downward::solve(

@@ -5,6 +5,7 @@
 mod budget;
 mod dynamics;
 mod executor;
+mod fallback;
 mod heuristics;
 mod lmcut;
 mod refinement;
