@@ -69,11 +69,12 @@ enum Command {
     /// operators and samplers; writes DIR/model.json, classifiers.safetensors,
     /// samplers.safetensors and domain.pddl. Plan with it: `ivntr eval --approach ivntr --model DIR`.
     Learn(learning::LearnCmd),
-    /// Train a Table I baseline from demonstrations (`--approach gnn` or `transformer`: a
-    /// network cloned from the demonstrated steps, DIR/policy.json and policy.safetensors, then
-    /// `ivntr eval --approach gnn --policy DIR --model MODEL`, or with `--model MODEL` here the
-    /// model's files go with it and `ivntr eval --approach gnn --model DIR`; `--approach grammar`: a model
-    /// directory learned from grammar predicates, `ivntr eval --approach grammar --model DIR`).
+    /// Train a Table I baseline from demonstrations (`--approach gnn`, `transformer` or `fosae`:
+    /// a network cloned from the demonstrated steps, DIR/policy.json and policy.safetensors,
+    /// then `ivntr eval --approach gnn --policy DIR --model MODEL`; with `--model MODEL` the
+    /// model's files go with it, and `ivntr eval --approach gnn --model DIR`; `--approach
+    /// grammar`: a model directory learned from grammar predicates, `ivntr eval --approach
+    /// grammar --model DIR`).
     Baseline(baseline::BaselineCmd),
     /// Export a learned model as PDDL: its domain and one problem per task, the init atoms
     /// given by the learned classifiers, for any PDDL planner.

@@ -88,6 +88,14 @@ pub fn check_replaceable(dir: &Path, kind: Kind, force: bool) -> Result<(), Fail
         .map_err(|e| Failure::user(format!("cannot read `{}`: {e}", dir.display())))?
         .next()
         .is_none();
+    // A policy directory carries its model's files too (`ivntr baseline --model`): it holds a
+    // model, but replacing it with one would lose the policy.
+    if kind == Kind::Model && holds(dir, Kind::Policy) {
+        return Err(Failure::user(format!(
+            "`{}` holds a baseline policy (with its model); it was left as it is: choose another output or pass --force to replace it",
+            dir.display()
+        )));
+    }
     if empty || holds(dir, kind) {
         return Ok(());
     }

@@ -167,6 +167,19 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
     )
     .expect("json");
     assert_eq!(first, (alone["solved"].clone(), alone["failures"].clone()));
+    // It holds a model, but `learn` does not take it for one to replace.
+    refused(
+        &ivntr(&[
+            "learn",
+            "satellites",
+            "--demos",
+            d,
+            "-o",
+            with.to_str().unwrap(),
+        ]),
+        "holds a baseline policy",
+    );
+    assert!(with.join("policy.json").exists());
 
     // The Transformer trains, shoots and reports under its own name; a GNN policy is not one.
     let tf = dir.join("tf");
