@@ -80,6 +80,7 @@ pub struct SkeletonSearch<'t> {
     rng: Rng,
     max_skeletons: u64,
     max_expanded: u64,
+    max_created: u64,
     horizon: u32,
     /// Whether a state is expanded again only when reached by a cheaper path.
     duplicates: bool,
@@ -108,6 +109,7 @@ impl<'t> SkeletonSearch<'t> {
             rng: Rng::seed_from_u64(seed),
             max_skeletons,
             max_expanded: u64::MAX,
+            max_created: u64::MAX,
             horizon: horizon.min(u32::MAX as u64) as u32,
             duplicates: true,
             stats: SearchStats::default(),
@@ -167,6 +169,12 @@ impl<'t> SkeletonSearch<'t> {
         self.max_expanded = n;
     }
 
+    /// Stops the search, as [`SkeletonSearch::limit_expansions`] does, once it has created `n`
+    /// nodes: the tree holds every node it created, so this bounds its memory.
+    pub fn limit_created(&mut self, n: u64) {
+        self.max_created = n;
+    }
+
     /// Switches duplicate detection off, as in the reference (an ablation: every path to a
     /// state is expanded, bounded by the horizon). Call before the first skeleton.
     pub fn without_duplicate_detection(&mut self) {
@@ -185,7 +193,7 @@ impl<'t> SkeletonSearch<'t> {
                 self.open.push(Reverse((0, 0, 0, 0, n)));
                 return Err(SearchEnd::Timeout);
             }
-            if self.stats.expanded >= self.max_expanded {
+            if self.stats.expanded >= self.max_expanded || self.stats.created >= self.max_created {
                 self.open.push(Reverse((0, 0, 0, 0, n)));
                 return Err(SearchEnd::NodeLimit);
             }

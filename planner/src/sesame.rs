@@ -201,6 +201,11 @@ const FALLBACK_EXPANSIONS: u64 = 10;
 /// The fallback stream's expansions at least (a first search exhausted after a few nodes).
 const FALLBACK_MIN_EXPANSIONS: u64 = 10_000;
 
+/// The fallback stream's nodes at most: its tree keeps every node it creates, and with
+/// hundreds of ground operators ten times a first search's expansions could fill the memory
+/// (a million nodes of a few hundred facts is a few hundred MB).
+const FALLBACK_MAX_CREATED: u64 = 1_000_000;
+
 /// Plans for `task` with an abstraction, its operators and a sampler.
 ///
 /// Skeletons come from A* or GBFS with duplicate detection (unless switched off); when that
@@ -391,8 +396,8 @@ pub fn plan(
                 // does not (with learned operators that are slightly wrong). The stream then
                 // goes on once more as the reference's search does, with no closed list,
                 // offering only paths not tried yet, within the skeletons left and at most
-                // `FALLBACK_EXPANSIONS` times the nodes the first search expanded (a tree
-                // search grows exponentially). A call that ended otherwise, or found no
+                // `FALLBACK_EXPANSIONS` times the nodes the first search expanded and
+                // `FALLBACK_MAX_CREATED` nodes (a tree search grows exponentially). A call that ended otherwise, or found no
                 // skeleton at all, ends as before.
                 let again = outcome == Outcome::SearchExhausted
                     && !fallback
@@ -413,6 +418,7 @@ pub fn plan(
                     settings.skeletons.saturating_add(tried.len() as u64),
                     allowance,
                 );
+                search.limit_created(FALLBACK_MAX_CREATED);
                 fallback = true;
             }
         }
