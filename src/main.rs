@@ -83,7 +83,7 @@ enum Command {
     /// samplers, then evaluation on both distributions; prints the Table I row beside the
     /// paper's and writes report.md and success.svg.
     Run(run::RunCmd),
-    /// Table I from `ivntr run` directories (one per domain): each approach's mean train /
+    /// Table I from `ivntr run` directories (a column per domain): each approach's mean train /
     /// test success and drop beside the paper's row; with `--domains D,... -o DIR`, runs or
     /// reuses one cell per domain and seed first (`--jobs` lists them, `--collect DIR`
     /// assembles them).

@@ -284,6 +284,23 @@ pub(crate) struct SeedRow {
     seconds: StageSeconds,
 }
 
+impl SeedRow {
+    /// Adds the baselines of `other` (a row of the same seed from another run) that this row
+    /// does not have, after its own.
+    pub(crate) fn merge_baselines(&mut self, other: &SeedRow) {
+        for b in &other.baselines {
+            if !self.baselines.iter().any(|x| x.approach == b.approach) {
+                self.baselines.push(b.clone());
+            }
+        }
+    }
+
+    /// Whether this row has a figure for `approach` (IVNTR's is always there).
+    pub(crate) fn has(&self, approach: &str) -> bool {
+        approach == "ivntr" || self.baselines.iter().any(|b| b.approach == approach)
+    }
+}
+
 /// A baseline's success on one seed.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 struct BaselineRow {

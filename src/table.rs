@@ -10,8 +10,9 @@ use std::path::{Path, PathBuf};
 /// The options of `ivntr table`.
 #[derive(clap::Args, Debug)]
 pub struct TableCmd {
-    /// `ivntr run` output directories, one per domain, in the order of the columns (without
-    /// `--domains` or `--collect`).
+    /// `ivntr run` output directories (without `--domains` or `--collect`): a column per
+    /// domain, in the order they first name it; several runs of one domain (say one per
+    /// baseline) are merged seed by seed.
     pub runs: Vec<PathBuf>,
     /// Run (or reuse) every cell of these domains, comma-separated: one `ivntr run` per
     /// domain and seed, in `-o DIR/DOMAIN/seedS`, with the approaches of `--approach` (beside IVNTR's).
@@ -35,6 +36,8 @@ struct Column {
     domain: String,
     seeds: Vec<u64>,
     ours: Vec<(String, f64, f64)>,
+    /// The approaches of `ours` measured on only some of `seeds`, with those seeds.
+    partial: Vec<(String, Vec<u64>)>,
 }
 
 /// The `run.json` of a run directory.
@@ -54,28 +57,41 @@ fn run_file(dir: &Path) -> Result<RunFile, Failure> {
 }
 
 /// One column from the finished seeds of one or more runs of a domain (the cells of
-/// `--domains` are one run per seed); `what` names them in a message.
+/// `--domains` are one run per seed, and several run directories of one domain, say one per
+/// baseline, make one column); `what` names them in a message. A seed's IVNTR figures are
+/// those of the first run that has the seed; its baselines are the union of the runs', the
+/// first run that has a baseline for the seed giving its figures.
 fn column_of(domain: String, files: &[RunFile], what: &str) -> Result<Column, Failure> {
-    let mut rows: Vec<&SeedRow> = files.iter().flat_map(|f| f.seeds.iter()).collect();
-    rows.sort_by_key(|r| r.seed);
-    rows.dedup_by_key(|r| r.seed);
+    let mut merged: Vec<SeedRow> = Vec::new();
+    for r in files.iter().flat_map(|f| f.seeds.iter()) {
+        match merged.iter_mut().find(|m| m.seed == r.seed) {
+            Some(m) => m.merge_baselines(r),
+            None => merged.push(r.clone()),
+        }
+    }
+    merged.sort_by_key(|r| r.seed);
+    let rows: Vec<&SeedRow> = merged.iter().collect();
     if rows.is_empty() {
         return Err(Failure::user(format!("{what} has no finished seed")));
     }
     let (train, test) = means(&rows);
     let mut ours = vec![("ivntr".to_string(), train, test)];
     ours.extend(baseline_means(&rows));
+    let seeds: Vec<u64> = rows.iter().map(|r| r.seed).collect();
+    // Approaches measured on fewer seeds than IVNTR, and on which.
+    let partial = ours
+        .iter()
+        .filter_map(|(a, _, _)| {
+            let of: Vec<u64> = rows.iter().filter(|r| r.has(a)).map(|r| r.seed).collect();
+            (of.len() < seeds.len()).then(|| (a.clone(), of))
+        })
+        .collect();
     Ok(Column {
         domain,
-        seeds: rows.iter().map(|r| r.seed).collect(),
+        seeds,
         ours,
+        partial,
     })
-}
-
-fn column(dir: &Path) -> Result<Column, Failure> {
-    let file = run_file(dir)?;
-    let what = format!("`{}`", dir.join("run.json").display());
-    column_of(file.domain.clone(), &[file], &what)
 }
 
 /// The cell directory of a domain (a bundled name or a spec file, by its stem) and seed
@@ -207,11 +223,21 @@ fn render(columns: &[Column]) -> String {
         s.push('\n');
     }
     s.push_str("\nCells: mean train / test success, %, and the drop 1 − test / train, over each run's finished seeds (");
+    let list = |seeds: &[u64]| -> String {
+        seeds
+            .iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
     let seeds: Vec<String> = columns
         .iter()
         .map(|c| {
-            let list: Vec<String> = c.seeds.iter().map(|x| x.to_string()).collect();
-            format!("{}: {}", c.domain, list.join(", "))
+            let mut text = format!("{}: {}", c.domain, list(&c.seeds));
+            for (a, of) in &c.partial {
+                let _ = write!(text, ", {a} only {}", list(of));
+            }
+            text
         })
         .collect();
     s.push_str(&seeds.join("; "));
@@ -270,9 +296,22 @@ pub fn table_cmd(cmd: &TableCmd) -> Result<(), Failure> {
             (Err(e), true) => return Err(e),
         }
     } else {
-        cmd.runs
-            .iter()
-            .map(|d| column(d))
+        // One column per domain, in the order the runs first name it.
+        let mut by_domain: Vec<(String, Vec<RunFile>, Vec<String>)> = Vec::new();
+        for dir in &cmd.runs {
+            let file = run_file(dir)?;
+            let what = format!("`{}`", dir.join("run.json").display());
+            match by_domain.iter_mut().find(|(d, _, _)| *d == file.domain) {
+                Some((_, files, whats)) => {
+                    files.push(file);
+                    whats.push(what);
+                }
+                None => by_domain.push((file.domain.clone(), vec![file], vec![what])),
+            }
+        }
+        by_domain
+            .into_iter()
+            .map(|(domain, files, whats)| column_of(domain, &files, &whats.join(", ")))
             .collect::<Result<Vec<_>, _>>()?
     };
     let md = render(&columns);

@@ -811,6 +811,33 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
     );
     let collected = String::from_utf8(ok(ivntr(&["table", "--collect", d])).stdout).unwrap();
     assert_eq!(collected, table);
+    // Two run directories of one domain make one column: IVNTR over the seeds of both, a
+    // baseline over the seeds that have it, and the table says which those are.
+    let cell: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("satellites/seed3/run.json")).unwrap())
+            .unwrap();
+    let (a, b) = (dir.join("only-ivntr"), dir.join("with-random"));
+    let mut without = cell.clone();
+    without["seeds"][0]["baselines"] = serde_json::json!([]);
+    let mut other_seed = cell.clone();
+    other_seed["seeds"][0]["seed"] = serde_json::json!(4);
+    for (path, v) in [(&a, &without), (&b, &other_seed)] {
+        std::fs::create_dir_all(path).unwrap();
+        std::fs::write(path.join("run.json"), serde_json::to_vec(v).unwrap()).unwrap();
+    }
+    let merged =
+        String::from_utf8(ok(ivntr(&["table", a.to_str().unwrap(), b.to_str().unwrap()])).stdout)
+            .unwrap();
+    assert_eq!(merged.matches("| random (ours) |").count(), 1, "{merged}");
+    assert!(
+        merged.contains("(satellites: 3, 4, random only 4)"),
+        "{merged}"
+    );
+    assert_eq!(
+        merged.lines().next(),
+        Some("| approach | satellites |"),
+        "one column: {merged}"
+    );
     refused(
         &ivntr(&["table", "--domains", "satellites"]),
         "needs -o DIR",
