@@ -78,7 +78,8 @@ pub struct RunArgs {
     /// evaluated) on the same tasks, with its samplers: `random`, `gnn`, `transformer`,
     /// `fosae` (cloned from the seed's demonstrations; their policies, with the seed's model,
     /// are kept in `gnn-seedS/`, `transformer-seedS/`, `fosae-seedS/`), `grammar` (its own
-    /// model, kept in `grammar-seedS/`), comma-separated (`--approaches` and `--baselines` are other names).
+    /// model, kept in `grammar-seedS/`), comma-separated (`--approaches` and `--baselines`
+    /// are other names).
     #[arg(long = "approach", aliases = ["approaches", "baselines"], value_enum, value_delimiter = ',')]
     pub baselines: Vec<BaselineArg>,
     /// Training steps of the GNN, Transformer and FOSAE policies [default: 2000].

@@ -15,7 +15,8 @@ pub struct TableCmd {
     /// baseline) are merged seed by seed.
     pub runs: Vec<PathBuf>,
     /// Run (or reuse) every cell of these domains, comma-separated: one `ivntr run` per
-    /// domain and seed, in `-o DIR/DOMAIN/seedS`, with the approaches of `--approach` (beside IVNTR's).
+    /// domain and seed, in `-o DIR/DOMAIN/seedS`, with the approaches of `--approach` (beside
+    /// IVNTR's).
     #[arg(long, value_delimiter = ',', value_name = "D,...")]
     pub domains: Vec<String>,
     /// With `--domains`: print the command of each unfinished cell, one per line (a Slurm job
