@@ -18,7 +18,17 @@ fn train(spec: &str, demos: &Path, out: &Path) -> Output {
 }
 
 fn train_as(approach: &str, spec: &str, demos: &Path, out: &Path) -> Output {
-    run_ok(&[
+    run_ok(&[&baseline_args(approach, spec, demos, out)[..], &["--json"]].concat())
+}
+
+/// `ivntr baseline`'s arguments for a small policy (30 steps, width 16).
+fn baseline_args<'a>(
+    approach: &'a str,
+    spec: &'a str,
+    demos: &'a Path,
+    out: &'a Path,
+) -> Vec<&'a str> {
+    vec![
         "baseline",
         spec,
         "--approach",
@@ -31,8 +41,7 @@ fn train_as(approach: &str, spec: &str, demos: &Path, out: &Path) -> Output {
         "30",
         "--hidden",
         "16",
-        "--json",
-    ])
+    ]
 }
 
 fn eval(policy: &Path, model: &Path) -> Output {
@@ -40,7 +49,12 @@ fn eval(policy: &Path, model: &Path) -> Output {
 }
 
 fn eval_as(approach: &str, policy: &Path, model: &Path) -> Output {
-    ivntr(&[
+    shoot_with(approach, &["--policy", policy.to_str().unwrap()], model)
+}
+
+/// `ivntr eval` of two Satellites train tasks under a sample budget, with `policy_args`.
+fn shoot_with(approach: &str, policy_args: &[&str], model: &Path) -> Output {
+    let mut args = vec![
         "eval",
         "satellites",
         "--dist",
@@ -49,8 +63,9 @@ fn eval_as(approach: &str, policy: &Path, model: &Path) -> Output {
         "2",
         "--approach",
         approach,
-        "--policy",
-        policy.to_str().unwrap(),
+    ];
+    args.extend_from_slice(policy_args);
+    args.extend([
         "--model",
         model.to_str().unwrap(),
         "--max-samples",
@@ -58,7 +73,8 @@ fn eval_as(approach: &str, policy: &Path, model: &Path) -> Output {
         "--timeout",
         "60",
         "--json",
-    ])
+    ]);
+    ivntr(&args)
 }
 
 #[test]
@@ -114,23 +130,13 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
     // With `--model`, the policy directory carries the model's files and `--model DIR` alone
     // names everything the shooting needs: the same policy bytes, the same outcome.
     let with = dir.join("with-model");
-    let out = run_ok(&[
-        "baseline",
-        "satellites",
-        "--approach",
-        "gnn",
-        "--demos",
-        d,
-        "-o",
-        with.to_str().unwrap(),
-        "--steps",
-        "30",
-        "--hidden",
-        "16",
-        "--model",
-        model.to_str().unwrap(),
-    ]);
-    assert!(out.status.success());
+    run_ok(
+        &[
+            &baseline_args("gnn", "satellites", &demos, &with)[..],
+            &["--model", model.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     for f in ["policy.json", "policy.safetensors"] {
         assert_eq!(
             std::fs::read(a.join(f)).unwrap(),
@@ -145,27 +151,8 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
             "{f} is not the model's"
         );
     }
-    let alone: serde_json::Value = serde_json::from_slice(
-        &run_ok_out(ivntr(&[
-            "eval",
-            "satellites",
-            "--dist",
-            "train",
-            "-n",
-            "2",
-            "--approach",
-            "gnn",
-            "--model",
-            with.to_str().unwrap(),
-            "--max-samples",
-            "300",
-            "--timeout",
-            "60",
-            "--json",
-        ]))
-        .stdout,
-    )
-    .expect("json");
+    let alone: serde_json::Value =
+        serde_json::from_slice(&run_ok_out(shoot_with("gnn", &[], &with)).stdout).expect("json");
     assert_eq!(first, (alone["solved"].clone(), alone["failures"].clone()));
     // It holds a model, but `learn` does not take it for one to replace.
     refused(
