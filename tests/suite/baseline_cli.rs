@@ -224,18 +224,13 @@ fn a_gnn_policy_trains_deterministically_shoots_reproducibly_and_refuses_bad_fil
         "--approach gnn needs --policy DIR",
     );
     refused(
-        &ivntr(&[
-            "baseline",
-            "satellites",
-            "--approach",
-            "gnn",
-            "--demos",
-            d,
-            "-o",
-            dir.join("never").to_str().unwrap(),
-            "--model",
-            dir.join("missing").to_str().unwrap(),
-        ]),
+        &ivntr(
+            &[
+                &baseline_args("gnn", "satellites", &demos, &dir.join("never"))[..],
+                &["--model", dir.join("missing").to_str().unwrap()],
+            ]
+            .concat(),
+        ),
         "missing",
     );
     assert!(

@@ -3,7 +3,7 @@
 use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::taskgen::generate_one;
 use ivntr_planner::budget::Budget;
-use ivntr_planner::{OracleSampler, Outcome, PlanResult, Settings, SpecAbstraction, plan};
+use ivntr_planner::{Outcome, PlanResult, Settings};
 
 fn satellites() -> Domain {
     let src = ivntr_domains::find("satellites").unwrap().source;
@@ -13,16 +13,7 @@ fn satellites() -> Domain {
 
 fn run(domain: &Domain, task: u64, settings: &Settings) -> PlanResult {
     let task = generate_one(domain, Dist::Test, 10_000, task).unwrap();
-    let ops = SpecAbstraction::oracle_operators(domain);
-    plan(
-        domain,
-        &mut SpecAbstraction::new(domain),
-        &ops,
-        &mut OracleSampler::new(domain),
-        &task,
-        settings,
-    )
-    .unwrap()
+    crate::support::oracle_plan(domain, &task, settings)
 }
 
 #[test]

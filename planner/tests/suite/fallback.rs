@@ -8,7 +8,7 @@
 
 use ivntr_compiler::ir::{Dist, Domain};
 use ivntr_compiler::taskgen::generate_one;
-use ivntr_planner::{OracleSampler, Outcome, PlanResult, Settings, SpecAbstraction, plan};
+use ivntr_planner::{Outcome, PlanResult, Settings};
 
 const LAMPS: &str = r#"
 domain lamps
@@ -43,16 +43,7 @@ fn lamps() -> Domain {
 
 fn run(domain: &Domain, settings: &Settings) -> PlanResult {
     let task = generate_one(domain, Dist::Train, 0, 0).unwrap();
-    let ops = SpecAbstraction::oracle_operators(domain);
-    plan(
-        domain,
-        &mut SpecAbstraction::new(domain),
-        &ops,
-        &mut OracleSampler::new(domain),
-        &task,
-        settings,
-    )
-    .unwrap()
+    crate::support::oracle_plan(domain, &task, settings)
 }
 
 #[test]

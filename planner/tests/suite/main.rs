@@ -10,3 +10,4 @@ mod heuristics;
 mod lmcut;
 mod refinement;
 mod shooting;
+mod support;

@@ -5,7 +5,7 @@ use ivntr_compiler::taskgen::generate_one;
 use ivntr_planner::ground::AbstractTask;
 use ivntr_planner::heuristic::HeuristicKind;
 use ivntr_planner::search::{Algorithm, SkeletonSearch};
-use ivntr_planner::{OracleSampler, Outcome, Settings, SpecAbstraction, plan};
+use ivntr_planner::{Outcome, Settings, SpecAbstraction};
 use std::time::{Duration, Instant};
 
 /// Step 1 places a slider anywhere in [0, 1]; step 2 only works when it sits above `THRESHOLD`.
@@ -50,16 +50,7 @@ fn run(domain: &Domain, samples: u64) -> ivntr_planner::PlanResult {
     let task = generate_one(domain, Dist::Train, 0, 0).unwrap();
     let mut settings = Settings::from_domain(domain, 3);
     settings.samples_per_step = samples;
-    let ops = SpecAbstraction::oracle_operators(domain);
-    plan(
-        domain,
-        &mut SpecAbstraction::new(domain),
-        &ops,
-        &mut OracleSampler::new(domain),
-        &task,
-        &settings,
-    )
-    .unwrap()
+    crate::support::oracle_plan(domain, &task, &settings)
 }
 
 #[test]
