@@ -20,7 +20,8 @@ use ivntr_learner::approach::{Evaluation, Ivntr};
 use ivntr_learner::model::Model;
 use ivntr_learner::model_file;
 use ivntr_learner::pipeline::{
-    Baseline, Phase, Recoveries, SeedError, SeedIo, SeedSettings, run_seed as run_seed_lib,
+    Baseline, BaselineOutcome, Phase, Recoveries, SeedError, SeedIo, SeedSettings, run_baselines,
+    run_seed as run_seed_lib,
 };
 use ivntr_learner::policy::Architecture;
 use ivntr_learner::policy::training::CloneConfig;
@@ -86,7 +87,9 @@ pub struct RunArgs {
     #[arg(long, value_name = "N")]
     pub gnn_steps: Option<usize>,
     /// Continue the run in the output directory: keep the seeds that finished, compute the
-    /// others (an interrupted seed resumes its invention from its checkpoint).
+    /// others (an interrupted seed resumes its invention from its checkpoint). With more
+    /// `--approach` than the run had, the new ones are added to the finished seeds, from their
+    /// models, without learning them again.
     #[arg(long)]
     pub resume: bool,
     /// Start over in an output directory that holds finished seeds, or anything else.
@@ -383,18 +386,7 @@ fn run_seed(
     seed: u64,
     quiet: bool,
 ) -> Result<SeedRow, Failure> {
-    let iargs = InventArgs {
-        seed,
-        max_demos: None,
-        budgets: args.budgets.clone(),
-        ablate: args.ablate.clone(),
-        threads: None,
-        rehearse: args.rehearse,
-        conjunctions: args.conjunctions,
-        json: false,
-        quiet,
-        force: false,
-    };
+    let iargs = invent_args(args, seed, quiet);
     let cfg = invent_config(domain, &iargs)?;
     eval_seed(seed)?;
     // Demonstrations are a function of the spec, the seed and their number.
@@ -405,33 +397,7 @@ fn run_seed(
         domain,
         &checkpoint_key(&src.text, demos_key.as_bytes(), &cfg),
     )?;
-    let settings = SeedSettings {
-        demos: args.demos_for(domain),
-        tasks: args.n,
-        invent: cfg.clone(),
-        learn: crate::learning::learn_config(domain, &iargs),
-        baselines: args
-            .baselines
-            .iter()
-            .map(|b| match b {
-                BaselineArg::Random => Baseline::Random,
-                BaselineArg::Grammar => Baseline::Grammar(Default::default()),
-                BaselineArg::Gnn | BaselineArg::Transformer | BaselineArg::Fosae => {
-                    let arch = match b {
-                        BaselineArg::Gnn => Architecture::Gnn,
-                        BaselineArg::Fosae => Architecture::Fosae,
-                        _ => Architecture::Transformer,
-                    };
-                    let base = CloneConfig::new(arch, seed);
-                    Baseline::Cloned(CloneConfig {
-                        steps: args.gnn_steps.unwrap_or(base.steps),
-                        ..base
-                    })
-                }
-            })
-            .collect(),
-        budget: crate::ablate::budget(args.budget.as_deref())?,
-    };
+    let settings = seed_settings(domain, args, &iargs, seed, &args.baselines)?;
     let bars = GroupBars::new(domain, &cfg, quiet);
     let mut phase_bar: Option<(Phase, indicatif::ProgressBar)> = None;
     let mut model_dir = |ivntr: &Ivntr<'_>| -> Result<(), ivntr_learner::pool::StoreError> {
@@ -484,31 +450,7 @@ fn run_seed(
         other => Failure::user(other.to_string()),
     })?;
     checkpoint.remove();
-    for b in &outcome.baselines {
-        if let Some(policy) = &b.policy {
-            let files = ivntr_learner::policy::policy_file::encode(domain, policy, &src.text, seed)
-                .map_err(|e| Failure::user(format!("cannot encode the policy: {e}")))?;
-            // The seed's model goes with its policy: `ivntr eval --approach gnn --model
-            // gnn-seedS` replays the baseline's row with nothing else named.
-            let model =
-                crate::learning::model_files(src, domain, &out.join(format!("model-seed{seed}")))?;
-            crate::baseline::write_policy(
-                &out.join(format!("{}-seed{seed}", b.name)),
-                &files,
-                &model,
-                true,
-            )?;
-        }
-        if let Some(model) = &b.model {
-            let files = ivntr_learner::model_file::encode(domain, model, &src.text, seed)
-                .map_err(|e| Failure::user(format!("cannot encode the {} model: {e}", b.name)))?;
-            crate::learning::write_model(
-                &out.join(format!("{}-seed{seed}", b.name)),
-                &files,
-                true,
-            )?;
-        }
-    }
+    let baselines = keep_baselines(src, domain, out, seed, &outcome.baselines)?;
     let s = outcome.seconds;
     Ok(SeedRow {
         seed,
@@ -521,17 +463,7 @@ fn run_seed(
         test: dist_row(&outcome.test),
         oracle_train_solved: outcome.oracle_train.solved,
         recovery: recovery_rows(domain, &outcome.model, &outcome.recovery),
-        baselines: outcome
-            .baselines
-            .iter()
-            .map(|b| BaselineRow {
-                approach: b.name.into(),
-                train: dist_row(&b.train),
-                test: dist_row(&b.test),
-                learn_seconds: b.learn_seconds,
-                eval_seconds: b.eval_seconds,
-            })
-            .collect(),
+        baselines,
         advice: outcome.advice.clone(),
         rehearsals: outcome.rehearsals.clone(),
         seconds: StageSeconds {
@@ -569,11 +501,27 @@ fn prepare(out: &Path, file: &RunFile, args: &RunArgs) -> Result<Vec<SeedRow>, F
                 out.display()
             )));
         }
-        if old.settings != file.settings {
+        // The approaches may grow: a resumed run adds the new ones to its finished seeds.
+        let same = RunSettings {
+            baselines: file.settings.baselines.clone(),
+            ..old.settings.clone()
+        };
+        if same != file.settings {
             return Err(Failure::user(format!(
                 "--resume: `{}` was run with other settings ({:?}); resume with the same --demos, -n, budgets, --ablate, --budget, --rehearse and --conjunctions, or start over with --force",
                 out.display(),
                 old.settings
+            )));
+        }
+        let dropped: Vec<&str> = (old.settings.baselines.iter())
+            .filter(|b| !file.settings.baselines.contains(b))
+            .map(String::as_str)
+            .collect();
+        if !dropped.is_empty() {
+            return Err(Failure::user(format!(
+                "--resume: `{}` was run with --approach {}; resume with at least those (more are added to its finished seeds), or start over with --force",
+                out.display(),
+                old.settings.baselines.join(",")
             )));
         }
         // A finished seed is kept only with its model on disk.
@@ -612,6 +560,158 @@ impl RunArgs {
 }
 
 /// `ivntr run`
+/// The invention arguments of a run's seed.
+fn invent_args(args: &RunArgs, seed: u64, quiet: bool) -> InventArgs {
+    InventArgs {
+        seed,
+        max_demos: None,
+        budgets: args.budgets.clone(),
+        ablate: args.ablate.clone(),
+        threads: None,
+        rehearse: args.rehearse,
+        conjunctions: args.conjunctions,
+        json: false,
+        quiet,
+        force: false,
+    }
+}
+
+/// What seed `seed` runs with, evaluating `baselines` beside the learned model.
+fn seed_settings(
+    domain: &Domain,
+    args: &RunArgs,
+    iargs: &InventArgs,
+    seed: u64,
+    baselines: &[BaselineArg],
+) -> Result<SeedSettings, Failure> {
+    Ok(SeedSettings {
+        demos: args.demos_for(domain),
+        tasks: args.n,
+        invent: invent_config(domain, iargs)?,
+        learn: crate::learning::learn_config(domain, iargs),
+        baselines: baselines
+            .iter()
+            .map(|b| match b {
+                BaselineArg::Random => Baseline::Random,
+                BaselineArg::Grammar => Baseline::Grammar(Default::default()),
+                BaselineArg::Gnn | BaselineArg::Transformer | BaselineArg::Fosae => {
+                    let arch = match b {
+                        BaselineArg::Gnn => Architecture::Gnn,
+                        BaselineArg::Fosae => Architecture::Fosae,
+                        _ => Architecture::Transformer,
+                    };
+                    let base = CloneConfig::new(arch, seed);
+                    Baseline::Cloned(CloneConfig {
+                        steps: args.gnn_steps.unwrap_or(base.steps),
+                        ..base
+                    })
+                }
+            })
+            .collect(),
+        budget: crate::ablate::budget(args.budget.as_deref())?,
+    })
+}
+
+/// Writes what each baseline learned beside the seed's model (`gnn-seedS/` with the model's
+/// files, `grammar-seedS/`) and returns their rows.
+fn keep_baselines(
+    src: &load::Source,
+    domain: &Domain,
+    out: &Path,
+    seed: u64,
+    outcomes: &[BaselineOutcome],
+) -> Result<Vec<BaselineRow>, Failure> {
+    for b in outcomes {
+        if let Some(policy) = &b.policy {
+            let files = ivntr_learner::policy::policy_file::encode(domain, policy, &src.text, seed)
+                .map_err(|e| Failure::user(format!("cannot encode the policy: {e}")))?;
+            // The seed's model goes with its policy: `ivntr eval --approach gnn --model
+            // gnn-seedS` replays the baseline's row with nothing else named.
+            let model =
+                crate::learning::model_files(src, domain, &out.join(format!("model-seed{seed}")))?;
+            crate::baseline::write_policy(
+                &out.join(format!("{}-seed{seed}", b.name)),
+                &files,
+                &model,
+                true,
+            )?;
+        }
+        if let Some(model) = &b.model {
+            let files = ivntr_learner::model_file::encode(domain, model, &src.text, seed)
+                .map_err(|e| Failure::user(format!("cannot encode the {} model: {e}", b.name)))?;
+            crate::learning::write_model(
+                &out.join(format!("{}-seed{seed}", b.name)),
+                &files,
+                true,
+            )?;
+        }
+    }
+    Ok(outcomes
+        .iter()
+        .map(|b| BaselineRow {
+            approach: b.name.into(),
+            train: dist_row(&b.train),
+            test: dist_row(&b.test),
+            learn_seconds: b.learn_seconds,
+            eval_seconds: b.eval_seconds,
+        })
+        .collect())
+}
+
+/// Adds `missing` baselines to a seed finished earlier (`--resume` with more `--approach`),
+/// from the model in `model-seedS/`: [`run_baselines`] gives the figures a run that asked for
+/// them from the start gives.
+fn add_baselines(
+    src: &load::Source,
+    domain: &Domain,
+    args: &RunArgs,
+    out: &Path,
+    row: &mut SeedRow,
+    missing: &[BaselineArg],
+    quiet: bool,
+) -> Result<(), Failure> {
+    let seed = row.seed;
+    let iargs = invent_args(args, seed, quiet);
+    let settings = seed_settings(domain, args, &iargs, seed, missing)?;
+    let model = crate::learning::load_model(src, domain, &out.join(format!("model-seed{seed}")))?;
+    let mut bar: Option<(Phase, indicatif::ProgressBar)> = None;
+    let outcomes = run_baselines(
+        domain,
+        seed,
+        &settings,
+        &model,
+        &mut |phase, done, total| {
+            let b = match &mut bar {
+                Some((p, b)) if *p == phase => b,
+                slot => {
+                    if let Some((_, old)) = slot.take() {
+                        old.finish_and_clear();
+                    }
+                    let label = match phase {
+                        Phase::Demos => "demos (again, for the baselines)".to_string(),
+                        Phase::BaselineTrain(b) => format!("{b} train"),
+                        Phase::BaselineTest(b) => format!("{b} test"),
+                        other => format!("{other:?}"),
+                    };
+                    let b = progress(total, quiet, &format!("seed {seed}: {label}"));
+                    &mut slot.insert((phase, b)).1
+                }
+            };
+            b.set_position(done);
+        },
+    );
+    if let Some((_, b)) = bar {
+        b.finish_and_clear();
+    }
+    let outcomes = outcomes.map_err(|e| match e {
+        SeedError::Plan(e) => plan_failure(src, e),
+        other => Failure::user(other.to_string()),
+    })?;
+    let rows = keep_baselines(src, domain, out, seed, &outcomes)?;
+    row.baselines.extend(rows);
+    Ok(())
+}
+
 pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
     run_with(cmd, true)
 }
@@ -667,10 +767,34 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
     let quiet = args.quiet || args.json;
     let mut failed: Vec<(u64, String)> = Vec::new();
     for &seed in &seeds {
-        if file.seeds.iter().any(|r| r.seed == seed) {
-            if !args.json {
-                eprintln!("seed {seed}: finished earlier, kept");
+        if let Some(k) = file.seeds.iter().position(|r| r.seed == seed) {
+            let missing: Vec<BaselineArg> = (args.baselines.iter().copied())
+                .filter(|b| !file.seeds[k].has(b.name()))
+                .collect();
+            if missing.is_empty() {
+                if !args.json {
+                    eprintln!("seed {seed}: finished earlier, kept");
+                }
+                continue;
             }
+            let mut row = file.seeds[k].clone();
+            match add_baselines(&src, &domain, args, &out, &mut row, &missing, quiet) {
+                Ok(()) => {
+                    if !args.json {
+                        let names: Vec<&str> = missing.iter().map(|b| b.name()).collect();
+                        eprintln!(
+                            "seed {seed}: finished earlier, kept; added {}",
+                            names.join(", ")
+                        );
+                    }
+                    file.seeds[k] = row;
+                }
+                Err(f) => {
+                    eprintln!("seed {seed} failed: {}", f.message);
+                    failed.push((seed, f.message));
+                }
+            }
+            write_outputs(&out, &domain.name, &file, &failed)?;
             continue;
         }
         match run_seed(&src, &domain, args, &out, seed, quiet) {

@@ -110,10 +110,15 @@ fn cell_name(domain: &str) -> String {
         .to_string()
 }
 
-/// Whether the cell's run has finished its seed.
-fn finished(dir: &Path, seed: u64) -> bool {
+/// Whether the cell's run has finished its seed with every approach of `run` (a cell asked
+/// for more approaches than it has resumes, adding them without learning again).
+fn finished(dir: &Path, seed: u64, run: &crate::run::RunArgs) -> bool {
     dir.join("run.json").is_file()
-        && run_file(dir).is_ok_and(|f| f.seeds.iter().any(|r| r.seed == seed))
+        && run_file(dir).is_ok_and(|f| {
+            f.seeds
+                .iter()
+                .any(|r| r.seed == seed && run.baselines.iter().all(|b| r.has(b.name())))
+        })
 }
 
 /// The columns of the cells under `table`: per domain directory (in `domains`' order, or
@@ -278,7 +283,7 @@ pub fn table_cmd(cmd: &TableCmd) -> Result<(), Failure> {
         if cmd.jobs {
             for d in &cmd.domains {
                 for &s in &seeds {
-                    if !finished(&cell_dir(&table, d, s), s) {
+                    if !finished(&cell_dir(&table, d, s), s, &cmd.run) {
                         println!("{}", job_line(cmd, &table, d, s));
                     }
                 }
@@ -349,7 +354,7 @@ fn run_cells(cmd: &TableCmd, table: &Path, seeds: &[u64]) -> Vec<String> {
     for d in &cmd.domains {
         for &s in seeds {
             let dir = cell_dir(table, d, s);
-            if finished(&dir, s) {
+            if finished(&dir, s, &cmd.run) {
                 eprintln!("{d} seed {s}: finished earlier, kept");
                 continue;
             }

@@ -23,10 +23,10 @@ use crate::random::Random;
 use crate::search::SearchProgress;
 use crate::transitions::Transitions;
 use ivntr_compiler::ir::{Dist, Domain};
-use ivntr_compiler::state::State;
+use ivntr_compiler::state::{State, Task};
 use ivntr_compiler::taskgen::{self, TaskGenError};
 use ivntr_planner::Settings;
-use ivntr_planner::demos;
+use ivntr_planner::demos::{self, Demo};
 use ivntr_planner::protocol::eval_seed;
 use ivntr_planner::sesame::PlanError;
 use std::time::Instant;
@@ -271,24 +271,7 @@ pub fn run_seed(
 ) -> Result<SeedOutcome, SeedError> {
     let mut sec = StageSeconds::default();
     let start = Instant::now();
-    let train_tasks =
-        taskgen::generate(domain, Dist::Train, settings.demos, seed).map_err(SeedError::Tasks)?;
-    let n = settings.demos;
-    let mut done = 0;
-    let demos = demos::collect_oracle(
-        domain,
-        train_tasks,
-        &Settings::from_domain(domain, seed),
-        &mut |_| {
-            done += 1;
-            (io.task_done)(Phase::Demos, done, n)
-        },
-    )
-    .map_err(SeedError::Plan)?
-    .into_demos();
-    if demos.is_empty() {
-        return Err(SeedError::NoDemonstrations { tasks: n, seed });
-    }
+    let demos = oracle_demos(domain, seed, settings, io.task_done)?;
     sec.demos = start.elapsed().as_secs_f64();
 
     let t = Instant::now();
@@ -311,101 +294,31 @@ pub fn run_seed(
     sec.learning = start.elapsed().as_secs_f64();
     (io.learned)(&ivntr).map_err(SeedError::Keep)?;
 
-    let eseed = eval_seed(seed).ok_or(SeedError::SeedTooLarge(seed))?;
-    let tasks_of = |dist| taskgen::generate(domain, dist, settings.tasks, eseed);
-    let train_tasks = tasks_of(Dist::Train).map_err(SeedError::Tasks)?;
-    let test_tasks = tasks_of(Dist::Test).map_err(SeedError::Tasks)?;
-    let mut plan_settings = Settings::from_domain(domain, seed);
-    if let Some(b) = &settings.budget {
-        b.apply(&mut plan_settings);
-    }
-    // Evaluation's two ablations; the learning ones are in `settings.learn`, with them.
-    let ablations = &settings.learn.ablations;
-    plan_settings.duplicate_detection = !ablations.has(crate::ablation::Ablation::Duplicates);
-    plan_settings.path_fallback = !ablations.has(crate::ablation::Ablation::PathFallback);
+    let ev = EvalTasks::new(domain, seed, settings)?;
     let mut learned = ivntr;
-    let mut run_phase = |approach: &mut dyn crate::approach::Approach,
-                         tasks: &[ivntr_compiler::state::Task],
-                         phase: Phase,
-                         paths: Option<&mut Vec<Vec<State>>>|
-     -> Result<Evaluation, SeedError> {
-        let total = tasks.len() as u64;
-        let mut paths = paths;
-        evaluate(approach, tasks, &plan_settings, &mut |i, r, reached| {
-            if let (true, Some(p)) = (reached, paths.as_deref_mut()) {
-                p.push(r.states.clone());
-            }
-            (io.task_done)(phase, i as u64 + 1, total)
-        })
-        .map_err(SeedError::Plan)
-    };
     let t = Instant::now();
-    let train = run_phase(&mut learned, &train_tasks, Phase::Train, None)?;
+    let train = ev.run(&mut learned, Dist::Train, Phase::Train, None, io.task_done)?;
     sec.eval_train = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let test = run_phase(&mut learned, &test_tasks, Phase::Test, None)?;
+    let test = ev.run(&mut learned, Dist::Test, Phase::Test, None, io.task_done)?;
     sec.eval_test = t.elapsed().as_secs_f64();
-    let mut baselines = Vec::new();
-    for b in &settings.baselines {
-        let t = Instant::now();
-        // Random and the cloned policies shoot with the learned model's dummy operators and
-        // samplers; the Grammar baseline learns its own model.
-        let model = || learned.model().clone();
-        let (mut approach, policy, own): (Box<dyn Approach + '_>, _, _) = match b {
-            Baseline::Random => (Box::new(Random::new(domain, model())), None, None),
-            Baseline::Cloned(cfg) => {
-                let c = clone_behaviour(domain, &demos, cfg).map_err(SeedError::Training)?;
-                (
-                    Box::new(ClonedPolicy::new(domain, model(), c.clone())),
-                    Some(c),
-                    None,
-                )
-            }
-            Baseline::Grammar(cfg) => {
-                let pool = crate::grammar::enumerate(domain, &transitions, cfg)
-                    .map_err(SeedError::Training)?;
-                let (g, _) = Ivntr::learn(domain, &demos, pool, &settings.learn)
-                    .map_err(SeedError::Training)?;
-                let own = g.model().clone();
-                (
-                    Box::new(Ivntr::named(domain, g.into_model(), "grammar")),
-                    None,
-                    Some(own),
-                )
-            }
-        };
-        let learn_seconds = t.elapsed().as_secs_f64();
-        let t = Instant::now();
-        let name = b.name();
-        let train = run_phase(
-            approach.as_mut(),
-            &train_tasks,
-            Phase::BaselineTrain(name),
-            None,
-        )?;
-        let test = run_phase(
-            approach.as_mut(),
-            &test_tasks,
-            Phase::BaselineTest(name),
-            None,
-        )?;
-        baselines.push(BaselineOutcome {
-            name,
-            train,
-            test,
-            learn_seconds,
-            eval_seconds: t.elapsed().as_secs_f64(),
-            policy,
-            model: own,
-        });
-    }
+    let baselines = evaluate_baselines(
+        domain,
+        &demos,
+        &transitions,
+        learned.model(),
+        settings,
+        &ev,
+        io.task_done,
+    )?;
     // The oracle on the same train tasks: far below it, the learned abstraction is what fails
     // (train tasks are the demonstrations' distribution), not the generalisation to test.
-    let oracle_train = run_phase(
+    let oracle_train = ev.run(
         &mut Oracle::new(domain),
-        &train_tasks,
+        Dist::Train,
         Phase::OracleTrain,
         None,
+        io.task_done,
     )?;
     let percent = |e: &Evaluation| 100.0 * e.solved as f64 / e.tasks.max(1) as f64;
     if percent(&train) + FAR_BELOW < percent(&oracle_train) {
@@ -423,11 +336,12 @@ pub fn run_seed(
         .flat_map(|&k| demos[k].states.iter())
         .collect();
     let mut oracle_paths = Vec::new();
-    run_phase(
+    ev.run(
         &mut Oracle::new(domain),
-        &test_tasks,
+        Dist::Test,
         Phase::OracleTest,
         Some(&mut oracle_paths),
+        io.task_done,
     )?;
     let test_states: Vec<&State> = oracle_paths.iter().flatten().collect();
     let model = learned.into_model();
@@ -450,6 +364,179 @@ pub fn run_seed(
         rehearsals,
         seconds: sec,
     })
+}
+
+/// Evaluates the baselines of `settings` on seed `seed` of `domain`, whose learned model is
+/// `model`, exactly as [`run_seed`] does after evaluating that model: the same oracle
+/// demonstrations (collected again: they are a function of the spec, the seed and their
+/// number), the same tasks and the same planner settings, so the same figures. This adds
+/// baselines to a seed learned earlier without learning it again.
+pub fn run_baselines(
+    domain: &Domain,
+    seed: u64,
+    settings: &SeedSettings,
+    model: &Model,
+    task_done: &mut dyn FnMut(Phase, u64, u64),
+) -> Result<Vec<BaselineOutcome>, SeedError> {
+    let demos = oracle_demos(domain, seed, settings, task_done)?;
+    let transitions = Transitions::from_demos(&demos, settings.invent.unary.seed);
+    let ev = EvalTasks::new(domain, seed, settings)?;
+    evaluate_baselines(
+        domain,
+        &demos,
+        &transitions,
+        model,
+        settings,
+        &ev,
+        task_done,
+    )
+}
+
+/// The oracle's demonstrations of the seed's train tasks.
+fn oracle_demos(
+    domain: &Domain,
+    seed: u64,
+    settings: &SeedSettings,
+    task_done: &mut dyn FnMut(Phase, u64, u64),
+) -> Result<Vec<Demo>, SeedError> {
+    let n = settings.demos;
+    let tasks = taskgen::generate(domain, Dist::Train, n, seed).map_err(SeedError::Tasks)?;
+    let mut done = 0;
+    let demos = demos::collect_oracle(
+        domain,
+        tasks,
+        &Settings::from_domain(domain, seed),
+        &mut |_| {
+            done += 1;
+            task_done(Phase::Demos, done, n)
+        },
+    )
+    .map_err(SeedError::Plan)?
+    .into_demos();
+    if demos.is_empty() {
+        return Err(SeedError::NoDemonstrations { tasks: n, seed });
+    }
+    Ok(demos)
+}
+
+/// A seed's evaluation tasks (drawn with [`eval_seed`]) and the planner settings every
+/// approach is evaluated with.
+struct EvalTasks {
+    train: Vec<Task>,
+    test: Vec<Task>,
+    plan: Settings,
+}
+
+impl EvalTasks {
+    fn new(domain: &Domain, seed: u64, settings: &SeedSettings) -> Result<Self, SeedError> {
+        let eseed = eval_seed(seed).ok_or(SeedError::SeedTooLarge(seed))?;
+        let tasks_of = |dist| taskgen::generate(domain, dist, settings.tasks, eseed);
+        let mut plan = Settings::from_domain(domain, seed);
+        if let Some(b) = &settings.budget {
+            b.apply(&mut plan);
+        }
+        // Evaluation's two ablations; the learning ones are in `settings.learn`, with them.
+        let ablations = &settings.learn.ablations;
+        plan.duplicate_detection = !ablations.has(crate::ablation::Ablation::Duplicates);
+        plan.path_fallback = !ablations.has(crate::ablation::Ablation::PathFallback);
+        Ok(EvalTasks {
+            train: tasks_of(Dist::Train).map_err(SeedError::Tasks)?,
+            test: tasks_of(Dist::Test).map_err(SeedError::Tasks)?,
+            plan,
+        })
+    }
+
+    /// Evaluates `approach` on the tasks of `dist`, reporting each as `phase`; the states of
+    /// the plans that reached their goal go to `paths` where given.
+    fn run(
+        &self,
+        approach: &mut dyn Approach,
+        dist: Dist,
+        phase: Phase,
+        mut paths: Option<&mut Vec<Vec<State>>>,
+        task_done: &mut dyn FnMut(Phase, u64, u64),
+    ) -> Result<Evaluation, SeedError> {
+        let tasks = match dist {
+            Dist::Train => &self.train,
+            Dist::Test => &self.test,
+        };
+        let total = tasks.len() as u64;
+        evaluate(approach, tasks, &self.plan, &mut |i, r, reached| {
+            if let (true, Some(p)) = (reached, paths.as_deref_mut()) {
+                p.push(r.states.clone());
+            }
+            task_done(phase, i as u64 + 1, total)
+        })
+        .map_err(SeedError::Plan)
+    }
+}
+
+/// Learns (where they learn) and evaluates each baseline of `settings` on the seed's tasks.
+fn evaluate_baselines(
+    domain: &Domain,
+    demos: &[Demo],
+    transitions: &Transitions,
+    model: &Model,
+    settings: &SeedSettings,
+    ev: &EvalTasks,
+    task_done: &mut dyn FnMut(Phase, u64, u64),
+) -> Result<Vec<BaselineOutcome>, SeedError> {
+    let mut baselines = Vec::new();
+    for b in &settings.baselines {
+        let t = Instant::now();
+        // Random and the cloned policies shoot with the learned model's dummy operators and
+        // samplers; the Grammar baseline learns its own model.
+        let (mut approach, policy, own): (Box<dyn Approach + '_>, _, _) = match b {
+            Baseline::Random => (Box::new(Random::new(domain, model.clone())), None, None),
+            Baseline::Cloned(cfg) => {
+                let c = clone_behaviour(domain, demos, cfg).map_err(SeedError::Training)?;
+                (
+                    Box::new(ClonedPolicy::new(domain, model.clone(), c.clone())),
+                    Some(c),
+                    None,
+                )
+            }
+            Baseline::Grammar(cfg) => {
+                let pool = crate::grammar::enumerate(domain, transitions, cfg)
+                    .map_err(SeedError::Training)?;
+                let (g, _) = Ivntr::learn(domain, demos, pool, &settings.learn)
+                    .map_err(SeedError::Training)?;
+                let own = g.model().clone();
+                (
+                    Box::new(Ivntr::named(domain, g.into_model(), "grammar")),
+                    None,
+                    Some(own),
+                )
+            }
+        };
+        let learn_seconds = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let name = b.name();
+        let train = ev.run(
+            approach.as_mut(),
+            Dist::Train,
+            Phase::BaselineTrain(name),
+            None,
+            task_done,
+        )?;
+        let test = ev.run(
+            approach.as_mut(),
+            Dist::Test,
+            Phase::BaselineTest(name),
+            None,
+            task_done,
+        )?;
+        baselines.push(BaselineOutcome {
+            name,
+            train,
+            test,
+            learn_seconds,
+            eval_seconds: t.elapsed().as_secs_f64(),
+            policy,
+            model: own,
+        });
+    }
+    Ok(baselines)
 }
 
 /// Train success this many percentage points below the oracle's on the same tasks is worth a

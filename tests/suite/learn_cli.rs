@@ -637,6 +637,94 @@ fn run_reports_the_table_row_and_writes_the_report() {
         "cannot read",
     );
     refused(&ivntr(&["run", "satellites", "--seeds", "5..2"]), "--seeds");
+    // Baselines added to a finished run (`--resume` with more approaches) give what the run
+    // gave that asked for them from the start, without learning the seed again.
+    let later = dir.with_extension("later");
+    let small = [
+        "--binary-budget",
+        "2",
+        "--binary-steps",
+        "100",
+        "--gnn-steps",
+        "20",
+    ];
+    let with = |approaches: &'static str, resume: bool| {
+        let mut v = small.to_vec();
+        v.extend(["--approach", approaches]);
+        if resume {
+            v.push("--resume");
+        }
+        v
+    };
+    reduced_run("satellites", &later, &with("random", false));
+    let learned = dir.join("model-seed3/classifiers.safetensors");
+    let kept = later.join("model-seed3/classifiers.safetensors");
+    assert_eq!(
+        std::fs::read(&kept).unwrap(),
+        std::fs::read(&learned).unwrap()
+    );
+    let stamp = std::fs::metadata(&kept).unwrap().modified().unwrap();
+    refused(
+        &ivntr(&[
+            "run",
+            "satellites",
+            "--seeds",
+            "3..4",
+            "--demos",
+            "20",
+            "-n",
+            "2",
+            "--unary-budget",
+            "4",
+            "--budget",
+            BUDGET,
+            "--binary-budget",
+            "2",
+            "--binary-steps",
+            "100",
+            "--gnn-steps",
+            "20",
+            "--approach",
+            "gnn",
+            "-o",
+            later.to_str().unwrap(),
+            "--resume",
+        ]),
+        "resume with at least those",
+    );
+    let added = reduced_run(
+        "satellites",
+        &later,
+        &with("random,gnn,fosae,grammar", true),
+    );
+    // Not learned again: the model is the one written first.
+    assert_eq!(std::fs::metadata(&kept).unwrap().modified().unwrap(), stamp);
+    let v2: serde_json::Value = serde_json::from_slice(&added.stdout).expect("json");
+    let row2 = &v2["seeds"][0];
+    for (a, b) in
+        (row["baselines"].as_array().unwrap().iter()).zip(row2["baselines"].as_array().unwrap())
+    {
+        assert_eq!(a["approach"], b["approach"]);
+        for d in ["train", "test"] {
+            assert_eq!(
+                (&a[d]["solved"], &a[d]["failures"]),
+                (&b[d]["solved"], &b[d]["failures"]),
+                "{a} vs {b}"
+            );
+        }
+    }
+    assert_eq!(row2["baselines"].as_array().unwrap().len(), 4, "{row2}");
+    for f in [
+        "gnn-seed3/policy.safetensors",
+        "grammar-seed3/classifiers.safetensors",
+    ] {
+        assert_eq!(
+            std::fs::read(later.join(f)).unwrap(),
+            std::fs::read(dir.join(f)).unwrap(),
+            "{f}"
+        );
+    }
+    std::fs::remove_dir_all(&later).ok();
     std::fs::remove_dir_all(&dir).ok();
 }
 
@@ -808,6 +896,15 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
             && lines[0].contains(&format!("--budget {BUDGET}"))
             && lines[0].ends_with(d),
         "{jobs}"
+    );
+    // Asked for one more approach, the finished cell is listed too (it resumes, adding it).
+    let more = String::from_utf8(ok(ivntr(&args("3..5", &["--jobs", "--approach", "gnn"]))).stdout)
+        .unwrap();
+    let lines: Vec<&str> = more.lines().collect();
+    assert_eq!(lines.len(), 2, "{more}");
+    assert!(
+        lines[0].contains("--seeds 3 ") && lines[0].contains("--approach random,gnn"),
+        "{more}"
     );
     let collected = String::from_utf8(ok(ivntr(&["table", "--collect", d])).stdout).unwrap();
     assert_eq!(collected, table);
