@@ -334,8 +334,39 @@ pub fn table_cmd(cmd: &TableCmd) -> Result<(), Failure> {
             crate::fail::write_atomic(&table.join(name), svg.as_bytes())?;
         }
     }
-    print!("{md}");
+    if cmd.run.json {
+        println!("{}", json(&columns));
+    } else {
+        print!("{md}");
+    }
     Ok(())
+}
+
+/// The table as one JSON object (`--json`): per domain, its seeds and per approach the mean
+/// success (fractions, as `ivntr run --json`), the seeds it was measured on, and Table I's
+/// figures where the paper has them.
+fn json(columns: &[Column]) -> serde_json::Value {
+    let fraction = |(a, b): (f64, f64)| serde_json::json!({"train": a / 100.0, "test": b / 100.0});
+    let domains: Vec<serde_json::Value> = columns
+        .iter()
+        .map(|c| {
+            let approaches: Vec<serde_json::Value> = (c.ours.iter())
+                .map(|(a, train, test)| {
+                    let seeds =
+                        (c.partial.iter().find(|(p, _)| p == a)).map_or(&c.seeds, |(_, of)| of);
+                    serde_json::json!({
+                        "approach": a,
+                        "mean_train_success": train / 100.0,
+                        "mean_test_success": test / 100.0,
+                        "seeds": seeds,
+                        "paper": paper(&c.domain, a).1.map(fraction),
+                    })
+                })
+                .collect();
+            serde_json::json!({"domain": c.domain, "seeds": c.seeds, "approaches": approaches})
+        })
+        .collect();
+    serde_json::json!({ "domains": domains })
 }
 
 /// The error of a table whose cells `failed`.

@@ -908,6 +908,25 @@ fn table_runs_its_cells_once_and_lists_the_rest() {
     );
     let collected = String::from_utf8(ok(ivntr(&["table", "--collect", d])).stdout).unwrap();
     assert_eq!(collected, table);
+    // `--json`, for scripts: the same cells as fractions, with the paper's beside them.
+    let v: serde_json::Value =
+        serde_json::from_slice(&ok(ivntr(&["table", "--collect", d, "--json"])).stdout).unwrap();
+    let column = &v["domains"][0];
+    assert_eq!(column["domain"], "satellites", "{v}");
+    let approaches = column["approaches"].as_array().unwrap();
+    assert_eq!(approaches[0]["approach"], "ivntr", "{v}");
+    assert_eq!(approaches[0]["paper"]["test"], 0.932, "{v}");
+    assert_eq!(approaches[1]["approach"], "random", "{v}");
+    assert_eq!(approaches[1]["seeds"], serde_json::json!([3]), "{v}");
+    let percent = |a: &serde_json::Value| format!("{:.1}", 100.0 * a.as_f64().unwrap());
+    assert!(
+        table.contains(&format!(
+            "| random (ours) | {} / {} ",
+            percent(&approaches[1]["mean_train_success"]),
+            percent(&approaches[1]["mean_test_success"])
+        )),
+        "{v}\n{table}"
+    );
     // Two run directories of one domain make one column: IVNTR over the seeds of both, a
     // baseline over the seeds that have it, and the table says which those are.
     let cell: serde_json::Value =
