@@ -58,10 +58,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let tasks = taskgen::generate(&domain, Dist::Train, 10, eval_seed(seed).ok_or("seed")?)?;
     let settings = Settings::from_domain(&domain, seed);
     let files = learned.files(spec.source, seed)?;
-    let (mut learned, mut oracle) = (learned, Oracle::new(&domain));
-    for approach in [&mut learned as &mut dyn Approach, &mut oracle] {
+    let (learned, oracle) = (learned, Oracle::new(&domain));
+    // Two tasks at a time, each on its own thread (the results are those of one thread).
+    for approach in [&learned as &dyn Approach, &oracle] {
         let name = approach.name();
-        let e = evaluate(approach, &tasks, &settings, &mut |_, _, _| {})?;
+        let e = evaluate(approach, &tasks, &settings, 2, &mut |_, _, _| {})?;
         println!(
             "{name}: {}/{} train tasks solved, median plan {:.3} s",
             e.solved,

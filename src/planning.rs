@@ -51,6 +51,11 @@ pub struct EvalCmd {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Tasks planned at once, each on its own thread [default: 1, one after another, as the
+    /// reference]. A task's result does not depend on it, except where the wall-clock timeout
+    /// decides it and fewer cores are free than threads (with `--budget`, never).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub threads: usize,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -390,7 +395,7 @@ pub fn plan_cmd(cmd: &PlanCmd) -> Result<(), Failure> {
         None => (0..all.len()).collect(),
     };
     let settings = args.settings(&domain, seed)?;
-    let mut approach = args.approach(&src, &domain)?;
+    let approach = args.approach(&src, &domain)?;
     let mut out = Vec::new();
     for i in chosen {
         let (r, reached) = approach
@@ -481,13 +486,17 @@ pub fn eval_cmd(cmd: &EvalCmd) -> Result<(), Failure> {
     let tasks = taskgen::generate(&domain, dist, n, eval_seed(seed)?)
         .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
-    let mut approach = args.approach(&src, &domain)?;
+    if cmd.threads == 0 {
+        return Err(Failure::user("--threads must be at least 1"));
+    }
+    let approach = args.approach(&src, &domain)?;
     let bar = progress(n, json, &format!("{} {}", domain.name, dist.name()));
     let mut solved = 0u64;
     let e = evaluate(
-        approach.as_mut(),
+        approach.as_ref(),
         &tasks,
         &settings,
+        cmd.threads,
         &mut |_, _, reached| {
             solved += reached as u64;
             bar.inc(1);
@@ -566,7 +575,7 @@ pub fn demos_cmd(cmd: &DemosCmd) -> Result<(), Failure> {
     let tasks = taskgen::generate(&domain, Dist::Train, n, seed)
         .map_err(|e| Failure::user(e.to_string()))?;
     let settings = args.settings(&domain, seed)?;
-    let mut approach = args.approach(&src, &domain)?;
+    let approach = args.approach(&src, &domain)?;
     let bar = progress(n, quiet, &format!("{} demos", domain.name));
     let start = std::time::Instant::now();
     let collected = demos::collect(

@@ -95,6 +95,12 @@ pub struct RunArgs {
     /// Start over in an output directory that holds finished seeds, or anything else.
     #[arg(long)]
     pub force: bool,
+    /// Evaluation tasks planned at once, each on its own thread [default: 1, one after
+    /// another, as the reference]. A task's result does not depend on it, except where the
+    /// wall-clock timeout decides it and fewer cores are free than threads (with `--budget`,
+    /// never).
+    #[arg(long, value_name = "N", default_value_t = 1)]
+    pub eval_threads: usize,
     /// Print one JSON object on stdout.
     #[arg(long)]
     pub json: bool,
@@ -609,6 +615,7 @@ fn seed_settings(
             })
             .collect(),
         budget: crate::ablate::budget(args.budget.as_deref())?,
+        eval_threads: args.eval_threads,
     })
 }
 
@@ -723,6 +730,9 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
     let src = load::source(spec)?;
     let domain = load::domain_quiet_warnings(&src)?;
     let seeds = seeds(&args.seeds)?;
+    if args.eval_threads == 0 {
+        return Err(Failure::user("--eval-threads must be at least 1"));
+    }
     for (flag, n) in [("--demos", args.demos_for(&domain)), ("-n", args.n)] {
         if n > taskgen::MAX_TASKS {
             return Err(Failure::user(format!(

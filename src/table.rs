@@ -445,6 +445,10 @@ fn job_line(cmd: &TableCmd, table: &Path, domain: &str, seed: u64) -> String {
     );
     opt("--gnn-steps", r.gnn_steps.map(|x| x.to_string()));
     opt("--budget", r.budget.clone());
+    opt(
+        "--eval-threads",
+        (r.eval_threads != 1).then(|| r.eval_threads.to_string()),
+    );
     let ablations = r.ablate.ablations();
     opt(
         "--ablate",

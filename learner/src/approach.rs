@@ -22,9 +22,13 @@ use ivntr_planner::executor::{Executor, Run, closed_loop};
 use ivntr_planner::sampler::OracleSampler;
 use ivntr_planner::sesame::PlanError;
 use ivntr_planner::{Outcome, PlanResult, Settings};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
 
-/// Something that plans tasks of one domain.
-pub trait Approach {
+/// Something that plans tasks of one domain. Solving takes `&self` and an approach is `Sync`,
+/// so that [`evaluate`] can plan several tasks at once: what one task's plan depends on is the
+/// task, the settings and its index, never the tasks planned before it.
+pub trait Approach: Sync {
     /// The approach's name, as `--approach` spells it and reports print it.
     fn name(&self) -> &'static str;
 
@@ -33,7 +37,7 @@ pub trait Approach {
     /// when no plan was found). Execution meets the noise of task `index`
     /// ([`ivntr_planner::execute::execution_rng`]).
     fn solve(
-        &mut self,
+        &self,
         task: &Task,
         settings: &Settings,
         index: u64,
@@ -74,7 +78,7 @@ impl Approach for Oracle<'_> {
     }
 
     fn solve(
-        &mut self,
+        &self,
         task: &Task,
         settings: &Settings,
         index: u64,
@@ -176,7 +180,7 @@ impl Approach for Ivntr<'_> {
     }
 
     fn solve(
-        &mut self,
+        &self,
         task: &Task,
         settings: &Settings,
         index: u64,
@@ -253,30 +257,103 @@ impl Evaluation {
     }
 }
 
-/// Plans and executes each task with `approach` (task `i` with index `i`), calling `each` with
-/// every task's index, planning result and whether its goal was reached.
+/// Plans and executes each task with `approach` (task `i` with index `i`), `threads` tasks at
+/// a time, calling `each` with every task's index, planning result and whether its goal was
+/// reached, in task order. Each task's result is the same at any thread count (its randomness
+/// is its index's), except where a wall-clock timeout decides it: tasks planned side by side
+/// share the machine, and on one with fewer free cores than `threads` each plans slower. The
+/// first error in task order is returned, as one thread would meet it.
 pub fn evaluate(
-    approach: &mut dyn Approach,
+    approach: &dyn Approach,
     tasks: &[Task],
     settings: &Settings,
+    threads: usize,
     each: &mut dyn FnMut(usize, &PlanResult, bool),
 ) -> Result<Evaluation, PlanError> {
     let mut e = Evaluation {
         tasks: tasks.len() as u64,
         ..Evaluation::default()
     };
-    for (i, t) in tasks.iter().enumerate() {
-        let (r, reached) = approach.solve(t, settings, i as u64)?;
+    let mut record = |i: usize, r: &PlanResult, reached: bool| {
         e.plan_seconds.push(r.stats.seconds);
         if reached {
             e.solved += 1;
         } else {
             e.failures.push((i, r.outcome));
         }
-        each(i, &r, reached);
+        each(i, r, reached);
+    };
+    let threads = threads.clamp(1, tasks.len().max(1));
+    if threads == 1 {
+        for (i, t) in tasks.iter().enumerate() {
+            let (r, reached) = approach.solve(t, settings, i as u64)?;
+            record(i, &r, reached);
+        }
+        return Ok(e);
     }
-    Ok(e)
+    let next = AtomicUsize::new(0);
+    let stop = AtomicBool::new(false);
+    let (tx, rx) = mpsc::channel();
+    let mut first_error = None;
+    let mut started = 0;
+    std::thread::scope(|s| {
+        for _ in 0..threads {
+            let (tx, next, stop) = (tx.clone(), &next, &stop);
+            let worker = move || {
+                while !stop.load(Ordering::Relaxed) {
+                    let i = next.fetch_add(1, Ordering::Relaxed);
+                    let Some(t) = tasks.get(i) else { break };
+                    let r = approach.solve(t, settings, i as u64);
+                    if r.is_err() {
+                        stop.store(true, Ordering::Relaxed);
+                    }
+                    if tx.send((i, r)).is_err() {
+                        break;
+                    }
+                }
+            };
+            // Planning evaluates the spec's expressions recursively, as the CLI's main thread
+            // does, so each worker gets the same room. A worker that cannot start leaves its
+            // share to the others.
+            started += std::thread::Builder::new()
+                .stack_size(EVAL_STACK_BYTES)
+                .spawn_scoped(s, worker)
+                .is_ok() as usize;
+        }
+        drop(tx);
+        // Results arrive in completion order; they are recorded in task order.
+        let mut pending = std::collections::BTreeMap::new();
+        let mut k = 0;
+        for (i, r) in rx {
+            pending.insert(i, r);
+            while let Some(r) = pending.remove(&k) {
+                match r {
+                    Ok((r, reached)) if first_error.is_none() => record(k, &r, reached),
+                    Ok(_) => {}
+                    Err(err) => {
+                        stop.store(true, Ordering::Relaxed);
+                        first_error.get_or_insert(err);
+                    }
+                }
+                k += 1;
+            }
+        }
+    });
+    if started == 0 {
+        // No thread could be started: plan every task here.
+        for (i, t) in tasks.iter().enumerate() {
+            let (r, reached) = approach.solve(t, settings, i as u64)?;
+            record(i, &r, reached);
+        }
+    }
+    match first_error {
+        Some(err) => Err(err),
+        None => Ok(e),
+    }
 }
+
+/// The stack of each of [`evaluate`]'s worker threads (virtual memory, committed as used).
+pub const EVAL_STACK_BYTES: usize = 256 << 20;
 
 /// The median; NaN for no values.
 pub fn median(mut v: Vec<f64>) -> f64 {

@@ -57,6 +57,9 @@ pub struct SeedSettings {
     /// Evaluation bounded by nodes and samples instead of the spec's timeout (`None`: the
     /// timeout, as the reference).
     pub budget: Option<ivntr_planner::budget::Budget>,
+    /// Evaluation tasks planned at once ([`evaluate`]; 1: one after another, as the
+    /// reference).
+    pub eval_threads: usize,
 }
 
 /// A Table I baseline that a seed evaluates on the learned model's tasks, with that model's
@@ -295,12 +298,12 @@ pub fn run_seed(
     (io.learned)(&ivntr).map_err(SeedError::Keep)?;
 
     let ev = EvalTasks::new(domain, seed, settings)?;
-    let mut learned = ivntr;
+    let learned = ivntr;
     let t = Instant::now();
-    let train = ev.run(&mut learned, Dist::Train, Phase::Train, None, io.task_done)?;
+    let train = ev.run(&learned, Dist::Train, Phase::Train, None, io.task_done)?;
     sec.eval_train = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let test = ev.run(&mut learned, Dist::Test, Phase::Test, None, io.task_done)?;
+    let test = ev.run(&learned, Dist::Test, Phase::Test, None, io.task_done)?;
     sec.eval_test = t.elapsed().as_secs_f64();
     let baselines = evaluate_baselines(
         domain,
@@ -314,7 +317,7 @@ pub fn run_seed(
     // The oracle on the same train tasks: far below it, the learned abstraction is what fails
     // (train tasks are the demonstrations' distribution), not the generalisation to test.
     let oracle_train = ev.run(
-        &mut Oracle::new(domain),
+        &Oracle::new(domain),
         Dist::Train,
         Phase::OracleTrain,
         None,
@@ -337,7 +340,7 @@ pub fn run_seed(
         .collect();
     let mut oracle_paths = Vec::new();
     ev.run(
-        &mut Oracle::new(domain),
+        &Oracle::new(domain),
         Dist::Test,
         Phase::OracleTest,
         Some(&mut oracle_paths),
@@ -425,6 +428,7 @@ struct EvalTasks {
     train: Vec<Task>,
     test: Vec<Task>,
     plan: Settings,
+    threads: usize,
 }
 
 impl EvalTasks {
@@ -443,6 +447,7 @@ impl EvalTasks {
             train: tasks_of(Dist::Train).map_err(SeedError::Tasks)?,
             test: tasks_of(Dist::Test).map_err(SeedError::Tasks)?,
             plan,
+            threads: settings.eval_threads,
         })
     }
 
@@ -450,7 +455,7 @@ impl EvalTasks {
     /// the plans that reached their goal go to `paths` where given.
     fn run(
         &self,
-        approach: &mut dyn Approach,
+        approach: &dyn Approach,
         dist: Dist,
         phase: Phase,
         mut paths: Option<&mut Vec<Vec<State>>>,
@@ -461,12 +466,18 @@ impl EvalTasks {
             Dist::Test => &self.test,
         };
         let total = tasks.len() as u64;
-        evaluate(approach, tasks, &self.plan, &mut |i, r, reached| {
-            if let (true, Some(p)) = (reached, paths.as_deref_mut()) {
-                p.push(r.states.clone());
-            }
-            task_done(phase, i as u64 + 1, total)
-        })
+        evaluate(
+            approach,
+            tasks,
+            &self.plan,
+            self.threads,
+            &mut |i, r, reached| {
+                if let (true, Some(p)) = (reached, paths.as_deref_mut()) {
+                    p.push(r.states.clone());
+                }
+                task_done(phase, i as u64 + 1, total)
+            },
+        )
         .map_err(SeedError::Plan)
     }
 }
@@ -486,7 +497,7 @@ fn evaluate_baselines(
         let t = Instant::now();
         // Random and the cloned policies shoot with the learned model's dummy operators and
         // samplers; the Grammar baseline learns its own model.
-        let (mut approach, policy, own): (Box<dyn Approach + '_>, _, _) = match b {
+        let (approach, policy, own): (Box<dyn Approach + '_>, _, _) = match b {
             Baseline::Random => (Box::new(Random::new(domain, model.clone())), None, None),
             Baseline::Cloned(cfg) => {
                 let c = clone_behaviour(domain, demos, cfg).map_err(SeedError::Training)?;
@@ -513,14 +524,14 @@ fn evaluate_baselines(
         let t = Instant::now();
         let name = b.name();
         let train = ev.run(
-            approach.as_mut(),
+            approach.as_ref(),
             Dist::Train,
             Phase::BaselineTrain(name),
             None,
             task_done,
         )?;
         let test = ev.run(
-            approach.as_mut(),
+            approach.as_ref(),
             Dist::Test,
             Phase::BaselineTest(name),
             None,

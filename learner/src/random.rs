@@ -99,7 +99,7 @@ impl Approach for Random<'_> {
     }
 
     fn solve(
-        &mut self,
+        &self,
         task: &Task,
         settings: &Settings,
         index: u64,

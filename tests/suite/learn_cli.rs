@@ -638,7 +638,8 @@ fn run_reports_the_table_row_and_writes_the_report() {
     );
     refused(&ivntr(&["run", "satellites", "--seeds", "5..2"]), "--seeds");
     // Baselines added to a finished run (`--resume` with more approaches) give what the run
-    // gave that asked for them from the start, without learning the seed again.
+    // gave that asked for them from the start, without learning the seed again; its tasks
+    // planned two at a time (`--eval-threads`) give what one thread gave.
     let later = dir.with_extension("later");
     let small = [
         "--binary-budget",
@@ -647,6 +648,8 @@ fn run_reports_the_table_row_and_writes_the_report() {
         "100",
         "--gnn-steps",
         "20",
+        "--eval-threads",
+        "2",
     ];
     let with = |approaches: &'static str, resume: bool| {
         let mut v = small.to_vec();
@@ -656,7 +659,17 @@ fn run_reports_the_table_row_and_writes_the_report() {
         }
         v
     };
-    reduced_run("satellites", &later, &with("random", false));
+    let alone: serde_json::Value =
+        serde_json::from_slice(&reduced_run("satellites", &later, &with("random", false)).stdout)
+            .expect("json");
+    for d in ["train", "test"] {
+        let (a, b) = (&row[d], &alone["seeds"][0][d]);
+        assert_eq!(
+            (&a["solved"], &a["failures"]),
+            (&b["solved"], &b["failures"]),
+            "{a} vs {b}"
+        );
+    }
     let learned = dir.join("model-seed3/classifiers.safetensors");
     let kept = later.join("model-seed3/classifiers.safetensors");
     assert_eq!(

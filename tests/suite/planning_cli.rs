@@ -495,6 +495,43 @@ fn a_count_budget_bounds_planning_instead_of_the_clock() {
     }
 }
 
+/// Tasks planned side by side (`--threads`) give, under a count budget, exactly what one
+/// thread gives: each task's randomness is its index's, and results are reported in task order.
+#[test]
+fn tasks_planned_on_several_threads_give_what_one_thread_gives() {
+    let eval = |threads: &str| {
+        json(&ivntr(&[
+            "eval",
+            "satellites",
+            "--dist",
+            "test",
+            "-n",
+            "8",
+            "--seed",
+            "2",
+            "--budget",
+            "nodes:300,samples:20000",
+            "--no-duplicate-detection",
+            "--threads",
+            threads,
+            "--json",
+        ]))
+    };
+    let (one, three) = (eval("1"), eval("3"));
+    let failures = one["failures"].as_array().unwrap();
+    // A mix, so that the order of solved and failed tasks is checked.
+    assert!(
+        !failures.is_empty() && one["solved"].as_u64() > Some(0),
+        "{one}"
+    );
+    for key in ["solved", "failures", "tasks"] {
+        assert_eq!(one[key], three[key], "{one} against {three}");
+    }
+    let zero = ivntr(&["eval", "satellites", "--dist", "test", "--threads", "0"]);
+    assert!(!zero.status.success());
+    assert!(String::from_utf8_lossy(&zero.stderr).contains("--threads must be at least 1"));
+}
+
 /// `ivntr execute`: the simulator closed loop reaches what `eval` reaches; the fake robot runs
 /// both loops; bad options are refused with a reason.
 #[test]

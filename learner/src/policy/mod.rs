@@ -269,7 +269,7 @@ impl Approach for ClonedPolicy<'_> {
     }
 
     fn solve(
-        &mut self,
+        &self,
         task: &Task,
         settings: &Settings,
         index: u64,

@@ -202,11 +202,11 @@ fn solves_train_tasks(d: ivntr_compiler::ir::Domain) {
     assert!(statics > 0, "CalibrationTarget and HasCamera are kept");
 
     let settings = Settings::from_domain(&d, 0);
-    let (mut learned, mut oracle) = (Ivntr::new(&d, model), Oracle::new(&d));
+    let (learned, oracle) = (Ivntr::new(&d, model), Oracle::new(&d));
     let mut solved = Vec::new();
-    for approach in [&mut learned as &mut dyn Approach, &mut oracle] {
+    for approach in [&learned as &dyn Approach, &oracle] {
         let name = approach.name();
-        let e = evaluate(approach, &tasks, &settings, &mut |i, r, reached| {
+        let e = evaluate(approach, &tasks, &settings, 1, &mut |i, r, reached| {
             eprintln!(
                 "{name} task {i}: {:?} {:?}, goal {reached}",
                 r.outcome, r.detail
