@@ -405,7 +405,7 @@ fn run_seed(
     )?;
     let settings = seed_settings(domain, args, &iargs, seed, &args.baselines)?;
     let bars = GroupBars::new(domain, &cfg, quiet);
-    let mut phase_bar: Option<(Phase, indicatif::ProgressBar)> = None;
+    let mut phase_bar = PhaseBar::new(seed, quiet);
     let mut model_dir = |ivntr: &Ivntr<'_>| -> Result<(), ivntr_learner::pool::StoreError> {
         bars.finish();
         let files = ivntr
@@ -423,38 +423,13 @@ fn run_seed(
             groups: &mut |g| bars.start(g),
             search: &|i, g, p| bars.update(i, g, p),
             task_done: &mut |phase, done, total| {
-                let bar = match &mut phase_bar {
-                    Some((p, bar)) if *p == phase => bar,
-                    slot => {
-                        if let Some((_, old)) = slot.take() {
-                            old.finish_and_clear();
-                        }
-                        bars.finish();
-                        let label = match phase {
-                            Phase::Demos => "demos",
-                            Phase::Train => "train",
-                            Phase::Test => "test",
-                            Phase::OracleTrain => "oracle train",
-                            Phase::OracleTest => "oracle test plans",
-                            Phase::BaselineTrain(b) => &format!("{b} train"),
-                            Phase::BaselineTest(b) => &format!("{b} test"),
-                        };
-                        let bar = progress(total, quiet, &format!("seed {seed}: {label}"));
-                        &mut slot.insert((phase, bar)).1
-                    }
-                };
-                bar.set_position(done);
+                phase_bar.set(phase, done, total, || bars.finish())
             },
             learned: &mut model_dir,
         },
     );
-    if let Some((_, bar)) = phase_bar {
-        bar.finish_and_clear();
-    }
-    let outcome = outcome.map_err(|e| match e {
-        SeedError::Plan(e) => plan_failure(src, e),
-        other => Failure::user(other.to_string()),
-    })?;
+    phase_bar.finish();
+    let outcome = outcome.map_err(|e| seed_failure(src, e))?;
     checkpoint.remove();
     let baselines = keep_baselines(src, domain, out, seed, &outcome.baselines)?;
     let s = outcome.seconds;
@@ -566,6 +541,62 @@ impl RunArgs {
 }
 
 /// `ivntr run`
+/// The progress bar of a seed's current phase of tasks, replaced when the phase changes.
+struct PhaseBar {
+    seed: u64,
+    quiet: bool,
+    bar: Option<(Phase, indicatif::ProgressBar)>,
+}
+
+impl PhaseBar {
+    fn new(seed: u64, quiet: bool) -> Self {
+        PhaseBar {
+            seed,
+            quiet,
+            bar: None,
+        }
+    }
+
+    /// `done` of `total` tasks of `phase`; `starting` runs before a new phase's bar is shown.
+    fn set(&mut self, phase: Phase, done: u64, total: u64, starting: impl FnOnce()) {
+        let bar = match &mut self.bar {
+            Some((p, bar)) if *p == phase => bar,
+            slot => {
+                if let Some((_, old)) = slot.take() {
+                    old.finish_and_clear();
+                }
+                starting();
+                let label = match phase {
+                    Phase::Demos => "demos".to_string(),
+                    Phase::Train => "train".into(),
+                    Phase::Test => "test".into(),
+                    Phase::OracleTrain => "oracle train".into(),
+                    Phase::OracleTest => "oracle test plans".into(),
+                    Phase::BaselineTrain(b) => format!("{b} train"),
+                    Phase::BaselineTest(b) => format!("{b} test"),
+                };
+                let what = format!("seed {}: {label}", self.seed);
+                &mut slot.insert((phase, progress(total, self.quiet, &what))).1
+            }
+        };
+        bar.set_position(done);
+    }
+
+    fn finish(self) {
+        if let Some((_, bar)) = self.bar {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// A seed's error as the user sees it (a planning error with the spec's diagnostics).
+fn seed_failure(src: &load::Source, e: SeedError) -> Failure {
+    match e {
+        SeedError::Plan(e) => plan_failure(src, e),
+        other => Failure::user(other.to_string()),
+    }
+}
+
 /// The invention arguments of a run's seed.
 fn invent_args(args: &RunArgs, seed: u64, quiet: bool) -> InventArgs {
     InventArgs {
@@ -681,39 +712,16 @@ fn add_baselines(
     let iargs = invent_args(args, seed, quiet);
     let settings = seed_settings(domain, args, &iargs, seed, missing)?;
     let model = crate::learning::load_model(src, domain, &out.join(format!("model-seed{seed}")))?;
-    let mut bar: Option<(Phase, indicatif::ProgressBar)> = None;
+    let mut bar = PhaseBar::new(seed, quiet);
     let outcomes = run_baselines(
         domain,
         seed,
         &settings,
         &model,
-        &mut |phase, done, total| {
-            let b = match &mut bar {
-                Some((p, b)) if *p == phase => b,
-                slot => {
-                    if let Some((_, old)) = slot.take() {
-                        old.finish_and_clear();
-                    }
-                    let label = match phase {
-                        Phase::Demos => "demos (again, for the baselines)".to_string(),
-                        Phase::BaselineTrain(b) => format!("{b} train"),
-                        Phase::BaselineTest(b) => format!("{b} test"),
-                        other => format!("{other:?}"),
-                    };
-                    let b = progress(total, quiet, &format!("seed {seed}: {label}"));
-                    &mut slot.insert((phase, b)).1
-                }
-            };
-            b.set_position(done);
-        },
+        &mut |phase, done, total| bar.set(phase, done, total, || {}),
     );
-    if let Some((_, b)) = bar {
-        b.finish_and_clear();
-    }
-    let outcomes = outcomes.map_err(|e| match e {
-        SeedError::Plan(e) => plan_failure(src, e),
-        other => Failure::user(other.to_string()),
-    })?;
+    bar.finish();
+    let outcomes = outcomes.map_err(|e| seed_failure(src, e))?;
     let rows = keep_baselines(src, domain, out, seed, &outcomes)?;
     row.baselines.extend(rows);
     Ok(())

@@ -412,6 +412,11 @@ const BUDGET: &str = "nodes:1000,samples:1000";
 /// `ivntr run SPEC` on seed 3 with 20 demonstrations, 2 tasks per distribution, a small
 /// invention (`extra` adds to it) and [`BUDGET`], into `dir`, `--json`: its output.
 fn reduced_run(spec: &str, dir: &Path, extra: &[&str]) -> Output {
+    ok(ivntr(&reduced_args(spec, dir, extra)))
+}
+
+/// The arguments of [`reduced_run`].
+fn reduced_args<'a>(spec: &'a str, dir: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
     let mut args = vec![
         "run",
         spec,
@@ -430,7 +435,7 @@ fn reduced_run(spec: &str, dir: &Path, extra: &[&str]) -> Output {
         "--json",
     ];
     args.extend_from_slice(extra);
-    ok(ivntr(&args))
+    args
 }
 
 #[test]
@@ -677,32 +682,9 @@ fn run_reports_the_table_row_and_writes_the_report() {
         std::fs::read(&learned).unwrap()
     );
     let stamp = std::fs::metadata(&kept).unwrap().modified().unwrap();
+    // Asked for fewer approaches than the run has, resuming is refused.
     refused(
-        &ivntr(&[
-            "run",
-            "satellites",
-            "--seeds",
-            "3..4",
-            "--demos",
-            "20",
-            "-n",
-            "2",
-            "--unary-budget",
-            "4",
-            "--budget",
-            BUDGET,
-            "--binary-budget",
-            "2",
-            "--binary-steps",
-            "100",
-            "--gnn-steps",
-            "20",
-            "--approach",
-            "gnn",
-            "-o",
-            later.to_str().unwrap(),
-            "--resume",
-        ]),
+        &ivntr(&reduced_args("satellites", &later, &with("gnn", true))),
         "resume with at least those",
     );
     let added = reduced_run(
