@@ -281,6 +281,10 @@ pub(crate) struct SeedRow {
     test: DistRow,
     /// The oracle's solved count on the same train tasks.
     oracle_train_solved: u64,
+    /// Invention groups taken from the checkpoint of an interrupted earlier attempt (absent:
+    /// none): the seed's invention and learning times then cover only what this attempt ran.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    resumed_groups: usize,
     recovery: Vec<RecoveryRow>,
     /// The baselines, in the order asked for.
     #[serde(default)]
@@ -430,6 +434,7 @@ fn run_seed(
     );
     phase_bar.finish();
     let outcome = outcome.map_err(|e| seed_failure(src, e))?;
+    let resumed_groups = checkpoint.resumed;
     checkpoint.remove();
     let baselines = keep_baselines(src, domain, out, seed, &outcome.baselines)?;
     let s = outcome.seconds;
@@ -443,6 +448,7 @@ fn run_seed(
         train: dist_row(&outcome.train),
         test: dist_row(&outcome.test),
         oracle_train_solved: outcome.oracle_train.solved,
+        resumed_groups,
         recovery: recovery_rows(domain, &outcome.model, &outcome.recovery),
         baselines,
         advice: outcome.advice.clone(),
@@ -893,6 +899,10 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
     }
 }
 
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
 /// Mean train and test success over the rows (NaN without rows).
 pub(crate) fn means(rows: &[&SeedRow]) -> (f64, f64) {
     let k = rows.len() as f64;
@@ -1052,13 +1062,21 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
     for r in &rows {
         let _ = writeln!(
             s,
-            "| {} | {:.1} | {:.1} | {:.3} / {:.3} | {:.0} | {} | {} |",
+            "| {} | {:.1} | {:.1} | {:.3} / {:.3} | {:.0}{} | {} | {} |",
             r.seed,
             r.train.percent(),
             r.test.percent(),
             r.train.median_plan_seconds,
             r.test.median_plan_seconds,
             r.seconds.learning,
+            if r.resumed_groups > 0 {
+                format!(
+                    " (resumed: {} invention groups from a checkpoint)",
+                    r.resumed_groups
+                )
+            } else {
+                String::new()
+            },
             r.candidates,
             r.selected.join(", ")
         );

@@ -255,6 +255,9 @@ fn rows_without_timings(run_json: &Path) -> Vec<serde_json::Value> {
             let mut r = r.clone();
             let o = r.as_object_mut().unwrap();
             o.remove("seconds");
+            // Where the kill fell inside an invention, the resumed seed says how many groups
+            // its checkpoint gave: when, not what.
+            o.remove("resumed_groups");
             for d in ["train", "test"] {
                 let x = o[d].as_object_mut().unwrap();
                 x.remove("median_plan_seconds");
@@ -312,9 +315,24 @@ fn run_resume_recomputes_only_the_unfinished_seeds() {
             .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
             .is_some_and(|v| v["seeds"].as_array().is_some_and(|a| a.len() == 1))
     });
+    // Killed, where the timing allows, once seed 2 has checkpointed a group, so that resuming
+    // also takes groups from its checkpoint.
+    wait_for(Duration::from_secs(30), || {
+        killed.join(".seed2.checkpoint/group-000.json").exists()
+    });
     child.kill().unwrap();
     child.wait().unwrap();
     assert!(one_done, "the first seed did not finish");
+    // The groups of seed 2 that were checkpointed when the kill came (a group's JSON is
+    // written after its weights, so each one listed is whole).
+    let checkpointed = std::fs::read_dir(killed.join(".seed2.checkpoint")).map_or(0, |d| {
+        d.filter_map(Result::ok)
+            .filter(|e| {
+                let name = e.file_name().to_string_lossy().to_string();
+                name.starts_with("group-") && name.ends_with(".json")
+            })
+            .count()
+    });
     let first = files(&killed.join("model-seed1"));
     // Without --resume, a run with finished seeds is not thrown away.
     refused(&bin().args(run(&killed, &[])).output().unwrap(), "--resume");
@@ -330,6 +348,18 @@ fn run_resume_recomputes_only_the_unfinished_seeds() {
         rows_without_timings(&killed.join("run.json")),
         rows_without_timings(&clean.join("run.json"))
     );
+    // The resumed seed says how much of its invention the checkpoint gave, so that its
+    // learning time is not read as a whole seed's.
+    let v: serde_json::Value = serde_json::from_slice(&std::fs::read(&manifest).unwrap()).unwrap();
+    let resumed = v["seeds"][1]["resumed_groups"].as_u64().unwrap_or(0);
+    assert_eq!(resumed, checkpointed as u64, "{}", v["seeds"][1]);
+    let report = std::fs::read_to_string(killed.join("report.md")).unwrap();
+    assert_eq!(
+        report.contains("invention groups from a checkpoint"),
+        checkpointed > 0,
+        "{checkpointed} groups checkpointed; {report}"
+    );
+    eprintln!("seed 2 resumed {checkpointed} groups from its checkpoint");
     // Settings that differ are not resumed.
     refused(
         &bin()
