@@ -702,19 +702,23 @@ fn keep_baselines(
         .collect())
 }
 
-/// Adds `missing` baselines to a seed finished earlier (`--resume` with more `--approach`),
-/// from the model in `model-seedS/`: [`run_baselines`] gives the figures a run that asked for
-/// them from the start gives.
+/// Adds `missing` baselines to seed row `k` of `file`, finished earlier (`--resume` with more
+/// `--approach`), from the model in `model-seedS/`: [`run_baselines`] gives the figures a run
+/// that asked for them from the start gives. Each is kept (its files, its row, `run.json` and
+/// the report rewritten) as soon as it is done, so an interruption loses only the one running.
+#[allow(clippy::too_many_arguments)]
 fn add_baselines(
     src: &load::Source,
     domain: &Domain,
     args: &RunArgs,
     out: &Path,
-    row: &mut SeedRow,
+    file: &mut RunFile,
+    k: usize,
+    failed: &[(u64, String)],
     missing: &[BaselineArg],
     quiet: bool,
 ) -> Result<(), Failure> {
-    let seed = row.seed;
+    let seed = file.seeds[k].seed;
     let iargs = invent_args(args, seed, quiet);
     let settings = seed_settings(domain, args, &iargs, seed, missing)?;
     let model = crate::learning::load_model(src, domain, &out.join(format!("model-seed{seed}")))?;
@@ -725,12 +729,15 @@ fn add_baselines(
         &settings,
         &model,
         &mut |phase, done, total| bar.set(phase, done, total, || {}),
+        &mut |b| {
+            let rows = keep_baselines(src, domain, out, seed, std::slice::from_ref(b))
+                .map_err(|f| f.message)?;
+            file.seeds[k].baselines.extend(rows);
+            write_outputs(out, &domain.name, file, failed).map_err(|f| f.message.into())
+        },
     );
     bar.finish();
-    let outcomes = outcomes.map_err(|e| seed_failure(src, e))?;
-    let rows = keep_baselines(src, domain, out, seed, &outcomes)?;
-    row.baselines.extend(rows);
-    Ok(())
+    outcomes.map(|_| ()).map_err(|e| seed_failure(src, e))
 }
 
 pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
@@ -801,8 +808,10 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
                 }
                 continue;
             }
-            let mut row = file.seeds[k].clone();
-            match add_baselines(&src, &domain, args, &out, &mut row, &missing, quiet) {
+            let added = add_baselines(
+                &src, &domain, args, &out, &mut file, k, &failed, &missing, quiet,
+            );
+            match added {
                 Ok(()) => {
                     if !args.json {
                         let names: Vec<&str> = missing.iter().map(|b| b.name()).collect();
@@ -811,7 +820,6 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
                             names.join(", ")
                         );
                     }
-                    file.seeds[k] = row;
                 }
                 Err(f) => {
                     eprintln!("seed {seed} failed: {}", f.message);

@@ -313,6 +313,7 @@ pub fn run_seed(
         settings,
         &ev,
         io.task_done,
+        &mut |_| Ok(()),
     )?;
     // The oracle on the same train tasks: far below it, the learned abstraction is what fails
     // (train tasks are the demonstrations' distribution), not the generalisation to test.
@@ -373,13 +374,15 @@ pub fn run_seed(
 /// `model`, exactly as [`run_seed`] does after evaluating that model: the same oracle
 /// demonstrations (collected again: they are a function of the spec, the seed and their
 /// number), the same tasks and the same planner settings, so the same figures. This adds
-/// baselines to a seed learned earlier without learning it again.
+/// baselines to a seed learned earlier without learning it again. `finished` is called with
+/// each baseline as it is done, to keep it whatever happens to the ones after it.
 pub fn run_baselines(
     domain: &Domain,
     seed: u64,
     settings: &SeedSettings,
     model: &Model,
     task_done: &mut dyn FnMut(Phase, u64, u64),
+    finished: &mut dyn FnMut(&BaselineOutcome) -> Result<(), crate::pool::StoreError>,
 ) -> Result<Vec<BaselineOutcome>, SeedError> {
     let demos = oracle_demos(domain, seed, settings, task_done)?;
     let transitions = Transitions::from_demos(&demos, settings.invent.unary.seed);
@@ -392,6 +395,7 @@ pub fn run_baselines(
         settings,
         &ev,
         task_done,
+        finished,
     )
 }
 
@@ -482,7 +486,9 @@ impl EvalTasks {
     }
 }
 
-/// Learns (where they learn) and evaluates each baseline of `settings` on the seed's tasks.
+/// Learns (where they learn) and evaluates each baseline of `settings` on the seed's tasks,
+/// handing each to `finished` as it is done.
+#[allow(clippy::too_many_arguments)]
 fn evaluate_baselines(
     domain: &Domain,
     demos: &[Demo],
@@ -491,6 +497,7 @@ fn evaluate_baselines(
     settings: &SeedSettings,
     ev: &EvalTasks,
     task_done: &mut dyn FnMut(Phase, u64, u64),
+    finished: &mut dyn FnMut(&BaselineOutcome) -> Result<(), crate::pool::StoreError>,
 ) -> Result<Vec<BaselineOutcome>, SeedError> {
     let mut baselines = Vec::new();
     for b in &settings.baselines {
@@ -537,7 +544,7 @@ fn evaluate_baselines(
             None,
             task_done,
         )?;
-        baselines.push(BaselineOutcome {
+        let done = BaselineOutcome {
             name,
             train,
             test,
@@ -545,7 +552,9 @@ fn evaluate_baselines(
             eval_seconds: t.elapsed().as_secs_f64(),
             policy,
             model: own,
-        });
+        };
+        finished(&done).map_err(SeedError::Keep)?;
+        baselines.push(done);
     }
     Ok(baselines)
 }
