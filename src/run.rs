@@ -546,7 +546,6 @@ impl RunArgs {
     }
 }
 
-/// `ivntr run`
 /// The progress bar of a seed's current phase of tasks, replaced when the phase changes.
 struct PhaseBar {
     seed: u64,
@@ -740,6 +739,7 @@ fn add_baselines(
     outcomes.map(|_| ()).map_err(|e| seed_failure(src, e))
 }
 
+/// `ivntr run`
 pub fn run_cmd(cmd: &RunCmd) -> Result<(), Failure> {
     run_with(cmd, true)
 }
