@@ -223,6 +223,11 @@ fn fast_downward_skeletons_refine() {
                 "--json",
                 "--task-planner",
                 "fast-downward",
+                // Each task starts a Python process for Fast Downward, which on a loaded
+                // machine alone can take seconds of the spec's 5 s: what is tested is that its
+                // skeletons refine, not how fast.
+                "--timeout",
+                "60",
             ])
             .output()
             .unwrap();

@@ -31,6 +31,16 @@ fn options(tasks: u64) -> Options {
     }
 }
 
+/// [`options`] for a bundled spec, whose every plan must be found: the oracle plans these
+/// tasks in milliseconds, and the generous timeout only keeps a loaded machine (the test
+/// suite's other binaries beside it) from failing the count of plans solved.
+fn every_plan(tasks: u64) -> Options {
+    Options {
+        plan_timeout: 30.0,
+        ..options(tasks)
+    }
+}
+
 /// Every (operator, kind, atom) reported.
 fn found(r: &Report) -> Vec<(String, Kind, String)> {
     r.operators
@@ -50,7 +60,7 @@ fn found(r: &Report) -> Vec<(String, Kind, String)> {
 fn satellites_blocks_and_measure_mul_agree_with_their_dynamics() {
     for name in ["satellites", "blocks", "measure-mul"] {
         let domain = compile(ivntr_domains::find(name).expect("bundled").source);
-        let r = check(&domain, &options(10));
+        let r = check(&domain, &every_plan(10));
         assert!(r.is_clean(), "{name}:\n{r}");
         assert_eq!(r.plans_solved, 20, "{name}:\n{r}");
         for o in &r.operators {
@@ -69,7 +79,7 @@ fn satellites_blocks_and_measure_mul_agree_with_their_dynamics() {
 fn the_climb_domains_are_checked_and_transport_put_is_flagged() {
     for name in ["climb-measure", "climb-transport"] {
         let domain = compile(ivntr_domains::find(name).expect("bundled").source);
-        let r = check(&domain, &options(3));
+        let r = check(&domain, &every_plan(3));
         assert!(r.findings.is_empty(), "{name}:\n{r}");
         assert_eq!(r.plans_solved, 6, "{name}:\n{r}");
         for o in &r.operators {
