@@ -35,6 +35,16 @@ use std::collections::{BTreeMap, BTreeSet};
 /// Steps that must show a set of preconditions unnecessary before it is dropped.
 pub const MIN_SUPPORT: usize = 3;
 
+/// A set of preconditions is dropped only if the steps that ran without it did what the
+/// operator says at least this fraction as often as the steps with every precondition true.
+/// Some runs without a precondition can do it where the precondition is sufficient but not
+/// necessary: Measure-Mul's HandViewObject (development seed 1) aimed the hand at a target the
+/// robot's pose did not count as viewable in 44 sampled steps, and failed to in 1110, and
+/// with Viewable dropped its plans skipped walking to the next target (72 / 22 % solved; 98 /
+/// 100 with the precondition). Moving away before measuring, which the demonstrator never
+/// did, does what MoveAwayFromObject says about as often as after measuring.
+pub const RATE_FRACTION: f64 = 0.5;
+
 /// One dropped set of preconditions.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Relaxed {
@@ -68,8 +78,11 @@ pub fn relax_preconditions(
     let mut out = Vec::new();
     for k in 0..ops.len() {
         // Per set of violated preconditions (indices into `pre`), the sampled steps that ran
-        // with exactly those violated and did what the operator says.
+        // with exactly those violated and did what the operator says, and those that ran with
+        // them violated and did something else; the same two counts for the steps with every
+        // precondition true (key: the empty set).
         let mut violated: BTreeMap<Vec<usize>, usize> = BTreeMap::new();
+        let mut otherwise: BTreeMap<Vec<usize>, usize> = BTreeMap::new();
         let op = &ops[k];
         let steps = feasibility.walked.iter().chain(&feasibility.ran);
         for w in steps.filter(|w| w.controller == op.controller) {
@@ -107,19 +120,32 @@ pub fn relax_preconditions(
                 && changed
                     .iter()
                     .all(|g| adds.contains(*g) || dels.contains(*g));
-            if !as_said {
-                continue;
-            }
             let missing: Vec<usize> = (0..op.pre.len())
                 .filter(|&i| !before.contains(&ground(&op.pre[i])))
                 .collect();
-            if !missing.is_empty() {
-                *violated.entry(missing).or_default() += 1;
-            }
+            let tally = if as_said {
+                &mut violated
+            } else {
+                &mut otherwise
+            };
+            *tally.entry(missing).or_default() += 1;
         }
+        // How often a step does what the operator says: with these preconditions violated,
+        // against with all of them true.
+        let said = |key: &[usize]| {
+            let yes = violated.get(key).copied().unwrap_or(0) as f64;
+            let no = otherwise.get(key).copied().unwrap_or(0) as f64;
+            yes / (yes + no).max(1.0)
+        };
+        let with_all = said(&[]);
         let mut candidates: Vec<(Vec<usize>, usize)> = violated
-            .into_iter()
-            .filter(|(_, n)| *n >= MIN_SUPPORT)
+            .iter()
+            .filter(|(missing, n)| {
+                !missing.is_empty()
+                    && **n >= MIN_SUPPORT
+                    && said(missing) >= RATE_FRACTION * with_all
+            })
+            .map(|(missing, n)| (missing.clone(), *n))
             .collect();
         candidates.sort_by(|a, b| b.1.cmp(&a.1).then_with(|| a.0.cmp(&b.0)));
         // Dropped atoms, by value: indices shift as atoms go.

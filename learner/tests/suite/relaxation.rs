@@ -128,3 +128,44 @@ fn a_precondition_stays_when_dropping_it_lets_more_refused_groundings_through_th
     assert_eq!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).len(), 1);
     assert_eq!(ops[0].pre, vec![atom(0, &[0])]);
 }
+
+/// Steps that ran without a precondition and did what the operator says are evidence only
+/// beside those that ran without it and did not: where the precondition is sufficient but not
+/// necessary (Measure-Mul's Viewable for HandViewObject), a few runs without it succeed and
+/// many fail, and it stays; where it is the demonstrator's habit, runs without it succeed
+/// about as often as with it, and it goes.
+#[test]
+fn a_precondition_stays_when_steps_without_it_rarely_do_what_the_operator_says() {
+    let p0 = (0, vec![1]);
+    let p1 = (1, vec![1, 2]);
+    let p2 = (2, vec![2]);
+    let with_all = (
+        vec![p0.clone(), p1.clone()],
+        vec![p0.clone(), p1.clone(), p2.clone()],
+    );
+    let as_said_without_p1 = (vec![p0.clone()], vec![p0.clone(), p2.clone()]);
+    let nothing_without_p1 = (vec![p0.clone()], vec![p0.clone()]);
+    let mixed = |said: usize, failed: usize| {
+        sample(&[
+            (with_all.0.clone(), with_all.1.clone(), 10),
+            (
+                as_said_without_p1.0.clone(),
+                as_said_without_p1.1.clone(),
+                said,
+            ),
+            (
+                nothing_without_p1.0.clone(),
+                nothing_without_p1.1.clone(),
+                failed,
+            ),
+        ])
+    };
+    // 3 of 30 runs without P1 did it (10 %), every run with it did (100 %): P1 stays.
+    let mut ops = vec![operator()];
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &mixed(MIN_SUPPORT, 27)).is_empty());
+    assert_eq!(ops[0].pre, operator().pre);
+    // 6 of 8 (75 %): more than half as often as with it, so P1 goes.
+    let relaxed = relax_preconditions(&mut ops, 3, &[0, 1, 2], &mixed(6, 2));
+    assert_eq!(relaxed.len(), 1, "{relaxed:?}");
+    assert_eq!(ops[0].pre, vec![atom(0, &[0])]);
+}
