@@ -58,11 +58,16 @@ pub enum Ablation {
     /// where the fallback goes on with the paths it pruned (at evaluation; selection does not
     /// refine).
     PathFallback,
+    /// Precondition relaxation without its rate condition
+    /// ([`crate::relaxation::RATE_FRACTION`]): a set of preconditions is dropped however
+    /// often the steps that ran without it failed to do the operator's change, as before the
+    /// condition existed.
+    RelaxRate,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 14] = [
+    pub const ALL: [Ablation; 15] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -77,6 +82,7 @@ impl Ablation {
         Ablation::Circular,
         Ablation::FlatFirst,
         Ablation::PathFallback,
+        Ablation::RelaxRate,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -96,6 +102,7 @@ impl Ablation {
             Ablation::Circular => "circular",
             Ablation::FlatFirst => "flat-first",
             Ablation::PathFallback => "path-fallback",
+            Ablation::RelaxRate => "relax-rate",
         }
     }
 

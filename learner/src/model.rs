@@ -395,7 +395,13 @@ pub fn learn_reported(
     let relaxed = if cfg.ablations.has(Ablation::Relax) {
         Vec::new()
     } else {
-        relax_preconditions(&mut operators, choices.len(), &chosen, &feasibility)
+        relax_preconditions(
+            &mut operators,
+            choices.len(),
+            &chosen,
+            &feasibility,
+            !cfg.ablations.has(Ablation::RelaxRate),
+        )
     };
     let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
     let mut advice = crate::advice::advise(domain, demos, &names, &operators, &atoms);

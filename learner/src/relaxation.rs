@@ -59,11 +59,14 @@ pub struct Relaxed {
 /// Drops preconditions of `ops` (learned over `chosen`, indices into the `choices` predicate
 /// choices) that the feasibility sample shows unnecessary, and says which. Deterministic:
 /// operators in order, each one's candidates by support, then in the order of their atoms.
+/// `rate`: whether the rate condition ([`RATE_FRACTION`]) applies (`--ablate relax-rate`
+/// switches it off).
 pub fn relax_preconditions(
     ops: &mut [LiftedOperator],
     choices: usize,
     chosen: &[usize],
     feasibility: &Feasibility,
+    rate: bool,
 ) -> Vec<Relaxed> {
     let mut local = vec![None; choices];
     for (l, &c) in chosen.iter().enumerate() {
@@ -143,7 +146,7 @@ pub fn relax_preconditions(
             .filter(|(missing, n)| {
                 !missing.is_empty()
                     && **n >= MIN_SUPPORT
-                    && said(missing) >= RATE_FRACTION * with_all
+                    && (!rate || said(missing) >= RATE_FRACTION * with_all)
             })
             .map(|(missing, n)| (missing.clone(), *n))
             .collect();

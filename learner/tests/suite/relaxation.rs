@@ -65,7 +65,7 @@ fn a_precondition_the_walks_ran_without_is_dropped_when_the_effects_are_as_said(
     // P1(1, 2) false before, and the step added P2(2) as the operator says.
     let f = sample(&[(vec![p0.clone()], vec![p0.clone(), p2.clone()], MIN_SUPPORT)]);
     let mut ops = vec![operator()];
-    let relaxed = relax_preconditions(&mut ops, 3, &[0, 1, 2], &f);
+    let relaxed = relax_preconditions(&mut ops, 3, &[0, 1, 2], &f, true);
     assert_eq!(ops[0].pre, vec![atom(0, &[0])]);
     assert_eq!(relaxed.len(), 1);
     assert_eq!(relaxed[0].dropped, vec![atom(1, &[0, 1])]);
@@ -74,7 +74,10 @@ fn a_precondition_the_walks_ran_without_is_dropped_when_the_effects_are_as_said(
     let mut f = f;
     f.ran = std::mem::take(&mut f.walked);
     let mut ops = vec![operator()];
-    assert_eq!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f), relaxed);
+    assert_eq!(
+        relax_preconditions(&mut ops, 3, &[0, 1, 2], &f, true),
+        relaxed
+    );
 }
 
 #[test]
@@ -85,7 +88,7 @@ fn a_precondition_stays_when_the_walks_did_something_else_or_too_rarely() {
     // Without P0 the step changed nothing: P0 is what makes the effect happen.
     let f = sample(&[(vec![p1.clone()], vec![p1.clone()], 2 * MIN_SUPPORT)]);
     let mut ops = vec![operator()];
-    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).is_empty());
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f, true).is_empty());
     assert_eq!(ops[0].pre, operator().pre);
     // Without P1 it did what the operator says, but too few times.
     let f = sample(&[(
@@ -93,11 +96,11 @@ fn a_precondition_stays_when_the_walks_did_something_else_or_too_rarely() {
         vec![p0.clone(), p2.clone()],
         MIN_SUPPORT - 1,
     )]);
-    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).is_empty());
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f, true).is_empty());
     // And a step that also changed an atom the operator does not mention is no evidence.
     let other = (0, vec![2]);
     let f = sample(&[(vec![p0.clone()], vec![p0, p2, other], MIN_SUPPORT)]);
-    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).is_empty());
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f, true).is_empty());
     assert_eq!(ops[0].pre, operator().pre);
 }
 
@@ -121,11 +124,14 @@ fn a_precondition_stays_when_dropping_it_lets_more_refused_groundings_through_th
     };
     let mut ops = vec![operator()];
     let f = with_refusals(MIN_SUPPORT);
-    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).is_empty());
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f, true).is_empty());
     assert_eq!(ops[0].pre, operator().pre);
     // Fewer refusals than steps run without it: the precondition goes.
     let f = with_refusals(MIN_SUPPORT - 1);
-    assert_eq!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &f).len(), 1);
+    assert_eq!(
+        relax_preconditions(&mut ops, 3, &[0, 1, 2], &f, true).len(),
+        1
+    );
     assert_eq!(ops[0].pre, vec![atom(0, &[0])]);
 }
 
@@ -162,10 +168,16 @@ fn a_precondition_stays_when_steps_without_it_rarely_do_what_the_operator_says()
     };
     // 3 of 30 runs without P1 did it (10 %), every run with it did (100 %): P1 stays.
     let mut ops = vec![operator()];
-    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &mixed(MIN_SUPPORT, 27)).is_empty());
+    assert!(relax_preconditions(&mut ops, 3, &[0, 1, 2], &mixed(MIN_SUPPORT, 27), true).is_empty());
     assert_eq!(ops[0].pre, operator().pre);
+    // Without the rate condition (`--ablate relax-rate`) the three runs drop it.
+    let mut old = vec![operator()];
+    assert_eq!(
+        relax_preconditions(&mut old, 3, &[0, 1, 2], &mixed(MIN_SUPPORT, 27), false).len(),
+        1
+    );
     // 6 of 8 (75 %): more than half as often as with it, so P1 goes.
-    let relaxed = relax_preconditions(&mut ops, 3, &[0, 1, 2], &mixed(6, 2));
+    let relaxed = relax_preconditions(&mut ops, 3, &[0, 1, 2], &mixed(6, 2), true);
     assert_eq!(relaxed.len(), 1, "{relaxed:?}");
     assert_eq!(ops[0].pre, vec![atom(0, &[0])]);
 }
