@@ -15,7 +15,10 @@
 //! the effect happen, and is no evidence.
 //!
 //! Each set of violated preconditions shown by at least [`MIN_SUPPORT`] steps is a candidate,
-//! tried by support. Dropping it lets the operator through where the steps ran, and also where
+//! tried by support, if the steps that ran with it violated did the operator's change at least
+//! [`RATE_FRACTION`] as often as those with every precondition true: a precondition can be
+//! sufficient without being necessary, and then the few runs without it that happen to
+//! succeed are outnumbered by those that fail. Dropping it lets the operator through where the steps ran, and also where
 //! the simulator refuses or the operator mispredicts
 //! ([`crate::selection::unsound`]); it is kept when the steps it explains outnumber the
 //! promises it adds. Both kinds of error are counted on the same sample, and they cost
@@ -40,8 +43,8 @@ pub const MIN_SUPPORT: usize = 3;
 /// Some runs without a precondition can do it where the precondition is sufficient but not
 /// necessary: Measure-Mul's HandViewObject (development seed 1) aimed the hand at a target the
 /// robot's pose did not count as viewable in 44 sampled steps, and failed to in 1110, and
-/// with Viewable dropped its plans skipped walking to the next target (72 / 22 % solved; 98 /
-/// 100 with the precondition). Moving away before measuring, which the demonstrator never
+/// with Viewable dropped its plans skipped walking to the next target (72 / 22 % solved; with
+/// the condition, which keeps it, 100 / 100; with no relaxation at all, 98 / 100). Moving away before measuring, which the demonstrator never
 /// did, does what MoveAwayFromObject says about as often as after measuring.
 pub const RATE_FRACTION: f64 = 0.5;
 
