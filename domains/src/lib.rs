@@ -207,12 +207,20 @@ pub fn paper_method_name(method: &str) -> Option<&'static str> {
 
 /// Table I's row of baseline `method` for the domain named `domain`, if the paper has one.
 pub fn table_i_baseline(domain: &str, method: &str) -> Option<&'static PaperBaseline> {
+    let domain = paper_domain(domain);
     TABLE_I_BASELINES
         .iter()
         .find(|r| r.domain == domain && r.method == method)
 }
 
+/// A domain's name as Table I's rows spell it: a spec's domain name (`measure_mul`, as run.json
+/// and the reports carry it) or the bundled file's (`measure-mul`).
+fn paper_domain(domain: &str) -> String {
+    domain.replace('_', "-")
+}
+
 /// Table I's IVNTR row for the domain named `domain`, if the paper has one.
 pub fn table_i(domain: &str) -> Option<&'static PaperRow> {
+    let domain = paper_domain(domain);
     TABLE_I.iter().find(|r| r.domain == domain)
 }
