@@ -397,7 +397,7 @@ fn run_seed(
     quiet: bool,
 ) -> Result<SeedRow, Failure> {
     let iargs = invent_args(args, seed, quiet);
-    let cfg = invent_config(domain, &iargs)?;
+    let settings = seed_settings(domain, args, &iargs, seed, &args.baselines)?;
     eval_seed(seed)?;
     // Demonstrations are a function of the spec, the seed and their number.
     let demos_key =
@@ -405,10 +405,9 @@ fn run_seed(
     let mut checkpoint = Checkpoint::open(
         &out.join(format!(".seed{seed}.checkpoint")),
         domain,
-        &checkpoint_key(&src.text, demos_key.as_bytes(), &cfg),
+        &checkpoint_key(&src.text, demos_key.as_bytes(), &settings.invent),
     )?;
-    let settings = seed_settings(domain, args, &iargs, seed, &args.baselines)?;
-    let bars = GroupBars::new(domain, &cfg, quiet);
+    let bars = GroupBars::new(domain, &settings.invent, quiet);
     let mut phase_bar = PhaseBar::new(seed, quiet);
     let mut model_dir = |ivntr: &Ivntr<'_>| -> Result<(), ivntr_learner::pool::StoreError> {
         bars.finish();

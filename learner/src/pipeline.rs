@@ -298,18 +298,17 @@ pub fn run_seed(
     (io.learned)(&ivntr).map_err(SeedError::Keep)?;
 
     let ev = EvalTasks::new(domain, seed, settings)?;
-    let learned = ivntr;
     let t = Instant::now();
-    let train = ev.run(&learned, Dist::Train, Phase::Train, None, io.task_done)?;
+    let train = ev.run(&ivntr, Dist::Train, Phase::Train, None, io.task_done)?;
     sec.eval_train = t.elapsed().as_secs_f64();
     let t = Instant::now();
-    let test = ev.run(&learned, Dist::Test, Phase::Test, None, io.task_done)?;
+    let test = ev.run(&ivntr, Dist::Test, Phase::Test, None, io.task_done)?;
     sec.eval_test = t.elapsed().as_secs_f64();
     let baselines = evaluate_baselines(
         domain,
         &demos,
         &transitions,
-        learned.model(),
+        ivntr.model(),
         settings,
         &ev,
         io.task_done,
@@ -348,7 +347,7 @@ pub fn run_seed(
         io.task_done,
     )?;
     let test_states: Vec<&State> = oracle_paths.iter().flatten().collect();
-    let model = learned.into_model();
+    let model = ivntr.into_model();
     let recovery =
         recoveries(domain, &model, &heldout, &test_states).map_err(SeedError::Agreement)?;
     sec.agreement = t.elapsed().as_secs_f64();
