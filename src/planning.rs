@@ -141,6 +141,11 @@ pub struct PlanArgs {
     /// duplicate detection pruned, docs/planning.md).
     #[arg(long)]
     pub no_path_fallback: bool,
+    /// Give a task up once its skeletons have run out, as the reference would have (an
+    /// ablation: by default each skeleton whose samples ran out is refined once more with ten
+    /// times the tries per step, docs/planning.md).
+    #[arg(long)]
+    pub no_sample_deepening: bool,
     /// Heuristic of the task planner.
     #[arg(long, value_enum, default_value_t = HeuristicArg::LmCut)]
     pub heuristic: HeuristicArg,
@@ -302,6 +307,7 @@ impl PlanArgs {
         }
         s.duplicate_detection = !self.no_duplicate_detection;
         s.path_fallback = !self.no_path_fallback;
+        s.sample_deepening = !self.no_sample_deepening;
         if let Some(t) = self.timeout {
             if !(t > 0.0 && t.is_finite()) {
                 return Err(Failure::user(

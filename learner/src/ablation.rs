@@ -63,11 +63,16 @@ pub enum Ablation {
     /// often the steps that ran without it failed to do the operator's change, as before the
     /// condition existed.
     RelaxRate,
+    /// Planning without the sample deepening
+    /// ([`ivntr_planner::sesame::Settings::sample_deepening`]): once the skeletons have run
+    /// out, the task is given up, where the deepening refines each exhausted skeleton once more
+    /// with more tries per step (at evaluation; selection does not refine).
+    SampleDeepening,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 15] = [
+    pub const ALL: [Ablation; 16] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -83,6 +88,7 @@ impl Ablation {
         Ablation::FlatFirst,
         Ablation::PathFallback,
         Ablation::RelaxRate,
+        Ablation::SampleDeepening,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -103,6 +109,7 @@ impl Ablation {
             Ablation::FlatFirst => "flat-first",
             Ablation::PathFallback => "path-fallback",
             Ablation::RelaxRate => "relax-rate",
+            Ablation::SampleDeepening => "sample-deepening",
         }
     }
 

@@ -446,6 +446,7 @@ impl EvalTasks {
         let ablations = &settings.learn.ablations;
         plan.duplicate_detection = !ablations.has(crate::ablation::Ablation::Duplicates);
         plan.path_fallback = !ablations.has(crate::ablation::Ablation::PathFallback);
+        plan.sample_deepening = !ablations.has(crate::ablation::Ablation::SampleDeepening);
         Ok(EvalTasks {
             train: tasks_of(Dist::Train).map_err(SeedError::Tasks)?,
             test: tasks_of(Dist::Test).map_err(SeedError::Tasks)?,

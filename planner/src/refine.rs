@@ -3,8 +3,8 @@
 //!
 //! Step `t` draws up to `samples_per_step` proposals (one for a parameterless controller),
 //! projects each onto the controller's feasible set and simulates it. A step fails when its
-//! guard is false, when it leaves the state unchanged, or when the expected atoms after it do
-//! not hold: the atoms regressed from the goal, `N_T = goal`, `N_t = (N_{t+1} − add_t) ∪ pre_t`.
+//! guard is false, when it leaves the state unchanged, or when an expected atom after it does
+//! not hold (the first false one is named in the failure's reason): the atoms regressed from the goal, `N_T = goal`, `N_t = (N_{t+1} − add_t) ∪ pre_t`.
 //! A failed step is resampled while it has tries left; otherwise refinement backtracks to the
 //! previous step.
 
@@ -163,8 +163,10 @@ impl Refiner<'_, '_> {
                             .is_some_and(|k| !k.allows(state, &r.state))
                         {
                             "the body would stand outside the robot's map".into()
-                        } else if !self.expected_hold(task, &expected[cur], &r.state)? {
-                            "expected atoms do not hold".into()
+                        } else if let Some(f) = self.first_false(task, &expected[cur], &r.state)? {
+                            // Naming the atom tells a wrong effect (or a weak classifier)
+                            // from a sampler that misses its region.
+                            format!("expected {} does not hold", self.atom_name(task, f)).into()
                         } else {
                             ok = Some((
                                 Action {
@@ -215,18 +217,30 @@ impl Refiner<'_, '_> {
         Ok(Refinement::Refined(actions, states))
     }
 
-    fn expected_hold(
+    /// The first of `facts` false in `state`, if any.
+    fn first_false(
         &mut self,
         task: &AbstractTask,
         facts: &[FactId],
         state: &State,
-    ) -> Result<bool, SimError> {
+    ) -> Result<Option<FactId>, SimError> {
         for &f in facts {
             let a = &task.facts[f];
             if !self.abstraction.holds(a.pred, &a.args, state)? {
-                return Ok(false);
+                return Ok(Some(f));
             }
         }
-        Ok(true)
+        Ok(None)
+    }
+
+    /// `Pred(obj, ...)` of a fact, with the task's object names.
+    fn atom_name(&self, task: &AbstractTask, f: FactId) -> String {
+        let a = &task.facts[f];
+        let args: Vec<&str> = a
+            .args
+            .iter()
+            .map(|&o| self.names[o as usize].as_str())
+            .collect();
+        format!("{}({})", self.abstraction.name(a.pred), args.join(", "))
     }
 }

@@ -57,6 +57,10 @@ pub struct Settings {
     /// the stream goes on with the paths it pruned (ours; see [`plan`]). Switching it off is
     /// an ablation.
     pub path_fallback: bool,
+    /// Whether, once the skeletons ran out (limit or search exhausted) and none refined, the
+    /// skeletons whose samples ran out are refined once more with [`DEEPEN_TRIES`] times the
+    /// tries per step (ours; see [`plan`]). Switching it off is an ablation.
+    pub sample_deepening: bool,
     /// Seed of the search's tie-breaking and of the samplers.
     pub seed: u64,
     /// Where skeletons come from.
@@ -79,6 +83,7 @@ impl Settings {
             max_nodes: u64::MAX,
             duplicate_detection: true,
             path_fallback: true,
+            sample_deepening: true,
             seed,
             task_planner: TaskPlanner::Internal {
                 heuristic: HeuristicKind::LmCut,
@@ -206,11 +211,19 @@ const FALLBACK_MIN_EXPANSIONS: u64 = 10_000;
 /// (a million nodes of a few hundred facts is a few hundred MB).
 const FALLBACK_MAX_CREATED: u64 = 1_000_000;
 
+/// The sample deepening's tries per step, as a multiple of [`Settings::samples_per_step`].
+pub const DEEPEN_TRIES: u64 = 10;
+
+/// The sample deepening's RNG streams start here (a skeleton's first refinement draws from
+/// stream `k`, its deepening from `DEEPEN_STREAM + k`: new proposals, not the first ones again).
+const DEEPEN_STREAM: u64 = 1 << 40;
+
 /// Plans for `task` with an abstraction, its operators and a sampler.
 ///
 /// Skeletons come from A* or GBFS with duplicate detection (unless switched off); when that
 /// search is exhausted before one refines, the path fallback ([`Settings::path_fallback`])
-/// continues with the paths it pruned.
+/// continues with the paths it pruned; when the skeletons run out before one refines, the
+/// sample deepening ([`Settings::sample_deepening`]) refines them again with more tries.
 pub fn plan(
     domain: &Domain,
     abstraction: &mut dyn Abstraction,
@@ -261,10 +274,12 @@ pub fn plan(
             .saturating_mul(len.max(1) as u64)
             .saturating_mul(4u64.saturating_pow(round))
     };
+    // `stream` picks the RNG stream, `share` the samples this refinement may draw.
     let try_skeleton = |refiner: &mut Refiner,
                         skeleton: &[usize],
                         k: u64,
-                        round: u32,
+                        stream: u64,
+                        share: u64,
                         result: &mut PlanResult|
      -> Result<Tried, PlanError> {
         result.stats.skeletons = result.stats.skeletons.max(k + 1);
@@ -273,15 +288,8 @@ pub fn plan(
             .map(|&o| abs_task.op_name(o, &objects.names))
             .collect();
         let mut rng = Rng::seed_from_u64(settings.seed);
-        rng.set_stream(k);
-        let r = refiner.refine(
-            &abs_task,
-            skeleton,
-            &task.init,
-            deadline,
-            share(skeleton.len(), round),
-            &mut rng,
-        )?;
+        rng.set_stream(stream);
+        let r = refiner.refine(&abs_task, skeleton, &task.init, deadline, share, &mut rng)?;
         result.stats.samples = refiner.samples;
         Ok(match r {
             Refinement::Refined(actions, states) => {
@@ -327,6 +335,9 @@ pub fn plan(
                 settings.max_nodes,
             );
             let mut fallback = false;
+            // The skeletons whose every combination of samples failed, in the order found:
+            // what the sample deepening refines again.
+            let mut exhausted: Vec<(u64, Vec<usize>)> = Vec::new();
             loop {
                 // Round 0 refines each skeleton of the stream with its first share of samples;
                 // those that used it up without running out of tries wait for the next rounds.
@@ -347,9 +358,10 @@ pub fn plan(
                             if settings.path_fallback {
                                 tried.insert(skeleton.clone());
                             }
-                            match try_skeleton(&mut refiner, &skeleton, k, 0, &mut result)? {
+                            let first = share(skeleton.len(), 0);
+                            match try_skeleton(&mut refiner, &skeleton, k, k, first, &mut result)? {
                                 Tried::Ended(o) => break o,
-                                Tried::Exhausted => {}
+                                Tried::Exhausted => exhausted.push((k, skeleton)),
                                 Tried::Deferred => deferred.push((k, skeleton)),
                             }
                             k += 1;
@@ -378,12 +390,13 @@ pub fn plan(
                 {
                     let mut still = Vec::new();
                     for (k, skeleton) in std::mem::take(&mut deferred) {
-                        match try_skeleton(&mut refiner, &skeleton, k, round, &mut result)? {
+                        let more = share(skeleton.len(), round);
+                        match try_skeleton(&mut refiner, &skeleton, k, k, more, &mut result)? {
                             Tried::Ended(o) => {
                                 outcome = o;
                                 break 'rounds;
                             }
-                            Tried::Exhausted => {}
+                            Tried::Exhausted => exhausted.push((k, skeleton)),
                             Tried::Deferred => still.push((k, skeleton)),
                         }
                     }
@@ -406,6 +419,43 @@ pub fn plan(
                     && settings.path_fallback
                     && settings.duplicate_detection;
                 if !again {
+                    // The sample deepening, after the fallback. A skeleton whose samples ran out
+                    // may be right and its sampler merely poor in this state (a learned
+                    // regressor's proposals rarely meeting a classifier near its boundary):
+                    // `samples_per_step` tries per step is the reference's budget, and every
+                    // skeleton of a task often starts with the same step, so the skeleton limit
+                    // can be reached with the same step failing in each. Each exhausted
+                    // skeleton is refined once more, in its order, with `DEEPEN_TRIES` times the
+                    // tries per step and a share to match, from fresh random streams. A call
+                    // that refined or ended on a budget or the deadline ends as before.
+                    if settings.sample_deepening
+                        && matches!(
+                            outcome,
+                            Outcome::SkeletonLimit | Outcome::SearchExhausted | Outcome::NodeBudget
+                        )
+                    {
+                        refiner.samples_per_step =
+                            settings.samples_per_step.saturating_mul(DEEPEN_TRIES);
+                        for (k, skeleton) in std::mem::take(&mut exhausted) {
+                            let deep = share(skeleton.len(), 0).saturating_mul(DEEPEN_TRIES);
+                            let stream = DEEPEN_STREAM + k;
+                            match try_skeleton(
+                                &mut refiner,
+                                &skeleton,
+                                k,
+                                stream,
+                                deep,
+                                &mut result,
+                            )? {
+                                Tried::Ended(o) => {
+                                    outcome = o;
+                                    break;
+                                }
+                                Tried::Exhausted | Tried::Deferred => {}
+                            }
+                        }
+                        refiner.samples_per_step = settings.samples_per_step;
+                    }
                     result.outcome = outcome;
                     break;
                 }
@@ -444,7 +494,7 @@ pub fn plan(
                 Some(skeleton) => {
                     // One skeleton only: its share is unbounded.
                     result.outcome =
-                        match try_skeleton(&mut refiner, &skeleton, 0, u32::MAX, &mut result)? {
+                        match try_skeleton(&mut refiner, &skeleton, 0, 0, u64::MAX, &mut result)? {
                             Tried::Ended(o) => o,
                             Tried::Exhausted | Tried::Deferred => Outcome::SkeletonLimit,
                         };

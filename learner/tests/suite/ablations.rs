@@ -39,6 +39,16 @@ fn ablations_are_named_sorted_and_serialised_by_name() {
 }
 
 #[test]
+fn every_ablation_has_its_row_in_the_deviations_table() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../docs/deviations.md");
+    let doc = std::fs::read_to_string(path).unwrap();
+    for a in Ablation::ALL {
+        let row = format!("| `{}` |", a.name());
+        assert!(doc.contains(&row), "docs/deviations.md has no row {row}");
+    }
+}
+
+#[test]
 fn without_absolute_differences_the_input_loses_exactly_them() {
     let d = domain("blocks");
     let block = d.type_id("block").unwrap();

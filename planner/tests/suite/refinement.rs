@@ -82,12 +82,21 @@ fn refinement_backtracks_into_earlier_steps() {
 #[test]
 fn impossible_refinement_exhausts_its_budget() {
     let d = slider(2.0);
-    let r = run(&d, 7);
+    let task = generate_one(&d, Dist::Train, 0, 0).unwrap();
+    let mut settings = Settings::from_domain(&d, 3);
+    settings.samples_per_step = 7;
+    settings.sample_deepening = false;
+    let r = crate::support::oracle_plan(&d, &task, &settings);
     assert_eq!(r.outcome, Outcome::SkeletonLimit);
     assert_eq!(
         r.stats.samples, 14,
         "7 samples of Place, each followed by one failed Finish"
     );
+    // The sample deepening tries the skeleton once more, with ten times the tries, and ends
+    // as the call would have.
+    let deep = run(&d, 7);
+    assert_eq!(deep.outcome, Outcome::SkeletonLimit);
+    assert_eq!(deep.stats.samples, 14 + 10 * 14);
     assert!(r.detail.unwrap().contains("guard false"));
     assert!(r.skeleton.is_empty(), "nothing refined");
     assert_eq!(
