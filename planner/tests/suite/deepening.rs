@@ -5,8 +5,8 @@
 //! uniformly, and only one proposal in ten reaches the goal's region, so the reference's ten
 //! tries per step miss it about a third of the time.
 
-use ivntr_compiler::ir::{Dist, Domain};
-use ivntr_compiler::taskgen::generate_one;
+use crate::support::timeless;
+use ivntr_compiler::ir::Domain;
 use ivntr_planner::{Outcome, PlanResult, Settings};
 
 const DIAL: &str = r#"
@@ -37,19 +37,7 @@ fn dial() -> Domain {
 }
 
 fn run(domain: &Domain, settings: &Settings) -> PlanResult {
-    let task = generate_one(domain, Dist::Train, 0, 0).unwrap();
-    crate::support::oracle_plan(domain, &task, settings)
-}
-
-/// `r` without its wall time, which differs between any two calls.
-fn timeless(r: &PlanResult) -> PlanResult {
-    PlanResult {
-        stats: ivntr_planner::sesame::Stats {
-            seconds: 0.0,
-            ..r.stats.clone()
-        },
-        ..r.clone()
-    }
+    crate::support::oracle_plan_first_task(domain, settings)
 }
 
 #[test]

@@ -6,8 +6,8 @@
 //! as arming first, so duplicate detection keeps only whichever path the search's tie-breaking
 //! reaches first; where that is the one that cannot refine, the call was given up.
 
-use ivntr_compiler::ir::{Dist, Domain};
-use ivntr_compiler::taskgen::generate_one;
+use crate::support::timeless;
+use ivntr_compiler::ir::Domain;
 use ivntr_planner::{Outcome, PlanResult, Settings};
 
 const LAMPS: &str = r#"
@@ -42,8 +42,7 @@ fn lamps() -> Domain {
 }
 
 fn run(domain: &Domain, settings: &Settings) -> PlanResult {
-    let task = generate_one(domain, Dist::Train, 0, 0).unwrap();
-    crate::support::oracle_plan(domain, &task, settings)
+    crate::support::oracle_plan_first_task(domain, settings)
 }
 
 #[test]
@@ -61,13 +60,6 @@ fn the_fallback_offers_the_ordering_that_duplicate_detection_pruned() {
         assert_eq!(a.skeleton, ["Arm lamp0", "Light lamp0"], "seed {seed}");
         match b.outcome {
             Outcome::Solved => {
-                let timeless = |r: &PlanResult| PlanResult {
-                    stats: ivntr_planner::sesame::Stats {
-                        seconds: 0.0,
-                        ..r.stats.clone()
-                    },
-                    ..r.clone()
-                };
                 assert_eq!(
                     timeless(&a),
                     timeless(&b),

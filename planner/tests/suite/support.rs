@@ -17,3 +17,22 @@ pub fn oracle_plan(domain: &Domain, task: &Task, settings: &Settings) -> PlanRes
     )
     .unwrap()
 }
+
+/// Plans the first train task of `domain` (task 0 of seed 0) with its oracle.
+pub fn oracle_plan_first_task(domain: &Domain, settings: &Settings) -> PlanResult {
+    let task = ivntr_compiler::taskgen::generate_one(domain, ivntr_compiler::ir::Dist::Train, 0, 0)
+        .unwrap();
+    oracle_plan(domain, &task, settings)
+}
+
+/// `r` without its wall time, which differs between any two calls: what two calls that must
+/// be the same are compared by.
+pub fn timeless(r: &PlanResult) -> PlanResult {
+    PlanResult {
+        stats: ivntr_planner::sesame::Stats {
+            seconds: 0.0,
+            ..r.stats.clone()
+        },
+        ..r.clone()
+    }
+}
