@@ -146,6 +146,11 @@ pub struct PlanArgs {
     /// times the tries per step, docs/planning.md).
     #[arg(long)]
     pub no_sample_deepening: bool,
+    /// Noise rollouts of each refined plan: it is simulated again this many times under fresh
+    /// noise and kept only if each reaches the goal, else refinement samples on (0: none, as
+    /// the reference; docs/planning.md).
+    #[arg(long, value_name = "N", default_value_t = ivntr_planner::sesame::NOISE_ROLLOUTS)]
+    pub noise_rollouts: u64,
     /// Heuristic of the task planner.
     #[arg(long, value_enum, default_value_t = HeuristicArg::LmCut)]
     pub heuristic: HeuristicArg,
@@ -308,6 +313,7 @@ impl PlanArgs {
         s.duplicate_detection = !self.no_duplicate_detection;
         s.path_fallback = !self.no_path_fallback;
         s.sample_deepening = !self.no_sample_deepening;
+        s.noise_rollouts = self.noise_rollouts;
         if let Some(t) = self.timeout {
             if !(t > 0.0 && t.is_finite()) {
                 return Err(Failure::user(

@@ -68,11 +68,15 @@ pub enum Ablation {
     /// out, the task is given up, where the deepening refines each exhausted skeleton once more
     /// with more tries per step (at evaluation; selection does not refine).
     SampleDeepening,
+    /// Planning without noise rollouts ([`ivntr_planner::sesame::Settings::noise_rollouts`]):
+    /// a refined plan is kept whatever other draws of the simulator's noise would do to it, as
+    /// in the reference (at evaluation; the oracle's demonstrations are planned without them).
+    NoiseRollouts,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 16] = [
+    pub const ALL: [Ablation; 17] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -89,6 +93,7 @@ impl Ablation {
         Ablation::PathFallback,
         Ablation::RelaxRate,
         Ablation::SampleDeepening,
+        Ablation::NoiseRollouts,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -110,6 +115,7 @@ impl Ablation {
             Ablation::PathFallback => "path-fallback",
             Ablation::RelaxRate => "relax-rate",
             Ablation::SampleDeepening => "sample-deepening",
+            Ablation::NoiseRollouts => "noise-rollouts",
         }
     }
 

@@ -447,6 +447,9 @@ impl EvalTasks {
         plan.duplicate_detection = !ablations.has(crate::ablation::Ablation::Duplicates);
         plan.path_fallback = !ablations.has(crate::ablation::Ablation::PathFallback);
         plan.sample_deepening = !ablations.has(crate::ablation::Ablation::SampleDeepening);
+        if ablations.has(crate::ablation::Ablation::NoiseRollouts) {
+            plan.noise_rollouts = 0;
+        }
         Ok(EvalTasks {
             train: tasks_of(Dist::Train).map_err(SeedError::Tasks)?,
             test: tasks_of(Dist::Test).map_err(SeedError::Tasks)?,

@@ -450,13 +450,13 @@ pub fn collect_oracle(
     settings: &Settings,
     done: &mut dyn FnMut(u64),
 ) -> Result<Collected, PlanError> {
-    // The path fallback and the sample deepening are for learned operators and samplers that
-    // are slightly wrong; the oracle's demonstrations are planned without them, so that they
-    // stay what they were before these existed (every model learned since is a function of
-    // them).
+    // The path fallback, the sample deepening and the noise rollouts came after the
+    // demonstrations; the oracle's demonstrations are planned without them, so that they stay
+    // what they were before these existed (every model learned since is a function of them).
     let settings = Settings {
         path_fallback: false,
         sample_deepening: false,
+        noise_rollouts: 0,
         ..settings.clone()
     };
     collect(

@@ -65,7 +65,15 @@ pub struct Refiner<'a, 'd> {
     pub names: Vec<String>,
     /// Where a robot's body may stand (planning for a robot), checked after every step.
     pub stay_in: Option<crate::robot::safety::StayIn>,
+    /// Noise rollouts of a refined plan ([`Refiner::fragile`]): how many times the whole plan
+    /// is simulated again from the initial state under fresh noise, each of which must reach
+    /// the goal (0: none).
+    pub rollouts: u64,
 }
+
+/// The RNG streams of the noise rollouts ([`Refiner::fragile`]) start here: far from every
+/// skeleton's stream, the sample deepening's and execution's.
+const ROLLOUT_STREAM: u64 = 1 << 48;
 
 /// The expected atoms after each step: `N_1 … N_T`, regressed from the goal.
 pub fn necessary_atoms(task: &AbstractTask, skeleton: &[OpId]) -> Vec<Vec<FactId>> {
@@ -116,7 +124,43 @@ impl Refiner<'_, '_> {
         states.push(init.clone());
         let mut actions: Vec<Action> = Vec::with_capacity(n);
         let mut cur = 0usize;
-        while cur < n {
+        loop {
+            if cur == n {
+                // Every step refined. Where the simulator is noisy, a plan whose margins are thin
+                // refines under one draw of the noise and fails under execution's; the rollouts
+                // catch it, and it counts as a failure of its last step, so that refinement
+                // samples on. Without noise every rollout is the plan itself.
+                let failed = if self.rollouts == 0 {
+                    None
+                } else {
+                    self.fragile(task, &actions, init, &states[n], rng)?
+                };
+                let Some(failed) = failed else {
+                    return Ok(Refinement::Refined(actions, states));
+                };
+                if n == 0 {
+                    return Ok(Refinement::Exhausted);
+                }
+                // The step before the first that failed in a rollout made the state it failed
+                // in: it samples on first, the later steps start their tries again.
+                cur = failed.saturating_sub(1).min(n - 1);
+                for t in &mut tries[cur + 1..] {
+                    *t = 0;
+                }
+                *self
+                    .failures
+                    .entry((
+                        format!("{cur}: {}", task.op_name(skeleton[cur], &self.names)),
+                        "the plan misses the goal under other noise".into(),
+                    ))
+                    .or_insert(0) += 1;
+                if !backtrack(&mut cur, &mut tries, &max_tries) {
+                    return Ok(Refinement::Exhausted);
+                }
+                actions.truncate(cur);
+                states.truncate(cur + 1);
+                continue;
+            }
             if Instant::now() >= deadline {
                 return Ok(Refinement::Timeout);
             }
@@ -198,23 +242,69 @@ impl Refiner<'_, '_> {
                     cur += 1;
                 }
                 None => {
-                    // Backtrack past every step that has used up its tries.
-                    loop {
-                        if tries[cur] < max_tries[cur] {
-                            break;
-                        }
-                        tries[cur] = 0;
-                        if cur == 0 {
-                            return Ok(Refinement::Exhausted);
-                        }
-                        cur -= 1;
+                    if !backtrack(&mut cur, &mut tries, &max_tries) {
+                        return Ok(Refinement::Exhausted);
                     }
                     actions.truncate(cur);
                     states.truncate(cur + 1);
                 }
             }
         }
-        Ok(Refinement::Refined(actions, states))
+    }
+
+    /// Whether `actions`, simulated again from `init` under `rollouts` fresh draws of the
+    /// simulator's noise (streams seeded from `rng`), miss the goal in some draw: the earliest
+    /// step whose guard failed in a rollout, or the last step when only the goal failed. A
+    /// first rollout that ends in `planned`, the plan's own final state, ends the check. Execution meets noise the plan did not
+    /// see (`crate::execute::execution_rng`), and in Climb-Measure a body pose at the edge of
+    /// the arm's reach refines and then fails its HandViewObject in execution; these draws are
+    /// the planner's own, never execution's.
+    fn fragile(
+        &mut self,
+        task: &AbstractTask,
+        actions: &[Action],
+        init: &State,
+        planned: &State,
+        rng: &mut Rng,
+    ) -> Result<Option<usize>, SimError> {
+        use rand::{Rng as _, SeedableRng};
+        let seed = rng.next_u64();
+        let mut earliest: Option<usize> = None;
+        for j in 0..self.rollouts {
+            let mut noise = Rng::seed_from_u64(seed);
+            noise.set_stream(ROLLOUT_STREAM + j);
+            let mut state = init.clone();
+            let mut failed = None;
+            for (t, a) in actions.iter().enumerate() {
+                let r = step(
+                    self.machine,
+                    &state,
+                    a.controller,
+                    &a.objects,
+                    &a.params,
+                    &mut noise,
+                )?;
+                if !r.applied {
+                    failed = Some(t);
+                    break;
+                }
+                state = r.state;
+            }
+            if failed.is_none() {
+                // A first rollout that ends exactly where the plan did met no noise: the
+                // simulator is deterministic here, and every other rollout would repeat it.
+                if j == 0 && state.data == planned.data {
+                    return Ok(None);
+                }
+                if self.first_false(task, &task.goal, &state)?.is_some() {
+                    failed = Some(actions.len().saturating_sub(1));
+                }
+            }
+            if let Some(t) = failed {
+                earliest = Some(earliest.map_or(t, |e| e.min(t)));
+            }
+        }
+        Ok(earliest)
     }
 
     /// The first of `facts` false in `state`, if any.
@@ -242,5 +332,20 @@ impl Refiner<'_, '_> {
             .map(|&o| self.names[o as usize].as_str())
             .collect();
         format!("{}({})", self.abstraction.name(a.pred), args.join(", "))
+    }
+}
+
+/// Backtracks past every step from `cur` down that has used up its tries (resetting their
+/// counts); `false` when the first step has too: every combination failed.
+fn backtrack(cur: &mut usize, tries: &mut [u64], max_tries: &[u64]) -> bool {
+    loop {
+        if tries[*cur] < max_tries[*cur] {
+            return true;
+        }
+        tries[*cur] = 0;
+        if *cur == 0 {
+            return false;
+        }
+        *cur -= 1;
     }
 }

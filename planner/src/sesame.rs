@@ -61,6 +61,11 @@ pub struct Settings {
     /// skeletons whose samples ran out are refined once more with [`DEEPEN_TRIES`] times the
     /// tries per step (ours; see [`plan`]). Switching it off is an ablation.
     pub sample_deepening: bool,
+    /// Noise rollouts of each refined plan: it is simulated again this many times under fresh
+    /// noise and kept only if every rollout reaches the goal, else refinement samples on from
+    /// the step before the first that failed (ours; 0 switches it off, an ablation; where the
+    /// first rollout repeats the plan exactly, the simulator met no noise and the check ends).
+    pub noise_rollouts: u64,
     /// Seed of the search's tie-breaking and of the samplers.
     pub seed: u64,
     /// Where skeletons come from.
@@ -84,6 +89,7 @@ impl Settings {
             duplicate_detection: true,
             path_fallback: true,
             sample_deepening: true,
+            noise_rollouts: NOISE_ROLLOUTS,
             seed,
             task_planner: TaskPlanner::Internal {
                 heuristic: HeuristicKind::LmCut,
@@ -211,6 +217,9 @@ const FALLBACK_MIN_EXPANSIONS: u64 = 10_000;
 /// (a million nodes of a few hundred facts is a few hundred MB).
 const FALLBACK_MAX_CREATED: u64 = 1_000_000;
 
+/// Noise rollouts of a refined plan by default ([`Settings::noise_rollouts`]).
+pub const NOISE_ROLLOUTS: u64 = 20;
+
 /// The sample deepening's tries per step, as a multiple of [`Settings::samples_per_step`].
 pub const DEEPEN_TRIES: u64 = 10;
 
@@ -264,6 +273,7 @@ pub fn plan(
         failures: Default::default(),
         names: task.init.objects.names.clone(),
         stay_in: settings.stay_in.clone(),
+        rollouts: settings.noise_rollouts,
     };
     let objects = &task.init.objects;
     // A skeleton's share of samples in round r: `samples_per_step` per step, times 4^r.

@@ -10,5 +10,6 @@ mod fallback;
 mod heuristics;
 mod lmcut;
 mod refinement;
+mod rollouts;
 mod shooting;
 mod support;
