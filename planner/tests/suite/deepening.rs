@@ -31,9 +31,7 @@ plan { timeout: 5s, samples_per_step: 10, skeletons: 1, horizon: 4 }
 "#;
 
 fn dial() -> Domain {
-    let out = ivntr_compiler::compile(DIAL, &ivntr_domains::natives());
-    out.domain
-        .unwrap_or_else(|| panic!("{:?}", out.diagnostics))
+    crate::support::compile(DIAL)
 }
 
 fn run(domain: &Domain, settings: &Settings) -> PlanResult {
@@ -83,12 +81,7 @@ fn the_deepening_refines_a_skeleton_whose_first_tries_missed_and_leaves_solved_c
 fn the_deepening_does_not_outlast_the_deadline_or_rescue_an_impossible_step() {
     // The goal's region is out of the parameter box: no number of tries reaches it, and the
     // deepening's hundred tries end as the ten did.
-    let d = ivntr_compiler::compile(
-        &DIAL.replace("d.x > 0.9", "d.x > 1.5"),
-        &ivntr_domains::natives(),
-    )
-    .domain
-    .unwrap();
+    let d = crate::support::compile(&DIAL.replace("d.x > 0.9", "d.x > 1.5"));
     let s = Settings::from_domain(&d, 0);
     let r = run(&d, &s);
     assert_eq!(r.outcome, Outcome::SkeletonLimit);

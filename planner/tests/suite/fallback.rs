@@ -36,9 +36,7 @@ plan { timeout: 5s, samples_per_step: 1, skeletons: 8, horizon: 10 }
 "#;
 
 fn lamps() -> Domain {
-    let out = ivntr_compiler::compile(LAMPS, &ivntr_domains::natives());
-    out.domain
-        .unwrap_or_else(|| panic!("{:?}", out.diagnostics))
+    crate::support::compile(LAMPS)
 }
 
 fn run(domain: &Domain, settings: &Settings) -> PlanResult {
@@ -94,12 +92,8 @@ fn without_duplicate_detection_there_is_no_fallback_and_an_unreachable_goal_is_n
     }
     // With Arm's add effect gone no skeleton exists: the first search ends with none, and the
     // fallback, which only re-offers pruned orderings, does not run.
-    let broken = ivntr_compiler::compile(
-        &LAMPS.replace("oracle { add Armed(l) }", "oracle { add Lit(l) }"),
-        &ivntr_domains::natives(),
-    )
-    .domain
-    .unwrap();
+    let broken =
+        crate::support::compile(&LAMPS.replace("oracle { add Armed(l) }", "oracle { add Lit(l) }"));
     let r = run(&broken, &Settings::from_domain(&broken, 0));
     assert_ne!(r.outcome, Outcome::Solved);
     assert_eq!(r.stats.skeletons, 0);

@@ -6,8 +6,8 @@
 //! under about half of the others, as a learned Climb-Measure plan whose standing point was at
 //! the edge of the arm's reach did in execution.
 
-use crate::support::{oracle_plan_first_task, timeless};
-use ivntr_compiler::ir::{Dist, Domain};
+use crate::support::{compile, oracle_plan_first_task, timeless};
+use ivntr_compiler::ir::Dist;
 use ivntr_compiler::taskgen::generate_one;
 use ivntr_planner::execute::execute_found;
 use ivntr_planner::{Outcome, Settings};
@@ -32,12 +32,6 @@ tasks {
 }
 plan { timeout: 5s, samples_per_step: 50, skeletons: 1, horizon: 4 }
 "#;
-
-fn compile(src: &str) -> Domain {
-    let out = ivntr_compiler::compile(src, &ivntr_domains::natives());
-    out.domain
-        .unwrap_or_else(|| panic!("{:?}", out.diagnostics))
-}
 
 #[test]
 fn rollouts_keep_only_plans_that_survive_other_noise() {

@@ -36,3 +36,10 @@ pub fn timeless(r: &PlanResult) -> PlanResult {
         ..r.clone()
     }
 }
+
+/// The domain of a spec that must compile (a test's own), with the bundled natives.
+pub fn compile(src: &str) -> Domain {
+    let out = ivntr_compiler::compile(src, &ivntr_domains::natives());
+    out.domain
+        .unwrap_or_else(|| panic!("{:?}", out.diagnostics))
+}
