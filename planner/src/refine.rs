@@ -4,9 +4,10 @@
 //! Step `t` draws up to `samples_per_step` proposals (one for a parameterless controller),
 //! projects each onto the controller's feasible set and simulates it. A step fails when its
 //! guard is false, when it leaves the state unchanged, or when an expected atom after it does
-//! not hold (the first false one is named in the failure's reason): the atoms regressed from the goal, `N_T = goal`, `N_t = (N_{t+1} − add_t) ∪ pre_t`.
-//! A failed step is resampled while it has tries left; otherwise refinement backtracks to the
-//! previous step.
+//! not hold (the first false one is named in the failure's reason): the atoms regressed from
+//! the goal, `N_T = goal`, `N_t = (N_{t+1} − add_t) ∪ pre_t`. A failed step is resampled while
+//! it has tries left; otherwise refinement backtracks to the previous step. A plan whose every
+//! step refined is kept only if its noise rollouts reach the goal ([`Refiner::rollouts`]).
 
 use crate::abstraction::Abstraction;
 use crate::ground::{AbstractTask, FactId, OpId};
@@ -128,8 +129,8 @@ impl Refiner<'_, '_> {
             if cur == n {
                 // Every step refined. Where the simulator is noisy, a plan whose margins are thin
                 // refines under one draw of the noise and fails under execution's; the rollouts
-                // catch it, and it counts as a failure of its last step, so that refinement
-                // samples on. Without noise every rollout is the plan itself.
+                // catch it, and refinement samples on. Without noise the first rollout is the
+                // plan itself and ends the check.
                 let failed = if self.rollouts == 0 {
                     None
                 } else {
@@ -255,10 +256,10 @@ impl Refiner<'_, '_> {
     /// Whether `actions`, simulated again from `init` under `rollouts` fresh draws of the
     /// simulator's noise (streams seeded from `rng`), miss the goal in some draw: the earliest
     /// step whose guard failed in a rollout, or the last step when only the goal failed. A
-    /// first rollout that ends in `planned`, the plan's own final state, ends the check. Execution meets noise the plan did not
-    /// see (`crate::execute::execution_rng`), and in Climb-Measure a body pose at the edge of
-    /// the arm's reach refines and then fails its HandViewObject in execution; these draws are
-    /// the planner's own, never execution's.
+    /// first rollout that ends in `planned`, the plan's own final state, ends the check.
+    /// Execution meets noise the plan did not see (`crate::execute::execution_rng`), and in
+    /// Climb-Measure a body pose at the edge of the arm's reach refines and then fails its
+    /// HandViewObject in execution; these draws are the planner's own, never execution's.
     fn fragile(
         &mut self,
         task: &AbstractTask,
