@@ -88,7 +88,7 @@ pub struct Run {
 }
 
 /// The runs that turn `before` into `after` (same length): every float that differs, in runs
-/// that also carry the unchanged floats of gaps up to [`RUN_GAP`].
+/// that also carry the unchanged floats of gaps up to `RUN_GAP`.
 pub fn changes(before: &[f64], after: &[f64]) -> Vec<Run> {
     let mut runs: Vec<Run> = Vec::new();
     let differs = |i: usize| before[i].to_bits() != after[i].to_bits();

@@ -66,14 +66,13 @@ pub struct Refiner<'a, 'd> {
     pub names: Vec<String>,
     /// Where a robot's body may stand (planning for a robot), checked after every step.
     pub stay_in: Option<crate::robot::safety::StayIn>,
-    /// Noise rollouts of a refined plan ([`Refiner::fragile`]): how many times the whole plan
-    /// is simulated again from the initial state under fresh noise, each of which must reach
-    /// the goal (0: none).
+    /// Noise rollouts of a refined plan: how many times the whole plan is simulated again from
+    /// the initial state under fresh noise, each of which must reach the goal (0: none).
     pub rollouts: u64,
 }
 
-/// The RNG streams of the noise rollouts ([`Refiner::fragile`]) start here: far from every
-/// skeleton's stream, the sample deepening's and execution's.
+/// The RNG streams of the noise rollouts start here: far from every skeleton's stream, the
+/// sample deepening's and execution's.
 const ROLLOUT_STREAM: u64 = 1 << 48;
 
 /// The expected atoms after each step: `N_1 … N_T`, regressed from the goal.
