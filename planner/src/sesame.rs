@@ -227,6 +227,16 @@ pub const DEEPEN_TRIES: u64 = 10;
 /// stream `k`, its deepening from `DEEPEN_STREAM + k`: new proposals, not the first ones again).
 const DEEPEN_STREAM: u64 = 1 << 40;
 
+/// Whether a stream ended without offering more skeletons to refine — the skeleton limit, an
+/// exhausted search or the node budget — rather than on the deadline, the sample budget or a
+/// refinement: the cases that the deferred rounds and the sample deepening go on from.
+fn ran_out_of_skeletons(outcome: Outcome) -> bool {
+    matches!(
+        outcome,
+        Outcome::SkeletonLimit | Outcome::SearchExhausted | Outcome::NodeBudget
+    )
+}
+
 /// Plans for `task` with an abstraction, its operators and a sampler.
 ///
 /// Skeletons come from A* or GBFS with duplicate detection (unless switched off); when that
@@ -393,11 +403,7 @@ pub fn plan(
                 // each round with four times the share, until one refines, every one has run
                 // out of tries, or the deadline.
                 let mut round = 1;
-                'rounds: while matches!(
-                    outcome,
-                    Outcome::SkeletonLimit | Outcome::SearchExhausted | Outcome::NodeBudget
-                ) && !deferred.is_empty()
-                {
+                'rounds: while ran_out_of_skeletons(outcome) && !deferred.is_empty() {
                     let mut still = Vec::new();
                     for (k, skeleton) in std::mem::take(&mut deferred) {
                         let more = share(skeleton.len(), round);
@@ -437,13 +443,9 @@ pub fn plan(
                     // can be reached with the same step failing in each. Each exhausted
                     // skeleton is refined once more, in its order, with `DEEPEN_TRIES` times the
                     // tries per step and a share to match, from fresh random streams. A call
-                    // that refined or ended on a budget or the deadline ends as before.
-                    if settings.sample_deepening
-                        && matches!(
-                            outcome,
-                            Outcome::SkeletonLimit | Outcome::SearchExhausted | Outcome::NodeBudget
-                        )
-                    {
+                    // that refined, or ended on the sample budget or the deadline, ends as
+                    // before.
+                    if settings.sample_deepening && ran_out_of_skeletons(outcome) {
                         refiner.samples_per_step =
                             settings.samples_per_step.saturating_mul(DEEPEN_TRIES);
                         for (k, skeleton) in std::mem::take(&mut exhausted) {
