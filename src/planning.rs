@@ -504,12 +504,18 @@ pub fn eval_cmd(cmd: &EvalCmd) -> Result<(), Failure> {
     let approach = args.approach(&src, &domain)?;
     let bar = progress(n, json, &format!("{} {}", domain.name, dist.name()));
     let mut solved = 0u64;
+    // What the planner said of each task it did not solve (the refinement failures, the
+    // unreachable atom), so that a failure can be read without replaying it.
+    let mut details: std::collections::BTreeMap<usize, String> = Default::default();
     let e = evaluate(
         approach.as_ref(),
         &tasks,
         &settings,
         cmd.threads,
-        &mut |_, _, reached| {
+        &mut |i, r, reached| {
+            if let (false, Some(d)) = (reached, &r.detail) {
+                details.insert(i, d.clone());
+            }
             solved += reached as u64;
             bar.inc(1);
             bar.set_message(format!("{solved} solved"));
@@ -530,7 +536,13 @@ pub fn eval_cmd(cmd: &EvalCmd) -> Result<(), Failure> {
                 "domain": domain.name, "approach": approach.name(), "dist": dist.name(), "seed": seed,
                 "tasks": n, "solved": solved, "success_rate": rate,
                 "median_plan_seconds": med, "max_plan_seconds": max,
-                "failures": failures.iter().map(|(i, o)| serde_json::json!({"task": i, "outcome": o})).collect::<Vec<_>>(),
+                "failures": failures.iter().map(|(i, o)| {
+                    let mut f = serde_json::json!({"task": i, "outcome": o});
+                    if let Some(d) = details.get(i) {
+                        f["detail"] = d.as_str().into();
+                    }
+                    f
+                }).collect::<Vec<_>>(),
             })
         );
     } else {
@@ -562,8 +574,12 @@ pub fn eval_cmd(cmd: &EvalCmd) -> Result<(), Failure> {
             approach.push_str(&format!(" --budget {b}"));
         }
         for (i, o) in failures {
+            let detail = details
+                .get(i)
+                .map(|d| format!(" ({d})"))
+                .unwrap_or_default();
             println!(
-                "  task {i}: {o:?}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -n {n} -o t.json && ivntr plan {spec} --tasks t.json --task {i} --seed {seed}{approach})",
+                "  task {i}: {o:?}{detail}  (replay: ivntr tasks {spec} --dist {} --seed {seed} -n {n} -o t.json && ivntr plan {spec} --tasks t.json --task {i} --seed {seed}{approach})",
                 dist.name()
             );
         }

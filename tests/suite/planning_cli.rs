@@ -495,6 +495,45 @@ fn a_count_budget_bounds_planning_instead_of_the_clock() {
     }
 }
 
+/// `eval` says why each unsolved task failed, as `plan` does, in its JSON and its listing: a
+/// count budget makes the failure deterministic.
+#[test]
+fn eval_names_why_each_failed_task_failed() {
+    let args = [
+        "eval",
+        "climb-measure",
+        "--dist",
+        "test",
+        "-n",
+        "4",
+        "--seed",
+        "2",
+        "--budget",
+        "nodes:20000,samples:30",
+    ];
+    let mut with_json = args.to_vec();
+    with_json.push("--json");
+    let v = json(&ivntr(&with_json));
+    let failures = v["failures"].as_array().unwrap();
+    assert!(
+        !failures.is_empty() && v["solved"].as_u64() > Some(0),
+        "{v}"
+    );
+    let detail = failures[0]["detail"].as_str().unwrap_or_default();
+    assert!(
+        detail.starts_with("refinement failures: step ") && detail.contains("does not hold"),
+        "{v}"
+    );
+    let out = ivntr(&args);
+    let text = String::from_utf8_lossy(&out.stdout);
+    let task = failures[0]["task"].as_u64().unwrap();
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with(&format!("  task {task}: ")) && l.contains(detail)),
+        "{text}"
+    );
+}
+
 /// Tasks planned side by side (`--threads`) give, under a count budget, exactly what one
 /// thread gives: each task's randomness is its index's, and results are reported in task order.
 #[test]
