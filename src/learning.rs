@@ -30,6 +30,15 @@ pub struct LearnCmd {
     /// recorded as the climb's would be.
     #[arg(long, value_name = "NAMES", value_delimiter = ',')]
     pub keep: Option<Vec<String>>,
+    /// Pool candidates selection may not choose (comma-separated names): to rule out one
+    /// recognised as wrong for the domain and let the climb find what else does its work.
+    #[arg(
+        long,
+        value_name = "NAMES",
+        value_delimiter = ',',
+        conflicts_with = "keep"
+    )]
+    pub exclude: Vec<String>,
     #[command(flatten)]
     pub args: crate::invent::InventArgs,
 }
@@ -92,6 +101,7 @@ pub fn learn_cmd(cmd: &LearnCmd) -> Result<(), Failure> {
     let candidates = pool.predicates.len();
     let mut cfg = learn_config(&domain, args);
     cfg.keep = cmd.keep.clone();
+    cfg.exclude = cmd.exclude.clone();
     let (model, report) = learn_reported(&domain, &parsed, pool, &cfg)
         .map_err(|e| Failure::user(format!("learning failed: {e}")))?;
     let stages = report.stages;

@@ -354,6 +354,9 @@ pub struct SelectionEntry {
     /// not, as in every model learned without it).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub rehearsed: bool,
+    /// The pool candidates selection was not allowed to choose (`--exclude`; absent: none).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub excluded: Vec<String>,
 }
 
 /// An invention checkpoint's group file: one group's search result. Losses are stored as

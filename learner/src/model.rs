@@ -52,6 +52,8 @@ pub struct Model {
     pub ablations: Ablations,
     /// Whether selection rehearsed its set on the larger tasks ([`LearnConfig::rehearse`]).
     pub rehearsed: bool,
+    /// The pool candidates selection was not allowed to choose ([`LearnConfig::exclude`]).
+    pub excluded: Vec<String>,
 }
 
 /// Settings of model learning after invention.
@@ -69,6 +71,10 @@ pub struct LearnConfig {
     /// or `None`: selection's climb. A set chosen by hand is scored all the same, so that its
     /// J can be set beside the climb's (`ivntr learn --keep`).
     pub keep: Option<Vec<String>>,
+    /// Pool candidates selection may not choose (by name; `ivntr learn --exclude`): a user who
+    /// recognises a candidate as wrong for the domain (a flag that only tracks a phase of the
+    /// demonstrated routine) rules it out and lets the climb find what else does its work.
+    pub exclude: Vec<String>,
     /// Whether selection rehearses the climb's set on the larger tasks and climbs again where
     /// that charges it ([`crate::rehearsal`]; `--rehearse`); a kept set is rehearsed once and
     /// reported. Off by default until it has been measured on every bundled domain.
@@ -94,6 +100,7 @@ impl LearnConfig {
             seed,
             ablations: Ablations::default(),
             keep: None,
+            exclude: Vec::new(),
             rehearse: false,
         }
     }
@@ -228,18 +235,15 @@ pub fn learn_reported(
         Some(names) => Some(
             names
                 .iter()
-                .map(|name| {
-                    (given.len()..choices.len())
-                        .find(|&c| choices[c].name == *name)
-                        .ok_or_else(|| {
-                            Error::Msg(format!(
-                                "`{name}` is not a candidate of the pool (its candidates are named P0, P1, …)"
-                            ))
-                        })
-                })
+                .map(|name| pool_choice(&choices, given.len(), name))
                 .collect::<Result<_, _>>()?,
         ),
     };
+    let excluded: Vec<usize> = cfg
+        .exclude
+        .iter()
+        .map(|name| pool_choice(&choices, given.len(), name))
+        .collect::<Result<_, _>>()?;
     lap(&mut stages.atoms, &mut since);
     // Each controller's parameter regressor depends on the demonstrations alone, not on the
     // predicates, so it is trained first: it proposes the parameters with which the simulator
@@ -295,7 +299,9 @@ pub fn learn_reported(
         .map_err(|e| Error::Msg(format!("evaluating the given predicates: {e}")))?;
     lap(&mut stages.feasibility, &mut since);
     let mut start: Vec<usize> = (0..given.len()).collect();
-    let mut candidates: Vec<usize> = (given.len()..choices.len()).collect();
+    let mut candidates: Vec<usize> = (given.len()..choices.len())
+        .filter(|c| !excluded.contains(c))
+        .collect();
     if let Some(kept) = kept {
         for c in kept {
             if !start.contains(&c) {
@@ -488,6 +494,7 @@ pub fn learn_reported(
             selection: (best, climb),
             ablations: cfg.ablations.clone(),
             rehearsed: cfg.rehearse,
+            excluded: cfg.exclude.clone(),
         },
         LearnReport {
             stages,
@@ -600,4 +607,16 @@ impl Sampler for LearnedSampler<'_> {
             None => Ok(Vec::new()),
         }
     }
+}
+
+/// The index among `choices` of the pool candidate named `name` (the pool's follow the
+/// `given` spec predicates), or the error that names what the pool's candidates are called.
+fn pool_choice(choices: &[Choice], given: usize, name: &str) -> Result<usize, Error> {
+    (given..choices.len())
+        .find(|&c| choices[c].name == name)
+        .ok_or_else(|| {
+            Error::Msg(format!(
+                "`{name}` is not a candidate of the pool (its candidates are named P0, P1, …)"
+            ))
+        })
 }

@@ -218,6 +218,7 @@ pub fn encode(
             by_length: score.by_length,
             added: climb.iter().map(|s| s.added).collect(),
             rehearsed: model.rehearsed,
+            excluded: model.excluded.clone(),
         },
     };
     let mut text = serde_json::to_string_pretty(&manifest)
@@ -371,6 +372,7 @@ pub fn decode(
         ),
         ablations: m.ablations.clone(),
         rehearsed: sel.rehearsed,
+        excluded: sel.excluded.clone(),
     })
 }
 

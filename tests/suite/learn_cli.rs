@@ -252,6 +252,63 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
         ]),
         "`Nope` is not a candidate of the pool",
     );
+    // `--exclude`: the climb runs without the named candidates, and the model says so.
+    let chosen: Vec<String> = written["predicates"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|p| p["source"].get("pool").is_some())
+        .map(|p| p["name"].as_str().unwrap().to_string())
+        .collect();
+    let first = chosen
+        .first()
+        .expect("the climb chose an invented predicate");
+    let without = dir.join("without");
+    learn(
+        &demos,
+        &without,
+        &["--reuse-pool", a.to_str().unwrap(), "--exclude", first],
+    );
+    let m: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(without.join("model.json")).unwrap()).unwrap();
+    assert!(
+        m["predicates"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|p| p["name"] != first.as_str()),
+        "{m}"
+    );
+    assert_eq!(m["selection"]["excluded"], serde_json::json!([first]));
+    assert!(written["selection"].get("excluded").is_none());
+    refused(
+        &ivntr(&[
+            "learn",
+            "satellites",
+            "--demos",
+            demos.to_str().unwrap(),
+            "-o",
+            dir.join("excluded-unknown").to_str().unwrap(),
+            "--reuse-pool",
+            a.to_str().unwrap(),
+            "--exclude",
+            "Nope",
+        ]),
+        "`Nope` is not a candidate of the pool",
+    );
+    let both = ivntr(&[
+        "learn",
+        "satellites",
+        "--demos",
+        "d.json",
+        "-o",
+        "x",
+        "--keep",
+        "P1",
+        "--exclude",
+        "P2",
+    ]);
+    assert_eq!(both.status.code(), Some(2), "--keep and --exclude together");
     // The input encodings are invention's: each base records them.
     let inputs = dir.join("ablated-inputs");
     learn(&demos, &inputs, &["--ablate", "abs-differences,clamp"]);
