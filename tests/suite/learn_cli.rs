@@ -237,21 +237,6 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
         .collect();
     assert_eq!(invented, [last.as_str()]);
     assert!(m["selection"]["by_steps"].as_f64().is_some(), "{m}");
-    refused(
-        &ivntr(&[
-            "learn",
-            "satellites",
-            "--demos",
-            demos.to_str().unwrap(),
-            "-o",
-            dir.join("kept-unknown").to_str().unwrap(),
-            "--reuse-pool",
-            a.to_str().unwrap(),
-            "--keep",
-            "Nope",
-        ]),
-        "`Nope` is not a candidate of the pool",
-    );
     // `--exclude`: the climb runs without the named candidates, and the model says so.
     let chosen: Vec<String> = written["predicates"]
         .as_array()
@@ -281,21 +266,24 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     );
     assert_eq!(m["selection"]["excluded"], serde_json::json!([first]));
     assert!(written["selection"].get("excluded").is_none());
-    refused(
-        &ivntr(&[
-            "learn",
-            "satellites",
-            "--demos",
-            demos.to_str().unwrap(),
-            "-o",
-            dir.join("excluded-unknown").to_str().unwrap(),
-            "--reuse-pool",
-            a.to_str().unwrap(),
-            "--exclude",
-            "Nope",
-        ]),
-        "`Nope` is not a candidate of the pool",
-    );
+    // A name the pool does not have is refused by both.
+    for flag in ["--keep", "--exclude"] {
+        refused(
+            &ivntr(&[
+                "learn",
+                "satellites",
+                "--demos",
+                demos.to_str().unwrap(),
+                "-o",
+                dir.join("named-unknown").to_str().unwrap(),
+                "--reuse-pool",
+                a.to_str().unwrap(),
+                flag,
+                "Nope",
+            ]),
+            "`Nope` is not a candidate of the pool",
+        );
+    }
     let both = ivntr(&[
         "learn",
         "satellites",
