@@ -118,7 +118,7 @@ pub fn learn_cmd(cmd: &LearnCmd) -> Result<(), Failure> {
         .map(|p| p.1.as_str())
         .collect();
     eprintln!(
-        "{}: {} of {candidates} candidates selected ({}), {} operators; invention {invent_s:.1} s, atoms {:.1} s, feasibility {:.1} s, selection {:.1} s, operators {:.1} s, samplers {:.1} s, total {:.1} s → {}",
+        "{}: {} of {candidates} candidates selected ({}), {} operators; invention {invent_s:.1} s, atoms {:.1} s, feasibility {:.1} s, selection {:.1} s, operators {:.1} s, samplers {:.1} s, repair {:.1} s, total {:.1} s → {}",
         domain.name,
         invented.len(),
         invented.join(", "),
@@ -128,10 +128,15 @@ pub fn learn_cmd(cmd: &LearnCmd) -> Result<(), Failure> {
         stages.selection,
         stages.operators,
         stages.samplers,
+        stages.repair,
         start.elapsed().as_secs_f64(),
         output.display()
     );
-    for line in report.rehearsal_lines() {
+    for line in report
+        .rehearsal_lines()
+        .into_iter()
+        .chain(report.repair_lines())
+    {
         eprintln!("{line}");
     }
     for a in &report.advice {
@@ -167,6 +172,7 @@ fn learn_json(
                 "selection": stages.selection,
                 "operators": stages.operators,
                 "samplers": stages.samplers,
+                "repair": stages.repair,
                 "total": start.elapsed().as_secs_f64(),
             }),
         );

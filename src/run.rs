@@ -260,6 +260,9 @@ struct StageSeconds {
     selection: f64,
     operators: f64,
     samplers: f64,
+    /// The check on the larger tasks and its repair rounds (absent in runs from before it).
+    #[serde(default)]
+    repair: f64,
     /// Demonstrations through samplers.
     learning: f64,
     eval_train: f64,
@@ -295,6 +298,10 @@ pub(crate) struct SeedRow {
     /// What selection's rehearsals did (`--rehearse`; absent without).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     rehearsals: Vec<String>,
+    /// What the check of the model on the larger tasks and its repair rounds did (absent in
+    /// runs from before the check).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    repairs: Vec<String>,
     seconds: StageSeconds,
 }
 
@@ -452,6 +459,7 @@ fn run_seed(
         baselines,
         advice: outcome.advice.clone(),
         rehearsals: outcome.rehearsals.clone(),
+        repairs: outcome.repairs.clone(),
         seconds: StageSeconds {
             demos: s.demos,
             invention: s.invention,
@@ -460,6 +468,7 @@ fn run_seed(
             selection: s.selection,
             operators: s.operators,
             samplers: s.samplers,
+            repair: s.repair,
             learning: s.learning,
             eval_train: s.eval_train,
             eval_test: s.eval_test,
@@ -841,7 +850,7 @@ pub(crate) fn run_with(cmd: &RunCmd, print: bool) -> Result<(), Failure> {
                     );
                 }
                 if !args.json {
-                    for line in &row.rehearsals {
+                    for line in row.rehearsals.iter().chain(&row.repairs) {
                         eprintln!("  {line}");
                     }
                     for a in &row.advice {
@@ -1140,6 +1149,7 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
             (|r: &SeedRow| &r.advice) as fn(&SeedRow) -> &Vec<String>,
         ),
         ("Rehearsals", |r: &SeedRow| &r.rehearsals),
+        ("Check on the larger tasks", |r: &SeedRow| &r.repairs),
     ] {
         let lines: Vec<String> = rows
             .iter()
@@ -1168,12 +1178,12 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
             );
         }
     }
-    s.push_str("\n## Stages (seconds)\n\n| seed | demos | invention | atoms | feasibility | selection | operators | samplers | eval train | eval test | agreement |\n|---|---|---|---|---|---|---|---|---|---|---|\n");
+    s.push_str("\n## Stages (seconds)\n\n| seed | demos | invention | atoms | feasibility | selection | operators | samplers | repair | eval train | eval test | agreement |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for r in &rows {
         let t = &r.seconds;
         let _ = writeln!(
             s,
-            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
+            "| {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} |",
             r.seed,
             t.demos,
             t.invention,
@@ -1182,6 +1192,7 @@ fn report_md(name: &str, file: &RunFile, failed: &[(u64, String)]) -> String {
             t.selection,
             t.operators,
             t.samplers,
+            t.repair,
             t.eval_train,
             t.eval_test,
             t.agreement

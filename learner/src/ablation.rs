@@ -72,11 +72,14 @@ pub enum Ablation {
     /// a refined plan is kept whatever other draws of the simulator's noise would do to it, as
     /// in the reference (at evaluation; the oracle's demonstrations are planned without them).
     NoiseRollouts,
+    /// Selection without the check on the larger tasks ([`crate::repair`]): the climb's set
+    /// is kept whatever its model does when planning them, as in the reference.
+    Repair,
 }
 
 impl Ablation {
     /// Every ablation, in the order `--ablate` lists them.
-    pub const ALL: [Ablation; 17] = [
+    pub const ALL: [Ablation; 18] = [
         Ablation::Duplicates,
         Ablation::NotEqual,
         Ablation::AbsDifferences,
@@ -94,6 +97,7 @@ impl Ablation {
         Ablation::RelaxRate,
         Ablation::SampleDeepening,
         Ablation::NoiseRollouts,
+        Ablation::Repair,
     ];
 
     /// As `--ablate` and the files spell it.
@@ -116,6 +120,7 @@ impl Ablation {
             Ablation::RelaxRate => "relax-rate",
             Ablation::SampleDeepening => "sample-deepening",
             Ablation::NoiseRollouts => "noise-rollouts",
+            Ablation::Repair => "repair",
         }
     }
 

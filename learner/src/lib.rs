@@ -45,6 +45,7 @@ pub mod poses;
 pub mod random;
 pub mod rehearsal;
 pub mod relaxation;
+pub mod repair;
 pub mod samplers;
 pub mod search;
 pub mod selection;

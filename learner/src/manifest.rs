@@ -357,6 +357,11 @@ pub struct SelectionEntry {
     /// The pool candidates selection was not allowed to choose (`--exclude`; absent: none).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub excluded: Vec<String>,
+    /// The candidates whose classifiers broke the learned operators' frame on the larger
+    /// tasks, in order; the kept set was climbed without every candidate on their bases
+    /// (absent: the climb's own set was kept).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub repaired: Vec<String>,
 }
 
 /// An invention checkpoint's group file: one group's search result. Losses are stored as

@@ -54,6 +54,10 @@ pub struct Model {
     pub rehearsed: bool,
     /// The pool candidates selection was not allowed to choose ([`LearnConfig::exclude`]).
     pub excluded: Vec<String>,
+    /// The candidates whose classifiers broke the learned operators' frame on the larger tasks
+    /// and whose bases the kept set was climbed without ([`crate::repair`]; empty: the climb's
+    /// own set was kept).
+    pub repaired: Vec<String>,
 }
 
 /// Settings of model learning after invention.
@@ -127,6 +131,9 @@ pub struct Stages {
     pub operators: f64,
     /// Sampler training (regressors and acceptors).
     pub samplers: f64,
+    /// Planning the larger tasks with the learned model and climbing again where a predicate
+    /// broke its operators' frame ([`crate::repair`]), models and all.
+    pub repair: f64,
     /// Asking the simulator where each controller cannot run ([`crate::feasibility`]).
     pub feasibility: f64,
 }
@@ -140,6 +147,8 @@ pub struct LearnReport {
     pub advice: Vec<Advice>,
     /// The rehearsals after the climb ([`crate::rehearsal`]), in order.
     pub rehearsals: Vec<Rehearsal>,
+    /// The repair rounds after the model was assembled ([`crate::repair`]), in order.
+    pub repairs: Vec<crate::repair::Round>,
 }
 
 impl LearnReport {
@@ -147,6 +156,14 @@ impl LearnReport {
     /// reports.
     pub fn rehearsal_lines(&self) -> Vec<String> {
         self.rehearsals.iter().map(Rehearsal::line).collect()
+    }
+
+    /// What the larger-task check and each repair round did, a line each.
+    pub fn repair_lines(&self) -> Vec<String> {
+        self.repairs
+            .iter()
+            .map(crate::repair::Round::line)
+            .collect()
     }
 }
 
@@ -248,7 +265,6 @@ pub fn learn_reported(
     // Each controller's parameter regressor depends on the demonstrations alone, not on the
     // predicates, so it is trained first: it proposes the parameters with which the simulator
     // is asked where each controller cannot run (`feasibility`), which selection then uses.
-    let sampler_seed = |c: usize| cfg.seed ^ (c as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
     let mut regressors: Vec<Option<GaussianSampler>> = Vec::new();
     for c in 0..domain.controllers.len() {
         let steps: Vec<SamplerStep> = demos
@@ -266,7 +282,7 @@ pub fn learn_reported(
             c,
             &steps,
             &cfg.sampler,
-            sampler_seed(c),
+            sampler_seed(cfg.seed, c),
             !cfg.ablations.has(Ablation::Circular),
         )?;
         if let Some(r) = &mut regressor {
@@ -390,118 +406,213 @@ pub fn learn_reported(
         }
     }
     lap(&mut stages.selection, &mut since);
-    let (mut operators, atoms) = operators_for(
+    let assembly = Assembly {
         domain,
         demos,
-        &choices,
-        &table,
-        &chosen,
-        cfg.select.operators,
-    );
-    let relaxed = if cfg.ablations.has(Ablation::Relax) {
-        Vec::new()
-    } else {
-        relax_preconditions(
-            &mut operators,
-            choices.len(),
-            &chosen,
-            &feasibility,
-            !cfg.ablations.has(Ablation::RelaxRate),
-        )
+        choices: &choices,
+        table: &table,
+        given: &given,
+        feasibility: &feasibility,
+        regressors: &regressors,
+        cfg,
+        pool: &pool,
     };
-    let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
-    let mut advice = crate::advice::advise(domain, demos, &names, &operators, &atoms);
-    for r in relaxed {
-        let Some(op) = operators.iter().find(|o| o.name == r.operator) else {
-            continue;
+    let (mut model, mut advice) = assembly.assemble(&chosen, best, climb, &mut stages)?;
+    since = std::time::Instant::now();
+    let mut repairs = Vec::new();
+    if cfg.keep.is_none() && !cfg.ablations.has(Ablation::Repair) {
+        let tasks = crate::larger::larger_tasks(domain, crate::larger::LARGER_TASKS, cfg.seed);
+        let mut climb_from = |start: &[usize], banned: &[usize]| {
+            let left: Vec<usize> = candidates
+                .iter()
+                .copied()
+                .filter(|c| !banned.contains(c))
+                .collect();
+            select(
+                domain,
+                demos,
+                &choices,
+                &table,
+                start,
+                &left,
+                &goal_of,
+                &feasibility,
+                &cfg.select,
+            )
         };
-        let dropped = r
-            .dropped
-            .iter()
-            .map(|a| {
-                let args: Vec<String> = a
-                    .args
-                    .iter()
-                    .map(|&v| format!("?{}", op.vars[v].0))
-                    .collect();
-                format!("{}({})", names[a.pred], args.join(", "))
-            })
-            .collect();
-        advice.push(Advice::RelaxedPreconditions {
-            operator: r.operator,
-            dropped,
-            support: r.support,
-        });
-    }
-    lap(&mut stages.operators, &mut since);
-    let mut samplers = Vec::new();
-    for op in &operators {
-        let steps: Vec<AcceptanceStep> = demos
-            .iter()
-            .zip(&atoms)
-            .flat_map(|(d, per)| {
-                d.actions
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, a)| a.controller == op.controller)
-                    .map(move |(i, a)| AcceptanceStep {
-                        state: &d.states[i],
-                        objects: &a.objects,
-                        params: &a.params,
-                        before: &per[i],
-                        after: &per[i + 1],
-                    })
-            })
-            .collect();
-        let Some(gaussian) = regressors[op.controller].take() else {
-            samplers.push(None);
-            continue;
+        let mut assemble = |chosen: &[usize], best: Score, climb: Vec<Step>| {
+            assembly.assemble(chosen, best, climb, &mut Stages::default())
         };
-        let seed = sampler_seed(op.controller);
-        let examples = Examples::build(op, &gaussian.bounds, &gaussian.layout, &steps, seed);
-        let acceptor = if cfg.ablations.has(Ablation::Acceptor) {
-            None
-        } else {
-            acceptance::train(&examples, &cfg.sampler, seed.wrapping_add(1))?.map(|mut a| {
-                a.normaliser.clamp = cfg.ablations.input().clamp;
-                a
-            })
-        };
-        samplers.push(Some(OperatorSampler { gaussian, acceptor }));
+        let repaired = crate::repair::repair(
+            domain,
+            &tasks,
+            crate::repair::Candidate {
+                chosen,
+                model,
+                advice,
+            },
+            given.len(),
+            &mut climb_from,
+            &mut assemble,
+            cfg.select.threads,
+            cfg.seed,
+        )?;
+        (model, advice, repairs) = (repaired.kept.model, repaired.kept.advice, repaired.rounds);
+        model.repaired = repaired.banned;
     }
-    let predicates = chosen
-        .iter()
-        .map(|&c| {
-            let source = if c < given.len() {
-                Source::Spec(given[c])
-            } else {
-                Source::Invented(c - given.len())
-            };
-            (source, choices[c].name.clone(), choices[c].types.clone())
-        })
-        .collect();
-    {
-        let mut acceptors = 0.0;
-        lap(&mut acceptors, &mut since);
-        stages.samplers += acceptors;
-    }
+    lap(&mut stages.repair, &mut since);
     Ok((
-        Model {
-            predicates,
-            operators,
-            samplers,
-            pool,
-            selection: (best, climb),
-            ablations: cfg.ablations.clone(),
-            rehearsed: cfg.rehearse,
-            excluded: cfg.exclude.clone(),
-        },
+        model,
         LearnReport {
             stages,
             advice,
             rehearsals,
+            repairs,
         },
     ))
+}
+
+/// What turns a chosen set into a model: the learned operators over it (with their
+/// preconditions relaxed where the feasibility sample shows them unneeded) and a sampler per
+/// operator.
+struct Assembly<'a> {
+    domain: &'a Domain,
+    demos: &'a [Demo],
+    choices: &'a [Choice],
+    table: &'a AtomTable,
+    given: &'a [usize],
+    feasibility: &'a crate::feasibility::Feasibility,
+    /// Each controller's parameter regressor (trained once, cloned into each model).
+    regressors: &'a [Option<GaussianSampler>],
+    cfg: &'a LearnConfig,
+    pool: &'a Pool,
+}
+
+impl Assembly<'_> {
+    /// The model of the set `chosen` (choices' indices, its predicates in this order), with
+    /// the selection's objective and climb recorded and the advice on it; the time of its
+    /// operators and samplers is added to `stages`.
+    fn assemble(
+        &self,
+        chosen: &[usize],
+        best: Score,
+        climb: Vec<Step>,
+        stages: &mut Stages,
+    ) -> Result<(Model, Vec<Advice>), Error> {
+        let (domain, demos, choices, cfg) = (self.domain, self.demos, self.choices, self.cfg);
+        let since = std::time::Instant::now();
+        let (mut operators, atoms) = operators_for(
+            domain,
+            demos,
+            choices,
+            self.table,
+            chosen,
+            cfg.select.operators,
+        );
+        let relaxed = if cfg.ablations.has(Ablation::Relax) {
+            Vec::new()
+        } else {
+            relax_preconditions(
+                &mut operators,
+                choices.len(),
+                chosen,
+                self.feasibility,
+                !cfg.ablations.has(Ablation::RelaxRate),
+            )
+        };
+        let names: Vec<String> = chosen.iter().map(|&c| choices[c].name.clone()).collect();
+        let mut advice = crate::advice::advise(domain, demos, &names, &operators, &atoms);
+        for r in relaxed {
+            let Some(op) = operators.iter().find(|o| o.name == r.operator) else {
+                continue;
+            };
+            let dropped = r
+                .dropped
+                .iter()
+                .map(|a| {
+                    let args: Vec<String> = a
+                        .args
+                        .iter()
+                        .map(|&v| format!("?{}", op.vars[v].0))
+                        .collect();
+                    format!("{}({})", names[a.pred], args.join(", "))
+                })
+                .collect();
+            advice.push(Advice::RelaxedPreconditions {
+                operator: r.operator,
+                dropped,
+                support: r.support,
+            });
+        }
+        stages.operators += since.elapsed().as_secs_f64();
+        let since = std::time::Instant::now();
+        let mut samplers = Vec::new();
+        for op in &operators {
+            let steps: Vec<AcceptanceStep> = demos
+                .iter()
+                .zip(&atoms)
+                .flat_map(|(d, per)| {
+                    d.actions
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, a)| a.controller == op.controller)
+                        .map(move |(i, a)| AcceptanceStep {
+                            state: &d.states[i],
+                            objects: &a.objects,
+                            params: &a.params,
+                            before: &per[i],
+                            after: &per[i + 1],
+                        })
+                })
+                .collect();
+            let Some(gaussian) = self.regressors[op.controller].clone() else {
+                samplers.push(None);
+                continue;
+            };
+            let seed = sampler_seed(cfg.seed, op.controller);
+            let examples = Examples::build(op, &gaussian.bounds, &gaussian.layout, &steps, seed);
+            let acceptor = if cfg.ablations.has(Ablation::Acceptor) {
+                None
+            } else {
+                acceptance::train(&examples, &cfg.sampler, seed.wrapping_add(1))?.map(|mut a| {
+                    a.normaliser.clamp = cfg.ablations.input().clamp;
+                    a
+                })
+            };
+            samplers.push(Some(OperatorSampler { gaussian, acceptor }));
+        }
+        let predicates = chosen
+            .iter()
+            .map(|&c| {
+                let source = if c < self.given.len() {
+                    Source::Spec(self.given[c])
+                } else {
+                    Source::Invented(c - self.given.len())
+                };
+                (source, choices[c].name.clone(), choices[c].types.clone())
+            })
+            .collect();
+        stages.samplers += since.elapsed().as_secs_f64();
+        Ok((
+            Model {
+                predicates,
+                operators,
+                samplers,
+                pool: self.pool.clone(),
+                selection: (best, climb),
+                ablations: cfg.ablations.clone(),
+                rehearsed: cfg.rehearse,
+                excluded: cfg.exclude.clone(),
+                repaired: Vec::new(),
+            },
+            advice,
+        ))
+    }
+}
+
+/// The seed of controller `c`'s regressor and acceptor under the learning seed `seed`.
+fn sampler_seed(seed: u64, c: usize) -> u64 {
+    seed ^ (c as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
 }
 
 impl Model {

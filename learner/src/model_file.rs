@@ -219,6 +219,7 @@ pub fn encode(
             added: climb.iter().map(|s| s.added).collect(),
             rehearsed: model.rehearsed,
             excluded: model.excluded.clone(),
+            repaired: model.repaired.clone(),
         },
     };
     let mut text = serde_json::to_string_pretty(&manifest)
@@ -373,6 +374,7 @@ pub fn decode(
         ablations: m.ablations.clone(),
         rehearsed: sel.rehearsed,
         excluded: sel.excluded.clone(),
+        repaired: sel.repaired.clone(),
     })
 }
 

@@ -156,6 +156,8 @@ pub struct StageSeconds {
     pub operators: f64,
     /// Samplers.
     pub samplers: f64,
+    /// The check on the larger tasks and its repair rounds ([`crate::repair`]).
+    pub repair: f64,
     /// Demonstrations through samplers.
     pub learning: f64,
     /// The learned model on the train tasks.
@@ -208,6 +210,9 @@ pub struct SeedOutcome {
     /// What selection's rehearsals did ([`crate::model::LearnReport::rehearsal_lines`]);
     /// empty without `--rehearse`.
     pub rehearsals: Vec<String>,
+    /// What the check of the model on the larger tasks and its repair rounds did
+    /// ([`crate::model::LearnReport::repair_lines`]).
+    pub repairs: Vec<String>,
     /// Wall time per stage.
     pub seconds: StageSeconds,
 }
@@ -289,11 +294,13 @@ pub fn run_seed(
     let stages = report.stages;
     let mut advice: Vec<String> = report.advice.iter().map(|a| a.to_string()).collect();
     let rehearsals = report.rehearsal_lines();
+    let repairs = report.repair_lines();
     sec.atoms = stages.atoms;
     sec.feasibility = stages.feasibility;
     sec.selection = stages.selection;
     sec.operators = stages.operators;
     sec.samplers = stages.samplers;
+    sec.repair = stages.repair;
     sec.learning = start.elapsed().as_secs_f64();
     (io.learned)(&ivntr).map_err(SeedError::Keep)?;
 
@@ -365,6 +372,7 @@ pub fn run_seed(
         baselines,
         advice,
         rehearsals,
+        repairs,
         seconds: sec,
     })
 }

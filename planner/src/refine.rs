@@ -64,6 +64,12 @@ pub struct Refiner<'a, 'd> {
     pub failures: std::collections::BTreeMap<(String, String), u64>,
     /// Object names, to name steps in `failures`.
     pub names: Vec<String>,
+    /// Expected atoms that a step made false although its operator does not delete them (they
+    /// held before it, and it does not add them either): predicate → count. An abstraction
+    /// whose classifier changes where its operators say nothing changes breaks its own frame,
+    /// and no sampler can mend that; a learner reads these to tell such a predicate from a
+    /// sampler that misses its region (an expected add effect that does not hold).
+    pub broken: std::collections::BTreeMap<usize, u64>,
     /// Where a robot's body may stand (planning for a robot), checked after every step.
     pub stay_in: Option<crate::robot::safety::StayIn>,
     /// Noise rollouts of a refined plan: how many times the whole plan is simulated again from
@@ -208,6 +214,12 @@ impl Refiner<'_, '_> {
                         {
                             "the body would stand outside the robot's map".into()
                         } else if let Some(f) = self.first_false(task, &expected[cur], &r.state)? {
+                            // An expected atom the step does not add held before it: the
+                            // atoms expected after step t are those after t + 1 less t + 1's
+                            // adds, plus its preconditions, and step t's were checked.
+                            if !g.add.contains(&f) {
+                                *self.broken.entry(task.facts[f].pred).or_insert(0) += 1;
+                            }
                             // Naming the atom tells a wrong effect (or a weak classifier)
                             // from a sampler that misses its region.
                             format!("expected {} does not hold", self.atom_name(task, f)).into()

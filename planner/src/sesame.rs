@@ -165,6 +165,9 @@ pub struct PlanResult {
     /// The last skeleton refinement tried, solved or not (empty when none was found): what a
     /// failed task's `detail` counts refinement failures of, last.
     pub tried: Vec<String>,
+    /// Expected atoms that a sampled step made false though its operator leaves them alone,
+    /// counted per predicate of the abstraction ([`crate::refine::Refiner::broken`]).
+    pub broken: std::collections::BTreeMap<usize, u64>,
     /// Counters.
     pub stats: Stats,
 }
@@ -179,6 +182,7 @@ impl PlanResult {
             states: Vec::new(),
             skeleton: Vec::new(),
             tried: Vec::new(),
+            broken: Default::default(),
             stats: Stats::default(),
         }
     }
@@ -282,6 +286,7 @@ pub fn plan(
         max_samples: settings.max_samples,
         failures: Default::default(),
         names: task.init.objects.names.clone(),
+        broken: Default::default(),
         stay_in: settings.stay_in.clone(),
         rollouts: settings.noise_rollouts,
     };
@@ -514,6 +519,7 @@ pub fn plan(
             }
         }
     }
+    result.broken = std::mem::take(&mut refiner.broken);
     if result.outcome != Outcome::Solved && !refiner.failures.is_empty() {
         let mut worst: Vec<_> = refiner.failures.iter().collect();
         worst.sort_by(|a, b| b.1.cmp(a.1).then(a.0.cmp(b.0)));

@@ -7,6 +7,7 @@ mod deepening;
 mod dynamics;
 mod executor;
 mod fallback;
+mod frame;
 mod heuristics;
 mod lmcut;
 mod refinement;
