@@ -443,22 +443,24 @@ pub fn learn_reported(
         let mut assemble = |chosen: &[usize], best: Score, climb: Vec<Step>| {
             assembly.assemble(chosen, best, climb, &mut Stages::default())
         };
-        let repaired = crate::repair::repair(
-            domain,
-            &tasks,
-            crate::repair::Candidate {
-                chosen,
-                model,
-                advice,
-            },
-            given.len(),
-            &mut climb_from,
-            &mut assemble,
-            cfg.select.threads,
-            cfg.seed,
-        )?;
-        (model, advice, repairs) = (repaired.kept.model, repaired.kept.advice, repaired.rounds);
-        model.repaired = repaired.banned;
+        if !tasks.is_empty() {
+            let mut check =
+                |m: Model| crate::repair::check(domain, m, &tasks, cfg.select.threads, cfg.seed);
+            let repaired = crate::repair::repair(
+                tasks.len(),
+                crate::repair::Candidate {
+                    chosen,
+                    model,
+                    advice,
+                },
+                given.len(),
+                &mut check,
+                &mut climb_from,
+                &mut assemble,
+            )?;
+            (model, advice, repairs) = (repaired.kept.model, repaired.kept.advice, repaired.rounds);
+            model.repaired = repaired.banned;
+        }
     }
     lap(&mut stages.repair, &mut since);
     Ok((

@@ -65,6 +65,9 @@ pub type Climb<'a> = dyn FnMut(&[usize], &[usize]) -> (Vec<usize>, Score, Vec<St
 pub type Assemble<'a> =
     dyn FnMut(&[usize], Score, Vec<Step>) -> Result<(Model, Vec<Advice>), Error> + 'a;
 
+/// Plans the larger tasks with a model: what it showed, and the model back.
+pub type Checker<'a> = dyn FnMut(Model) -> Result<(Check, Model), Error> + 'a;
+
 /// A set and its model.
 pub struct Candidate {
     /// The set: choices' indices, in the model's predicate order.
@@ -168,29 +171,20 @@ fn blamed(model: &Model, check: &Check) -> Option<usize> {
     best.map(|(p, _)| p)
 }
 
-/// Checks `first` on `tasks` and repairs it (see the module docs). The choices are the `given`
-/// spec predicates, then the pool's candidates in order; `climb` climbs from a start set
-/// without the banned choices, `assemble` builds the model of a set.
-#[allow(clippy::too_many_arguments)]
+/// Checks `first` with `check` (the larger tasks, `tasks` of them) and repairs it (see the
+/// module docs). The choices are the `given` spec predicates, then the pool's candidates in
+/// order; `climb` climbs from a start set without the banned choices, `assemble` builds the
+/// model of a set.
 pub fn repair(
-    domain: &Domain,
-    tasks: &[Task],
+    tasks: usize,
     first: Candidate,
     given: usize,
+    check: &mut Checker<'_>,
     climb: &mut Climb<'_>,
     assemble: &mut Assemble<'_>,
-    threads: usize,
-    seed: u64,
 ) -> Result<Repaired, Error> {
     let mut rounds = Vec::new();
-    if tasks.is_empty() {
-        return Ok(Repaired {
-            kept: first,
-            banned: Vec::new(),
-            rounds,
-        });
-    }
-    let (mut latest, model) = check(domain, first.model, tasks, threads, seed)?;
+    let (mut latest, model) = check(first.model)?;
     let mut kept = Candidate { model, ..first };
     let mut kept_solved = latest.solved;
     let mut kept_banned = Vec::new();
@@ -201,7 +195,7 @@ pub fn repair(
     let mut blamed_names: Vec<String> = Vec::new();
     for round in 0..=ROUNDS {
         let model = current.as_ref().unwrap_or(&kept.model);
-        let blame = (latest.solved < tasks.len() && round < ROUNDS)
+        let blame = (latest.solved < tasks && round < ROUNDS)
             .then(|| blamed(model, &latest))
             .flatten()
             .and_then(|p| match model.predicates[p].0 {
@@ -210,7 +204,7 @@ pub fn repair(
             });
         let Some((p, base)) = blame else {
             rounds.push(Round {
-                tasks: tasks.len(),
+                tasks,
                 solved: latest.solved,
                 blamed: None,
             });
@@ -222,7 +216,7 @@ pub fn repair(
             .map(|i| given + i)
             .collect();
         rounds.push(Round {
-            tasks: tasks.len(),
+            tasks,
             solved: latest.solved,
             blamed: Some((name.clone(), on_base.len())),
         });
@@ -244,7 +238,7 @@ pub fn repair(
             .collect();
         record.extend(steps);
         let (model, advice) = assemble(&next, score, record)?;
-        let (result, model) = check(domain, model, tasks, threads, seed)?;
+        let (result, model) = check(model)?;
         latest = result;
         chosen = next.clone();
         if latest.solved > kept_solved {

@@ -20,6 +20,7 @@ mod policy;
 mod reference_bugs;
 mod rehearsal;
 mod relaxation;
+mod repair;
 mod samplers;
 mod search;
 mod selection;
