@@ -863,6 +863,57 @@ fn same_seed_same_model_bytes_busy_or_idle_at_any_thread_count() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// Blocks has larger tasks (six blocks, where training has four or five), so learning plans
+/// them with the learned model ([`ivntr_learner::repair`]) and may climb again: that check
+/// plans under a count budget, and the model's bytes and the check's report are the same at
+/// one thread and at two.
+#[test]
+fn the_check_on_the_larger_tasks_gives_the_same_model_at_any_thread_count() {
+    let dir = std::env::temp_dir().join(format!("ivntr-check-threads-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let demos = dir.join("demos.json");
+    ok(ivntr(&[
+        "demos",
+        "blocks",
+        "-n",
+        "30",
+        "--quiet",
+        "-o",
+        demos.to_str().unwrap(),
+    ]));
+    let learn_blocks = |out: &Path, threads: &str| {
+        let o = ok(ivntr(&[
+            "learn",
+            "blocks",
+            "--demos",
+            demos.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--unary-budget",
+            "6",
+            "--binary-budget",
+            "2",
+            "--binary-steps",
+            "150",
+            "--threads",
+            threads,
+            "--quiet",
+        ]));
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        let checks: Vec<String> = err
+            .lines()
+            .filter(|l| l.starts_with("check on the larger tasks"))
+            .map(str::to_owned)
+            .collect();
+        assert!(!checks.is_empty(), "no check reported: {err}");
+        checks
+    };
+    let (one, two) = (dir.join("one"), dir.join("two"));
+    assert_eq!(learn_blocks(&one, "1"), learn_blocks(&two, "2"));
+    same_model(&one, &two, "a 1-thread and a 2-thread run");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// `ivntr table --domains`: one `ivntr run` per domain and seed under `-o DIR`, kept and not
 /// recomputed when asked again; `--jobs` lists the unfinished cells' commands and `--collect`
 /// assembles the same table from the cells.
