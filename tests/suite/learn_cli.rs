@@ -18,9 +18,14 @@ fn ok(out: Output) -> Output {
 
 /// A small Satellites model from `demos` into `out`, with `extra` arguments; its stdout.
 fn learn(demos: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
+    learn_spec("satellites", demos, out, extra).stdout
+}
+
+/// `ivntr learn SPEC` from `demos` into `out` on the tests' small invention budgets.
+fn learn_spec(spec: &str, demos: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec![
         "learn",
-        "satellites",
+        spec,
         "--demos",
         demos.to_str().unwrap(),
         "-o",
@@ -34,7 +39,7 @@ fn learn(demos: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
         "--quiet",
     ];
     args.extend_from_slice(extra);
-    ok(ivntr(&args)).stdout
+    ok(ivntr(&args))
 }
 
 fn eval_with(spec: &str, model: &Path) -> Output {
@@ -882,23 +887,7 @@ fn the_check_on_the_larger_tasks_gives_the_same_model_at_any_thread_count() {
         demos.to_str().unwrap(),
     ]));
     let learn_blocks = |out: &Path, threads: &str| {
-        let o = ok(ivntr(&[
-            "learn",
-            "blocks",
-            "--demos",
-            demos.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-            "--unary-budget",
-            "6",
-            "--binary-budget",
-            "2",
-            "--binary-steps",
-            "150",
-            "--threads",
-            threads,
-            "--quiet",
-        ]));
+        let o = learn_spec("blocks", &demos, out, &["--threads", threads]);
         let err = String::from_utf8_lossy(&o.stderr).into_owned();
         let checks: Vec<String> = err
             .lines()
