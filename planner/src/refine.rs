@@ -215,8 +215,9 @@ impl Refiner<'_, '_> {
                             "the body would stand outside the robot's map".into()
                         } else if let Some(f) = self.first_false(task, &expected[cur], &r.state)? {
                             // An expected atom the step does not add held before it: the
-                            // atoms expected after step t are those after t + 1 less t + 1's
-                            // adds, plus its preconditions, and step t's were checked.
+                            // atoms expected before a step are those expected after it less
+                            // its adds, plus its preconditions, and they were checked when the
+                            // step before ran (or hold in the initial state).
                             if !g.add.contains(&f) {
                                 *self.broken.entry(task.facts[f].pred).or_insert(0) += 1;
                             }
