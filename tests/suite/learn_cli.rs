@@ -21,6 +21,20 @@ fn learn(demos: &Path, out: &Path, extra: &[&str]) -> Vec<u8> {
     learn_spec("satellites", demos, out, extra).stdout
 }
 
+/// `ivntr demos SPEC -n N` into `to`.
+fn write_demos(spec: &str, n: u32, to: &Path) {
+    let n = n.to_string();
+    ok(ivntr(&[
+        "demos",
+        spec,
+        "-n",
+        &n,
+        "--quiet",
+        "-o",
+        to.to_str().unwrap(),
+    ]));
+}
+
 /// `ivntr learn SPEC` from `demos` into `out` on the tests' small invention budgets.
 fn learn_spec(spec: &str, demos: &Path, out: &Path, extra: &[&str]) -> Output {
     let mut args = vec![
@@ -101,15 +115,7 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     let dir = std::env::temp_dir().join(format!("ivntr-learn-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let demos = dir.join("demos.json");
-    ok(ivntr(&[
-        "demos",
-        "satellites",
-        "-n",
-        "30",
-        "--quiet",
-        "-o",
-        demos.to_str().unwrap(),
-    ]));
+    write_demos("satellites", 30, &demos);
     let (a, b) = (dir.join("a"), dir.join("b"));
     learn(&demos, &a, &[]);
     learn(&demos, &b, &[]);
@@ -327,15 +333,7 @@ fn learn_writes_a_deterministic_model_that_plans_and_refuses_bad_files() {
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("steps-distance"));
     // The pool of a model of another spec is refused.
     let demos_b = dir.join("demos-blocks.json");
-    ok(ivntr(&[
-        "demos",
-        "blocks",
-        "-n",
-        "3",
-        "--quiet",
-        "-o",
-        demos_b.to_str().unwrap(),
-    ]));
+    write_demos("blocks", 3, &demos_b);
     refused(
         &ivntr(&[
             "learn",
@@ -825,28 +823,12 @@ fn same_seed_same_model_bytes_busy_or_idle_at_any_thread_count() {
     let dir = std::env::temp_dir().join(format!("ivntr-determinism-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let demos = dir.join("demos.json");
-    ok(ivntr(&[
-        "demos",
-        "satellites",
-        "-n",
-        "40",
-        "--quiet",
-        "-o",
-        demos.to_str().unwrap(),
-    ]));
+    write_demos("satellites", 40, &demos);
     let (idle, busy) = (dir.join("idle"), dir.join("busy"));
     learn(&demos, &idle, &["--threads", "1"]);
     // Another learner beside it, on the other spec.
     let blocks = dir.join("blocks.json");
-    ok(ivntr(&[
-        "demos",
-        "blocks",
-        "-n",
-        "30",
-        "--quiet",
-        "-o",
-        blocks.to_str().unwrap(),
-    ]));
+    write_demos("blocks", 30, &blocks);
     let mut load = Command::new(env!("CARGO_BIN_EXE_ivntr"))
         .args([
             "learn",
@@ -877,15 +859,7 @@ fn the_check_on_the_larger_tasks_gives_the_same_model_at_any_thread_count() {
     let dir = std::env::temp_dir().join(format!("ivntr-check-threads-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let demos = dir.join("demos.json");
-    ok(ivntr(&[
-        "demos",
-        "blocks",
-        "-n",
-        "30",
-        "--quiet",
-        "-o",
-        demos.to_str().unwrap(),
-    ]));
+    write_demos("blocks", 30, &demos);
     let learn_blocks = |out: &Path, threads: &str| {
         let o = learn_spec("blocks", &demos, out, &["--threads", threads]);
         let err = String::from_utf8_lossy(&o.stderr).into_owned();
@@ -1051,15 +1025,7 @@ fn a_rehearsed_selection_is_the_same_at_any_thread_count() {
     let dir = std::env::temp_dir().join(format!("ivntr-rehearse-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let demos = dir.join("demos.json");
-    ok(ivntr(&[
-        "demos",
-        "blocks",
-        "-n",
-        "20",
-        "--quiet",
-        "-o",
-        demos.to_str().unwrap(),
-    ]));
+    write_demos("blocks", 20, &demos);
     let rehearsed = |threads: &str| {
         let out = dir.join(format!("rehearsed-{threads}"));
         let o = ok(ivntr(&[
